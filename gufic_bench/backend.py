@@ -1,0 +1,112 @@
+"""The seam between the engine-free core and a physics engine (DESIGN.md, "The seam").
+
+A backend builds the scene of a scenario, and each control step hands the core one
+:class:`RobotState` snapshot; it takes joint torques and steps. Every quantity has the same
+definition in every engine:
+
+* ``p, R``  — TCP pose in the world frame, g = (p, R).
+* ``J_b``   — body Jacobian at the TCP, V^b = J_b q̇ with V^b = (v^b, ω^b): linear part first,
+  both expressed in the TCP frame (v^b = Rᵀṗ, ω^b = (RᵀṘ)^∨).
+* ``M``     — joint-space inertia M(q), rotor armature included.
+* ``bias``  — C(q, q̇) q̇ + g(q) (Coriolis, centrifugal and gravity; joint damping excluded).
+* ``wrench``— raw F/T reading: the wrench (force, moment) the tool exerts on the environment,
+  at the TCP, in the TCP frame. Pressing the tool down onto a surface with 10 N reads
+  about +10 N along the tool z axis (which points into the surface).
+* ``in_contact`` — whether any tool geometry touches the environment.
+
+New engines register under the entry point group ``gufic_bench.backends``; the core never
+imports an engine.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from gufic_bench.errors import BackendUnavailable
+
+if TYPE_CHECKING:
+    from gufic_bench.scenario import Scenario
+
+ENTRY_POINT_GROUP = "gufic_bench.backends"
+
+
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """One control-step snapshot; arrays are owned by the snapshot (never engine buffers)."""
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    p: np.ndarray
+    R: np.ndarray
+    J_b: np.ndarray
+    M: np.ndarray
+    bias: np.ndarray
+    wrench: np.ndarray
+    in_contact: bool
+
+
+class Backend(ABC):
+    """A physics engine running one scenario. Subclasses hold no control law."""
+
+    name: ClassVar[str]
+    #: Contact models this engine offers; the scenario file gives their parameters.
+    contact_models: ClassVar[tuple[str, ...]]
+
+    @abstractmethod
+    def __init__(self, scenario: Scenario, contact_model: str | None = None) -> None:
+        """Build robot + scene for ``scenario``; ``None`` picks the scenario's default model."""
+
+    @abstractmethod
+    def reset(self, q: np.ndarray) -> RobotState:
+        """Put the robot at rest at joint position ``q``, time 0; return the snapshot."""
+
+    @abstractmethod
+    def step(self, tau: np.ndarray) -> RobotState:
+        """Apply joint torques ``tau`` for one dt, advance, return the new snapshot."""
+
+    @abstractmethod
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """TCP pose and body Jacobian (p, R, J_b) at ``q``, without disturbing the simulation."""
+
+    @staticmethod
+    @abstractmethod
+    def versions() -> dict[str, str]:
+        """Engine and helper-package versions, recorded with every result."""
+
+    @property
+    @abstractmethod
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper joint position limits (rad)."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release engine resources."""
+
+
+def available_backends() -> dict[str, str]:
+    """Registered backend names -> 'module:Class' (no engine is imported)."""
+    return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def load_backend(name: str) -> type[Backend]:
+    """Import the backend class registered as ``name``; explain what to do when it cannot."""
+    eps = {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    if name not in eps:
+        known = ", ".join(sorted(eps)) or "none (is gufic_bench installed? pip install -e .)"
+        raise BackendUnavailable(f"unknown backend '{name}'; registered backends: {known}")
+    try:
+        cls = eps[name].load()
+    except ModuleNotFoundError as exc:
+        hint = {
+            "mujoco": "pip install mujoco",
+            "pybullet": "pip install -e '.[pybullet]'  (pybullet and pin)",
+        }.get(name, f"install the package that provides '{exc.name}'")
+        raise BackendUnavailable(
+            f"backend '{name}' needs the Python package '{exc.name}', which is not installed: {hint}"
+        ) from exc
+    return cls

@@ -1,0 +1,80 @@
+"""What every controller shares: the F/T filter, the desired trajectory, and the map from a
+task-space command to joint torques."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+from gufic_bench.backend import RobotState
+from gufic_bench.filters import WrenchFilter
+from gufic_bench.scenario import Scenario
+from gufic_bench.trajectories import DesiredState
+
+
+def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """τ = J_bᵀ(M̃ a + F) with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper eq. 1).
+
+    For a square J_b (6 joints) J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one 6x6 solve and
+    no inverse. For redundant arms the general form uses two solves.
+    """
+    if J.shape[0] == J.shape[1]:
+        return M @ np.linalg.solve(J, a) + J.T @ F
+    X = np.linalg.solve(M, J.T)  # M⁻¹J_bᵀ
+    return J.T @ (np.linalg.solve(J @ X, a) + F)
+
+
+def task_inertia_quadratic(J: np.ndarray, M: np.ndarray, e: np.ndarray) -> float:
+    """½ eᵀM̃e, the kinetic energy of a body-frame velocity error (paper eq. 5)."""
+    if J.shape[0] == J.shape[1]:
+        x = np.linalg.solve(J, e)
+        return 0.5 * float(x @ (M @ x))
+    X = np.linalg.solve(M, J.T)
+    return 0.5 * float(e @ np.linalg.solve(J @ X, e))
+
+
+class Controller(ABC):
+    """A task-space controller. Call it with each snapshot; it returns the joint torque.
+
+    After each call these attributes describe the step just computed (for logging):
+    ``des`` (nominal g_d(t) and its twists), ``f_m``/``fdot`` (the filtered wrench and its
+    derivative the controller used), ``p_set``/``R_set`` (the set-point the elastic wrench
+    pulls towards), ``tank_f``/``tank_i`` (tank energies in J; NaN without tanks).
+    """
+
+    name: ClassVar[str]
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.dt = scenario.dt
+        self.trajectory = scenario.trajectory
+        self.F_d = np.array(scenario.desired_wrench, dtype=float)
+        self.filter = WrenchFilter(scenario.filter_natural_frequency, scenario.dt)
+        self.des: DesiredState | None = None
+        self.f_m = self.filter.y
+        self.fdot = self.filter.yd
+        self.p_set = np.zeros(3)
+        self.R_set = np.eye(3)
+        self.tank_f = float("nan")
+        self.tank_i = float("nan")
+
+    def reset(self, state: RobotState) -> None:
+        """Start a run at ``state``."""
+        self.filter.reset()
+
+    def __call__(self, state: RobotState) -> np.ndarray:
+        """Joint torque for this snapshot. The controller reads the filter state from before this
+        step's update (one step of delay), then feeds the raw wrench to the filter."""
+        self.f_m, self.fdot = self.filter.y, self.filter.yd
+        tau = self.control(state)
+        self.filter.update(state.wrench)
+        return tau
+
+    @abstractmethod
+    def control(self, state: RobotState) -> np.ndarray:
+        """The control law proper."""
+
+    def config(self) -> dict:
+        """Resolved configuration, for the result manifest."""
+        return {"controller": self.name}

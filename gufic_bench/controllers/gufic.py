@@ -1,0 +1,152 @@
+"""Geometric unified force-impedance control (paper Sec. III, eq. 7-20).
+
+One step, for the snapshot (g, V^b = J_b q̇, M, bias) and the filtered wrench f_m (what the tool
+exerts on the surface, TCP frame; the environment's wrench on the robot is F_e = −f_m):
+
+1. velocity field V_d(t, g) and V̇_d from the nominal g_d(t) (eq. 14, :mod:`fields`);
+2. force PID F_f = F_d − k_p e_f − k_d ḟ_m − k_i ∫e_f, e_f = f_m − F_d (eq. 7; §5.1-5.2);
+3. direction shaping F_f ← ρ ⊙ F_f (§5.3);
+4. force tank: F_f' = (γ_f + α_f(1 − γ_f)) F_f (eq. 9-10);
+5. impedance tank: V_d' = (γ_i + α_i(1 − γ_i)) V_d, e_V' = V^b − V_d' (eq. 12-13; §5.4);
+6. F_i' = M̃V̇_d' + [C̃V_d' + G̃] − f_G(g, g_d') − K_d e_V' (eq. 18; §5.5), τ = J_bᵀ(F_f' + F_i');
+7. set-point g_d' ← g_d' exp(dt (Ad_{g_ed'⁻¹} V_d')^), g_ed' = g⁻¹g_d' (eq. 16; §5.7);
+8. tanks stepped with Ṫ from steps 4-5 (§5.8); the PID integral with its gate and clamp.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from gufic_bench.backend import RobotState
+from gufic_bench.controllers.base import Controller, joint_torque
+from gufic_bench.controllers.options import GUFICOptions
+from gufic_bench.fields import force_field, velocity_field
+from gufic_bench.scenario import Scenario
+from gufic_bench.se3 import Ad_inv_apply, exp_se3, f_G
+from gufic_bench.tanks import EnergyTank, force_port, impedance_port
+
+
+def direction_shaping(
+    e_G: np.ndarray, F_d: np.ndarray, width_p: float, width_r: float
+) -> np.ndarray:
+    """ρ ∈ [0, 1]⁶ (reference-facts §5.3), from the pose error e_G = (e_p, e_R) against g_d(t).
+
+    Translation: ρ_p = 1 while e_p·f_d ≤ 0 (not past the target along the desired force); else,
+    per axis, ½(1 + cos(π e_p,i / w)) for |e_p,i| ≤ w and 0 beyond. Rotation, as published:
+    ρ_R = 1 while e_R·m_d ≤ 0; else ½(1 + cos(π‖e_R‖/w_R)) for ‖e_R‖ ≥ w_R and 0 below.
+    """
+    e_p, e_R = e_G[:3], e_G[3:]
+    rho = np.ones(6)
+    if float(e_p @ F_d[:3]) > 0.0:
+        inside = np.abs(e_p) <= width_p
+        rho[:3] = np.where(inside, 0.5 * (1.0 + np.cos((math.pi / width_p) * e_p)), 0.0)
+    if float(e_R @ F_d[3:]) > 0.0:
+        n = math.sqrt(float(e_R @ e_R))
+        rho[3:] = 0.5 * (1.0 + math.cos(math.pi * n / width_r)) if n >= width_r else 0.0
+    return rho
+
+
+class GUFIC(Controller):
+    """GUFIC with the options of :class:`GUFICOptions` (preset ``published`` by default)."""
+
+    name = "gufic"
+
+    def __init__(self, scenario: Scenario, options: GUFICOptions | None = None) -> None:
+        super().__init__(scenario)
+        g = scenario.gufic
+        self.gains = g
+        opt = options or GUFICOptions()
+        self.options = opt.with_overrides(g.options, scenario.file, "controllers.gufic.options")
+        self.K_p = np.diag(g.K_p)
+        self.K_R = np.diag(g.K_R)
+        self.K_d = np.array(g.K_d)
+        self.sign = 1.0 if self.options.field_sign == "descent" else -1.0
+        self._tank_specs = (g.force_tank, g.impedance_tank)
+        self.reset_state()
+
+    def reset_state(self) -> None:
+        tf, ti = self._tank_specs
+        integ = self.options.tank_integration
+        self.force_tank = EnergyTank(tf.initial, tf.lower, tf.margin, tf.upper, integ)
+        self.impedance_tank = EnergyTank(ti.initial, ti.lower, ti.margin, ti.upper, integ)
+        self.integral = np.zeros(6)
+        self.tank_f, self.tank_i = self.force_tank.energy, self.impedance_tank.energy
+
+    def reset(self, state: RobotState) -> None:
+        super().reset(state)
+        self.reset_state()
+        if self.options.setpoint_init == "initial_pose":
+            self.p_set, self.R_set = state.p.copy(), state.R.copy()
+        else:
+            des = self.trajectory(state.t)
+            self.p_set, self.R_set = des.p.copy(), des.R.copy()
+
+    def control(self, s: RobotState) -> np.ndarray:
+        o, g, dt = self.options, self.gains, self.dt
+        R, p = s.R, s.p
+        des = self.des = self.trajectory(s.t)
+        V = s.J_b @ s.qd
+
+        # 1. velocity field and its derivative (nominal g_d)
+        Vd, dVd, eG = velocity_field(R, p, V, des, g.zeta, self.sign)
+
+        # 2. force PID on the filtered wrench
+        f = self.f_m
+        F_d = force_field(R, p, des, self.F_d, o.transport_desired_wrench)
+        e_f = f - F_d
+        Ff = F_d - g.force_kp * (f if o.p_on_measurement else e_f)
+        Ff = Ff - g.force_kd * self.fdot - g.force_ki * self.integral
+        w = dt
+        if o.integral_gate_width_n > 0.0:
+            w *= math.exp(-float(e_f @ e_f) / (o.integral_gate_width_n**2))
+        self.integral = self.integral + w * e_f
+        if o.integral_clamp > 0.0:
+            np.clip(self.integral, -o.integral_clamp, o.integral_clamp, out=self.integral)
+
+        # 3. direction shaping
+        if o.direction_shaping:
+            Ff = Ff * direction_shaping(eG, F_d, o.shaping_translation_m, o.shaping_rotation)
+
+        # 4. force tank on the port (V^b, F_f)
+        flow_f = force_port(self.force_tank, float(V @ Ff))
+        Ff = flow_f.scale * Ff
+
+        # 5. impedance tank on the port (V_d, −(F_f' + F_e)), F_e = −f_m
+        power_i = float(Vd @ (Ff - f))
+        flow_i = impedance_port(self.impedance_tank, power_i, 0.0)
+        Vd1, dVd1 = flow_i.scale * Vd, flow_i.scale * dVd
+        eV = V - Vd1
+        KeV = self.K_d * eV
+        diss = float(eV @ KeV)
+        if o.dissipation_cap_w > 0.0 and diss > o.dissipation_cap_w:
+            diss = o.dissipation_replacement_w
+        rate_i = flow_i.energy_rate + flow_i.beta * diss
+
+        # 6. torque
+        F = Ff - KeV - f_G(R, p, self.R_set, self.p_set, self.K_p, self.K_R)
+        tau = joint_torque(s.J_b, s.M, dVd1, F) + s.bias
+
+        # 7. integrate the set-point g_d' with V_d' expressed in its own frame
+        Rt = R.T
+        R_ed, p_ed = Rt @ self.R_set, Rt @ (self.p_set - p)
+        dR, dp = exp_se3(dt * Ad_inv_apply(R_ed, p_ed, Vd1))
+        self.p_set = self.R_set @ dp + self.p_set
+        self.R_set = self.R_set @ dR
+
+        # 8. tanks
+        self.force_tank.integrate(flow_f.energy_rate, dt)
+        self.impedance_tank.integrate(rate_i, dt)
+        self.tank_f, self.tank_i = self.force_tank.energy, self.impedance_tank.energy
+        return tau
+
+    def config(self) -> dict:
+        return {
+            "controller": self.name,
+            "gains": dataclasses.asdict(self.gains) | {"options": dict(self.gains.options)},
+            "options": {
+                f.name: getattr(self.options, f.name) for f in dataclasses.fields(self.options)
+            },
+        }

@@ -1,0 +1,94 @@
+"""Named options for the choices where the published implementation differs from, or adds to,
+the paper's text (reference-facts §5). Two presets:
+
+* ``published`` (default) — reproduces the published setup that produced the paper's Table 1;
+* ``paper`` — the equations as printed, with the velocity field's descent sign.
+
+Any field can also be overridden per scenario in ``[controllers.gufic.options]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from gufic_bench.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class GUFICOptions:
+    """Options of the GUFIC law; each names the item of reference-facts §5 it controls."""
+
+    #: §5.1 — the PID's proportional term acts on the measured wrench (−k_p f_m) instead of the
+    #: error (−k_p e_f, paper eq. 7).
+    p_on_measurement: bool = True
+    #: §5.2 — the integrand is weighted by exp(−(‖e_f‖/w)²) with w this width (N); 0 disables.
+    integral_gate_width_n: float = 5.0
+    #: §5.2 — each component of the integral is clamped to ± this value; 0 disables.
+    integral_clamp: float = 50.0
+    #: §5.3 — element-wise direction shaping ρ ∈ [0, 1]⁶ of F_f before the tank.
+    direction_shaping: bool = True
+    #: §5.3 — translation window half-width (m) and rotation threshold (rad) of ρ.
+    shaping_translation_m: float = 0.03
+    shaping_rotation: float = 0.05
+    #: §5.4 — the impedance tank's damping input e_V'ᵀK_d e_V' is replaced by
+    #: ``dissipation_replacement_w`` whenever it exceeds this cap (W); 0 disables.
+    dissipation_cap_w: float = 10.0
+    dissipation_replacement_w: float = 0.1
+    #: §5.5 — how C̃V_d' + G̃ is realised: "joint_bias" uses C(q, q̇)q̇ + g(q) at the actual
+    #: velocity (no J̇q̇ term). The exact operational-space term needs the Coriolis matrix, which
+    #: the seam does not carry yet; it is the only choice for now.
+    torque_bias: str = "joint_bias"
+    #: §5.6 — sign of the ζ term of the velocity field: "descent" (−ζ e_G, published) or
+    #: "printed" (+ζ∇₁Ψ, as the paper prints it; an ascent, for comparison only).
+    field_sign: str = "descent"
+    #: §5.7 — the integrated set-point g_d' starts at the initial pose g(0) ("initial_pose") or
+    #: at the nominal g_d(0) ("nominal").
+    setpoint_init: str = "initial_pose"
+    #: §5.8 — tank integration: explicit Euler on the state x ("state") or on the energy T.
+    tank_integration: str = "state"
+    #: §5.9 — transport F_d from g_d to g by the dual adjoint (paper eq. 15); False keeps F_d a
+    #: constant body-frame wrench.
+    transport_desired_wrench: bool = False
+
+    _CHOICES = {  # noqa: RUF012 - class-level constant, not a field
+        "torque_bias": ("joint_bias",),
+        "field_sign": ("descent", "printed"),
+        "setpoint_init": ("initial_pose", "nominal"),
+        "tank_integration": ("state", "energy"),
+    }
+
+    def with_overrides(self, overrides: Mapping[str, Any], file: str, prefix: str) -> GUFICOptions:
+        """Apply ``overrides`` (from a scenario file), validating names, types and choices."""
+        known = {f.name: f for f in fields(self)}
+        values: dict[str, Any] = {}
+        for k, v in overrides.items():
+            key = f"{prefix}.{k}"
+            if k not in known:
+                raise ScenarioError(file, key, f"a GUFIC option (one of {', '.join(known)})")
+            cur = getattr(self, k)
+            if isinstance(cur, bool):
+                if not isinstance(v, bool):
+                    raise ScenarioError(file, key, "true or false", v)
+            elif isinstance(cur, float):
+                if isinstance(v, bool) or not isinstance(v, int | float) or v < 0:
+                    raise ScenarioError(file, key, "a non-negative number", v)
+                v = float(v)
+            elif isinstance(cur, str) and v not in self._CHOICES[k]:
+                raise ScenarioError(file, key, f"one of {', '.join(self._CHOICES[k])}", v)
+            values[k] = v
+        return replace(self, **values)
+
+
+PRESETS: dict[str, GUFICOptions] = {
+    "published": GUFICOptions(),
+    "paper": GUFICOptions(
+        p_on_measurement=False,
+        integral_gate_width_n=0.0,
+        integral_clamp=0.0,
+        direction_shaping=False,
+        dissipation_cap_w=0.0,
+        setpoint_init="nominal",
+    ),
+}

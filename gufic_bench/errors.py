@@ -1,0 +1,28 @@
+"""The benchmark's own errors. Each maps to an exit code of the CLI (DESIGN.md)."""
+
+from __future__ import annotations
+
+
+class BenchError(Exception):
+    """Base class: an error the benchmark explains to its user (exit code 2)."""
+
+    exit_code = 2
+
+
+class ScenarioError(BenchError):
+    """A scenario (or robot, or sweep) file is wrong: names the file, the key and what was expected."""
+
+    def __init__(self, file: str, key: str, expected: str, got: object = None) -> None:
+        self.file, self.key, self.expected, self.got = str(file), key, expected, got
+        msg = f"{self.file}: key '{key}': expected {expected}"
+        if got is not None:
+            msg += f", got {got!r}"
+        super().__init__(msg)
+
+
+class BackendUnavailable(BenchError):
+    """An engine is unknown or its Python package is not installed."""
+
+
+class RunDiverged(Exception):
+    """A run left its safe set (non-finite state, runaway velocity, joint limit). Not a usage error."""

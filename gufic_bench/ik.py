@@ -1,0 +1,68 @@
+"""Start pose: converged inverse kinematics by damped least squares on the body Jacobian.
+
+The published setup stopped 500 plain gradient steps with a residual of a few mm
+(reference-facts §3); this solver converges to machine precision, so every engine starts
+from the same pose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from gufic_bench.errors import BenchError
+from gufic_bench.se3 import log_se3, relative, rot_x, rot_y, rot_z
+from gufic_bench.scenario import Scenario
+
+Kinematics = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+class IKError(BenchError):
+    """The requested start pose cannot be reached."""
+
+
+def start_pose(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(p(0), R(0)) = (p_d(0) + R_d(0)·offset, R_d(0)·R_z(a)·R_y(b)·R_x(c)) (reference-facts §3)."""
+    des = scenario.trajectory(0.0)
+    a, b, c = np.radians(scenario.start.rotation_zyx_deg)
+    R = des.R @ rot_z(a) @ rot_y(b) @ rot_x(c)
+    return des.p + des.R @ np.array(scenario.start.offset), R
+
+
+def solve_ik(
+    kinematics: Kinematics,
+    p_target: np.ndarray,
+    R_target: np.ndarray,
+    q0: np.ndarray,
+    limits: tuple[np.ndarray, np.ndarray],
+    tol: float = 1e-12,
+    max_iter: int = 200,
+    damping: float = 1e-6,
+) -> tuple[np.ndarray, float]:
+    """q with g(q) = g_target: q ← q + J_bᵀ(J_bJ_bᵀ + λ²I)⁻¹ log(g(q)⁻¹g_target)^∨.
+
+    Returns (q, residual) with the residual the norm of the body-frame log error; raises
+    :class:`IKError` when it does not fall below 1e-9 or the solution leaves the joint limits.
+    """
+    q = np.array(q0, dtype=float)
+    lam2 = damping**2
+    res = np.inf
+    for _ in range(max_iter):
+        p, R, J = kinematics(q)
+        R_e, p_e = relative(R, p, R_target, p_target)
+        e = log_se3(R_e, p_e)
+        res = float(np.linalg.norm(e))
+        if res < tol:
+            break
+        step = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), e)
+        n = float(np.linalg.norm(step))
+        if n > 0.5:  # keep far-away starts from jumping across branches
+            step *= 0.5 / n
+        q = q + step
+    lo, hi = limits
+    if res > 1e-9:
+        raise IKError(f"start pose out of reach: IK residual {res:.3g} after {max_iter} iterations")
+    if np.any(q < lo) or np.any(q > hi):
+        raise IKError(f"start pose needs joints outside their limits: q = {np.round(q, 4)}")
+    return q, res

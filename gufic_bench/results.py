@@ -1,0 +1,114 @@
+"""Result directories (DESIGN.md, "Contracts"): summary.csv, manifest.json, one time series per run.
+
+Files are written under a temporary name and renamed, so an interrupted run never leaves a
+half-written file behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+from datetime import UTC, datetime
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import pandas as pd
+
+from gufic_bench import __version__
+from gufic_bench.runner import RunResult
+from gufic_bench.scenario import REPO_ROOT
+
+#: Columns of summary.csv, in order (DESIGN.md contract first, then extras).
+SUMMARY_COLUMNS = [
+    "scenario", "controller", "backend", "contact_model", "status",
+    "trans_rmse_m", "rot_rmse", "force_rmse_n", "force_rmse_contact_n", "peak_force_n",
+    "tank_f_min_j", "tank_i_min_j", "tank_f_final_j", "tank_i_final_j", "contact_loss_frac",
+    "steps", "sim_time_s", "wall_time_s", "steps_per_s",
+    "preset", "first_contact_s", "reason",
+]  # fmt: skip
+
+
+def package_versions(extra: dict[str, str] | None = None) -> dict[str, str]:
+    """Versions of Python, the benchmark and every package that moves the figures."""
+    out = {"python": platform.python_version(), "gufic_bench": __version__}
+    for name in ("numpy", "pandas", "pyarrow", "mujoco", "pybullet", "pin", "scipy"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    out |= extra or {}
+    return out
+
+
+def git_commit() -> dict[str, str | bool]:
+    """The commit of the working tree and whether it had uncommitted changes."""
+
+    def _git(*args: str) -> str:
+        return subprocess.run(
+            ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, check=True, timeout=10
+        ).stdout.strip()
+
+    try:
+        return {"commit": _git("rev-parse", "HEAD"), "dirty": bool(_git("status", "--porcelain"))}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": "unknown", "dirty": True}
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def summary_frame(results: list[RunResult]) -> pd.DataFrame:
+    """One row per run, columns :data:`SUMMARY_COLUMNS`."""
+    df = pd.DataFrame([r.summary_row() for r in results])
+    return df.reindex(columns=SUMMARY_COLUMNS)
+
+
+def write_results(
+    out: Path, results: list[RunResult], engine_versions: dict[str, str], argv: list[str]
+) -> Path:
+    """Write summary.csv, manifest.json and timeseries/<run_id>.parquet into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    ts_dir = out / "timeseries"
+    ts_dir.mkdir(exist_ok=True)
+    for r in results:
+        _atomic_write(
+            ts_dir / f"{r.spec.run_id}.parquet", lambda p, r=r: r.timeseries.to_parquet(p)
+        )
+    df = summary_frame(results)
+    _atomic_write(out / "summary.csv", lambda p: df.to_csv(p, index=False, float_format="%.6g"))
+    manifest = {
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": ["python", "-m", "gufic_bench", *argv],
+        "versions": package_versions(engine_versions),
+        "git": git_commit(),
+        "platform": {
+            "machine": platform.machine(),
+            "system": platform.system(),
+            "cpu_count": os.cpu_count(),
+            "python_executable": sys.executable,
+        },
+        "runs": [
+            r.config
+            | {
+                "status": r.status,
+                "reason": r.reason,
+                "timeseries": f"timeseries/{r.spec.run_id}.parquet",
+            }
+            for r in results
+        ],
+    }
+    _atomic_write(
+        out / "manifest.json",
+        lambda p: p.write_text(json.dumps(manifest, indent=2, default=str) + "\n"),
+    )
+    return out

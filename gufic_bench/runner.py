@@ -1,0 +1,230 @@
+"""Run one (scenario, controller, backend, contact model) combination and log every step."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from gufic_bench.backend import load_backend
+from gufic_bench.controllers import make_controller
+from gufic_bench.errors import BenchError
+from gufic_bench.ik import solve_ik, start_pose
+from gufic_bench.metrics import Metrics, compute_metrics
+from gufic_bench.scenario import Scenario
+
+#: A joint faster than this (rad/s) counts as a runaway: the run is stopped as diverged.
+MAX_JOINT_SPEED = 20.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What to run."""
+
+    scenario: Scenario
+    controller: str
+    backend: str
+    contact_model: str | None = None
+    preset: str = "published"
+
+    @property
+    def run_id(self) -> str:
+        """A file-name-safe identifier: scenario__controller__backend__contact[__preset]."""
+        spec = self.scenario.contact.get(self.backend)
+        cm = self.contact_model or (spec.default if spec else "default")
+        suffix = "" if self.preset == "published" else f"__{self.preset}"
+        return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}"
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Outcome of one run: status, metrics, the per-step time series and its configuration."""
+
+    spec: RunSpec
+    status: str  # "ok" | "failed"
+    reason: str
+    metrics: Metrics
+    steps: int
+    sim_time_s: float
+    wall_time_s: float
+    timeseries: pd.DataFrame = field(repr=False)
+    config: dict = field(repr=False)
+    contact_model: str = ""
+
+    @property
+    def steps_per_s(self) -> float:
+        return self.steps / self.wall_time_s if self.wall_time_s > 0 else math.nan
+
+    def summary_row(self) -> dict:
+        row = {
+            "scenario": self.spec.scenario.name,
+            "controller": self.spec.controller,
+            "backend": self.spec.backend,
+            "contact_model": self.contact_model,
+            "preset": self.spec.preset,
+            "status": self.status,
+            "reason": self.reason,
+        }
+        m = dataclasses.asdict(self.metrics)
+        row |= {k: v for k, v in m.items() if k != "first_contact_s"}
+        row |= {
+            "first_contact_s": m["first_contact_s"],
+            "steps": self.steps,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "steps_per_s": self.steps_per_s,
+        }
+        return row
+
+
+def run(spec: RunSpec) -> RunResult:
+    """Build the backend, solve the start pose, run the closed loop, compute the metrics.
+
+    A run that diverges (non-finite state, a joint faster than ``MAX_JOINT_SPEED``, a joint at its
+    limit) stops early with ``status="failed"`` and a reason; a GUFIC run whose tank falls below
+    its lower bound also fails. Bad input raises :class:`BenchError` before anything runs.
+    """
+    sc = spec.scenario
+    backend_cls = load_backend(spec.backend)
+    backend = backend_cls(sc, spec.contact_model)
+    try:
+        return _run(spec, backend)
+    finally:
+        backend.close()
+
+
+def _run(spec: RunSpec, backend) -> RunResult:
+    sc = spec.scenario
+    contact_name, contact_params = sc.contact_params(spec.backend, spec.contact_model)
+    ctrl = make_controller(spec.controller, sc, spec.preset)
+    lo, hi = backend.joint_limits
+    p0, R0 = start_pose(sc)
+    try:
+        q0, ik_res = solve_ik(backend.kinematics, p0, R0, np.array(sc.start.q_guess), (lo, hi))
+    except BenchError as exc:
+        raise BenchError(f"{sc.file}: key 'start': {exc}") from exc
+
+    n = sc.steps
+    nq = len(q0)
+    log_t = np.empty(n)
+    log_q = np.empty((n, nq))
+    log_tau = np.empty((n, nq))
+    log_p = np.empty((n, 3))
+    log_R = np.empty((n, 3, 3))
+    log_pd = np.empty((n, 3))
+    log_Rd = np.empty((n, 3, 3))
+    log_pset = np.empty((n, 3))
+    log_fm = np.empty((n, 6))
+    log_fraw = np.empty((n, 6))
+    log_tank = np.empty((n, 2))
+    log_contact = np.zeros(n, dtype=bool)
+
+    status, reason = "ok", ""
+    wall0 = time.perf_counter()
+    s = backend.reset(q0)
+    ctrl.reset(s)
+    k = 0
+    for k in range(n):  # noqa: B007 - k is used after the loop
+        tau = ctrl(s)
+        des = ctrl.des
+        log_t[k] = s.t
+        log_q[k] = s.q
+        log_tau[k] = tau
+        log_p[k] = s.p
+        log_R[k] = s.R
+        log_pd[k] = des.p
+        log_Rd[k] = des.R
+        log_pset[k] = ctrl.p_set
+        log_fm[k] = ctrl.f_m
+        log_fraw[k] = s.wrench
+        log_tank[k, 0] = ctrl.tank_f
+        log_tank[k, 1] = ctrl.tank_i
+        log_contact[k] = s.in_contact
+        s = backend.step(tau)
+        speed = float(np.abs(s.qd).max())
+        if not speed < MAX_JOINT_SPEED:  # also catches NaN
+            status = "failed"
+            reason = (
+                f"diverged at t={s.t:.3f} s: non-finite state"
+                if not math.isfinite(speed)
+                else f"diverged at t={s.t:.3f} s: joint speed {speed:.1f} rad/s > {MAX_JOINT_SPEED}"
+            )
+            break
+        if np.any(s.q <= lo) or np.any(s.q >= hi):
+            status, reason = "failed", f"diverged at t={s.t:.3f} s: joint limit reached"
+            break
+    wall = time.perf_counter() - wall0
+    m = k + 1
+    sl = slice(0, m)
+    metrics = compute_metrics(
+        log_t[sl], log_p[sl], log_pd[sl], log_R[sl], log_Rd[sl], log_fm[sl], log_fraw[sl],
+        ctrl.F_d, log_contact[sl], log_tank[sl, 0], log_tank[sl, 1],
+    )  # fmt: skip
+    if status == "ok" and spec.controller == "gufic":
+        g = sc.gufic
+        for label, tmin, spec_t in (
+            ("force", metrics.tank_f_min_j, g.force_tank),
+            ("impedance", metrics.tank_i_min_j, g.impedance_tank),
+        ):
+            if tmin < spec_t.lower:
+                status = "failed"
+                reason = f"{label} tank fell to {tmin:.4g} J, below its lower bound {spec_t.lower} J"
+                break
+
+    rot_err = 3.0 - np.einsum("nij,nij->n", log_Rd[sl], log_R[sl])
+    cols: dict[str, np.ndarray] = {"t": log_t[sl]}
+    for i, a in enumerate("xyz"):
+        cols[f"p_{a}"] = log_p[sl, i]
+        cols[f"pd_{a}"] = log_pd[sl, i]
+        cols[f"pset_{a}"] = log_pset[sl, i]
+    cols["rot_err"] = rot_err
+    for i, a in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
+        cols[f"{a}_filt"] = log_fm[sl, i]
+        cols[f"{a}_raw"] = log_fraw[sl, i]
+    cols["tank_f"] = log_tank[sl, 0]
+    cols["tank_i"] = log_tank[sl, 1]
+    cols["contact"] = log_contact[sl]
+    for i in range(nq):
+        cols[f"q{i + 1}"] = log_q[sl, i]
+        cols[f"tau{i + 1}"] = log_tau[sl, i]
+    ts = pd.DataFrame(cols)
+
+    config = {
+        "run_id": spec.run_id,
+        "scenario": sc.name,
+        "scenario_file": sc.file,
+        "scenario_config": _plain(dict(sc.raw)),
+        "backend": spec.backend,
+        "contact_model": contact_name,
+        "contact_params": _plain(dict(contact_params)),
+        "preset": spec.preset,
+        "controller": ctrl.config(),
+        "start": {"q0": q0.tolist(), "ik_residual": ik_res, "p0": p0.tolist(), "R0": R0.tolist()},
+    }
+    return RunResult(
+        spec=spec,
+        status=status,
+        reason=reason,
+        metrics=metrics,
+        steps=m,
+        sim_time_s=m * sc.dt,
+        wall_time_s=wall,
+        timeseries=ts,
+        config=config,
+        contact_model=contact_name,
+    )
+
+
+def _plain(x):
+    """Mappings and tuples -> JSON-friendly dicts and lists."""
+    if isinstance(x, dict) or hasattr(x, "items"):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return x

@@ -1,0 +1,213 @@
+"""SE(3) maths of the paper (Sec. II) on plain numpy arrays.
+
+A pose is g = (p, R) with p ∈ R³ and R ∈ SO(3); a twist or wrench is a 6-vector with the
+linear (v or force) part first, the angular (ω or moment) part second, as in the paper.
+Functions take and return arrays: the control loop calls them a thousand times per simulated
+second, so closed forms (Rodrigues, explicit blocks) are used throughout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_EYE3 = np.eye(3)
+
+
+def hat3(w: np.ndarray) -> np.ndarray:
+    """ŵ, the skew matrix with ŵ x = w × x."""
+    x, y, z = w
+    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
+
+
+def vee3(W: np.ndarray) -> np.ndarray:
+    """(W)^∨ of a skew matrix: the inverse of :func:`hat3` (uses the lower triangle)."""
+    return np.array((W[2, 1], W[0, 2], W[1, 0]))
+
+
+def vee_skew(A: np.ndarray) -> np.ndarray:
+    """(A − Aᵀ)^∨ for any 3x3 A, in one step (used for the rotational part of e_G and f_G)."""
+    return np.array((A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]))
+
+
+def hat6(V: np.ndarray) -> np.ndarray:
+    """V̂ ∈ se(3) as a 4x4 matrix, V = (v, ω)."""
+    out = np.zeros((4, 4))
+    out[:3, :3] = hat3(V[3:])
+    out[:3, 3] = V[:3]
+    return out
+
+
+def vee6(X: np.ndarray) -> np.ndarray:
+    """(X)^∨ of a 4x4 element of se(3)."""
+    return np.concatenate((X[:3, 3], vee3(X[:3, :3])))
+
+
+def Ad(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Ad_g = [[R, p̂R], [0, R]] (paper eq. 3), mapping twists: (gV̂g⁻¹)^∨ = Ad_g V."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = R
+    out[3:, 3:] = R
+    out[:3, 3:] = hat3(p) @ R
+    return out
+
+
+def Ad_apply(R: np.ndarray, p: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Ad_g V without forming the 6x6 matrix: (R v + p × R ω, R ω)."""
+    Rw = R @ V[3:]
+    return np.concatenate((R @ V[:3] + np.cross(p, Rw), Rw))
+
+
+def Ad_inv_apply(R: np.ndarray, p: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Ad_{g⁻¹} V = (Rᵀ(v − p × ω), Rᵀω) without inverting g."""
+    v, w = V[:3], V[3:]
+    return np.concatenate((R.T @ (v - np.cross(p, w)), R.T @ w))
+
+
+def ad(V: np.ndarray) -> np.ndarray:
+    """ad_V = [[ω̂, v̂], [0, ω̂]], so ad_V W = [V, W] (the Lie bracket of se(3))."""
+    out = np.zeros((6, 6))
+    W = hat3(V[3:])
+    out[:3, :3] = W
+    out[3:, 3:] = W
+    out[:3, 3:] = hat3(V[:3])
+    return out
+
+
+def ad_apply(V: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """ad_V W = (ω × w_v + v × w_ω, ω × w_ω) for V = (v, ω), W = (w_v, w_ω)."""
+    v, w = V[:3], V[3:]
+    return np.concatenate((np.cross(w, W[:3]) + np.cross(v, W[3:]), np.cross(w, W[3:])))
+
+
+def inverse(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """g⁻¹ = (Rᵀ, −Rᵀp)."""
+    Rt = R.T
+    return Rt, -(Rt @ p)
+
+
+def compose(
+    R1: np.ndarray, p1: np.ndarray, R2: np.ndarray, p2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """g1 g2 = (R1 R2, R1 p2 + p1)."""
+    return R1 @ R2, R1 @ p2 + p1
+
+
+def relative(
+    R: np.ndarray, p: np.ndarray, R_d: np.ndarray, p_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """g_ed = g⁻¹ g_d = (Rᵀ R_d, Rᵀ(p_d − p)) (paper eq. 3)."""
+    Rt = R.T
+    return Rt @ R_d, Rt @ (p_d - p)
+
+
+def exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula: exp(ŵ)."""
+    th2 = float(w @ w)
+    W = hat3(w)
+    if th2 < 1e-16:
+        return _EYE3 + W + 0.5 * (W @ W)
+    th = math.sqrt(th2)
+    return _EYE3 + (math.sin(th) / th) * W + ((1.0 - math.cos(th)) / th2) * (W @ W)
+
+
+def log_so3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector w with exp(ŵ) = R, |w| ≤ π (robust near 0 and near π)."""
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    c = min(1.0, max(-1.0, c))
+    s = vee_skew(R)  # = 2 sin(θ) axis
+    if c > 0.99:  # small angle: use the skew part, asin is well conditioned
+        sn = 0.5 * math.sqrt(float(s @ s))
+        th = math.asin(min(1.0, sn))
+        k = 0.5 if th < 1e-8 else th / (2.0 * sn)
+        return k * s
+    th = math.acos(c)
+    if c > -0.99:
+        return (th / (2.0 * math.sin(th))) * s
+    # near π: sin θ is small, so take the axis from the symmetric part,
+    # (R + Rᵀ)/2 = cos θ I + (1 − cos θ) aaᵀ, and its sign from the skew part s = 2 sin θ a.
+    B = (0.5 * (R + R.T) - c * _EYE3) / (1.0 - c)
+    i = int(np.argmax(np.diag(B)))
+    a = B[:, i] / math.sqrt(B[i, i])
+    if float(a @ s) < 0:
+        a = -a
+    return math.atan2(0.5 * float(a @ s), c) * a
+
+
+def _left_jacobian_so3(w: np.ndarray) -> np.ndarray:
+    """J_l(w) = I + (1−cos θ)/θ² ŵ + (θ − sin θ)/θ³ ŵ², the V matrix of exp on SE(3)."""
+    th2 = float(w @ w)
+    W = hat3(w)
+    if th2 < 1e-12:
+        return _EYE3 + 0.5 * W + (1.0 / 6.0) * (W @ W)
+    th = math.sqrt(th2)
+    return _EYE3 + ((1.0 - math.cos(th)) / th2) * W + ((th - math.sin(th)) / (th2 * th)) * (W @ W)
+
+
+def exp_se3(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """exp(V̂) = (exp(ω̂), J_l(ω) v) in closed form."""
+    w = V[3:]
+    return exp_so3(w), _left_jacobian_so3(w) @ V[:3]
+
+
+def log_se3(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """V with exp(V̂) = g, the inverse of :func:`exp_se3` for rotations below π."""
+    w = log_so3(R)
+    v = np.linalg.solve(_left_jacobian_so3(w), p)
+    return np.concatenate((v, w))
+
+
+def e_G(R: np.ndarray, p: np.ndarray, R_d: np.ndarray, p_d: np.ndarray) -> np.ndarray:
+    """The geometrically consistent error vector (paper eq. 17):
+    e_G = (Rᵀ(p − p_d), (R_dᵀR − RᵀR_d)^∨)."""
+    return np.concatenate((R.T @ (p - p_d), vee_skew(R_d.T @ R)))
+
+
+def f_G(
+    R: np.ndarray,
+    p: np.ndarray,
+    R_d: np.ndarray,
+    p_d: np.ndarray,
+    K_p: np.ndarray,
+    K_R: np.ndarray,
+) -> np.ndarray:
+    """The elastic wrench (paper eq. 4), K_p and K_R as 3x3 matrices:
+    f_G = (RᵀR_d K_p R_dᵀ(p − p_d), (K_R R_dᵀR − RᵀR_d K_R)^∨)."""
+    Q = R_d.T @ R
+    KQ = K_R @ Q
+    return np.concatenate((Q.T @ (K_p @ (R_d.T @ (p - p_d))), vee_skew(KQ)))
+
+
+def potential(
+    R: np.ndarray,
+    p: np.ndarray,
+    R_d: np.ndarray,
+    p_d: np.ndarray,
+    K_p: np.ndarray,
+    K_R: np.ndarray,
+) -> float:
+    """P(g, g_d) = tr(K_R(I − R_dᵀR)) + ½(p − p_d)ᵀR_d K_p R_dᵀ(p − p_d) (paper eq. 5)."""
+    e = R_d.T @ (p - p_d)
+    return float(np.trace(K_R) - np.trace(K_R @ (R_d.T @ R)) + 0.5 * e @ (K_p @ e))
+
+
+def psi(R: np.ndarray, p: np.ndarray, R_d: np.ndarray, p_d: np.ndarray) -> float:
+    """Ψ(g, g_d) = tr(I − R_dᵀR) + ½‖p − p_d‖² (paper, velocity-field error function)."""
+    d = p - p_d
+    return float(3.0 - np.trace(R_d.T @ R) + 0.5 * d @ d)
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array(((1.0, 0.0, 0.0), (0.0, c, -s), (0.0, s, c)))
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array(((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c)))
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
