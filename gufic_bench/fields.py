@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gufic_bench.se3 import vee_skew
+from gufic_bench.se3 import cross, vee_skew
 from gufic_bench.trajectories import DesiredState
 
 
@@ -31,13 +31,13 @@ def translated_twist(
     R_ed = Rt @ des.R
     p_ed = Rt @ (des.p - p)
     w_s = R_ed @ des.V[3:]
-    v_s = R_ed @ des.V[:3] + np.cross(p_ed, w_s)
+    v_s = R_ed @ des.V[:3] + cross(p_ed, w_s)
     dw = R_ed @ des.dV[3:]
-    dv = R_ed @ des.dV[:3] + np.cross(p_ed, dw)
+    dv = R_ed @ des.dV[:3] + cross(p_ed, dw)
     v, w = V[:3], V[3:]
     # − ad_V V_d* = −(ω × v_s + v × w_s, ω × w_s)
-    dv_s = dv - np.cross(w, v_s) - np.cross(v, w_s)
-    dw_s = dw - np.cross(w, w_s)
+    dv_s = dv - cross(w, v_s) - cross(v, w_s)
+    dw_s = dw - cross(w, w_s)
     return np.concatenate((v_s, w_s)), np.concatenate((dv_s, dw_s))
 
 
@@ -52,29 +52,45 @@ def velocity_field(
     """(V_d, V̇_d, e_G) of the velocity field (paper eq. 14), descent for ``sign = +1``.
 
     ``sign = −1`` gives the field as printed in the paper (+ζ∇₁Ψ, an ascent direction).
+    Written on scalars after two small matrix products: this runs every control step, and
+    numpy's per-call overhead dominates on 3-vectors (:func:`translated_twist` is the plain
+    numpy form of the first half, and the tests hold the two equal).
     """
-    Rt = R.T
-    Q = des.R.T @ R
-    R_ed = Q.T
-    d = p - des.p
-    e_p = Rt @ d
-    e_R = vee_skew(Q)
-    v_d, w_d = des.V[:3], des.V[3:]
-    w_s = R_ed @ w_d
-    Rv_d = R_ed @ v_d
-    v_s = Rv_d - np.cross(e_p, w_s)  # p_ed = −e_p
-    dw = R_ed @ des.dV[3:]
-    dv = R_ed @ des.dV[:3] - np.cross(e_p, dw)
-    v, w = V[:3], V[3:]
-    dv_s = dv - np.cross(w, v_s) - np.cross(v, w_s)
-    dw_s = dw - np.cross(w, w_s)
-    tr = Q[0, 0] + Q[1, 1] + Q[2, 2]
-    de_p = v - np.cross(w, e_p) - Rv_d
-    de_R = tr * (w - w_d) - Q.T @ w + Q @ w_d
+    Q = des.R.T @ R  # R_dᵀR; R_ed = Qᵀ
+    # rows: R_ed v_d, R_ed ω_d, R_ed v̇_d, R_ed ω̇_d  (xᵀQ = (Qᵀx)ᵀ)
+    Y = np.vstack((des.V.reshape(2, 3), des.dV.reshape(2, 3))) @ Q
+    (a0, a1, a2), (w0, w1, w2), (b0, b1, b2), (c0, c1, c2) = Y.tolist()
+    e0, e1, e2 = (R.T @ (p - des.p)).tolist()
+    q = Q.ravel().tolist()
+    v0, v1, v2, o0, o1, o2 = V.tolist()
+    _, _, _, d0, d1, d2 = des.V.tolist()  # ω_d^b
+    # V_d* = (R_ed v_d − e_p × w_s, w_s), w_s = R_ed ω_d   (p_ed = −e_p)
+    s0 = a0 - (e1 * w2 - e2 * w1)
+    s1 = a1 - (e2 * w0 - e0 * w2)
+    s2 = a2 - (e0 * w1 - e1 * w0)
+    # d/dt V_d* = Ad_{g_ed}V̇_d^b − ad_V V_d*
+    dv0 = b0 - (e1 * c2 - e2 * c1) - (o1 * s2 - o2 * s1) - (v1 * w2 - v2 * w1)
+    dv1 = b1 - (e2 * c0 - e0 * c2) - (o2 * s0 - o0 * s2) - (v2 * w0 - v0 * w2)
+    dv2 = b2 - (e0 * c1 - e1 * c0) - (o0 * s1 - o1 * s0) - (v0 * w1 - v1 * w0)
+    dw0 = c0 - (o1 * w2 - o2 * w1)
+    dw1 = c1 - (o2 * w0 - o0 * w2)
+    dw2 = c2 - (o0 * w1 - o1 * w0)
+    # e_R = (Q − Qᵀ)^∨ and its rate (tr Q)(ω − ω_d) − Qᵀω + Qω_d
+    r0, r1, r2 = q[7] - q[5], q[2] - q[6], q[3] - q[1]
+    tr = q[0] + q[4] + q[8]
+    dr0 = tr * (o0 - d0) - (q[0] * o0 + q[3] * o1 + q[6] * o2) + (q[0] * d0 + q[1] * d1 + q[2] * d2)
+    dr1 = tr * (o1 - d1) - (q[1] * o0 + q[4] * o1 + q[7] * o2) + (q[3] * d0 + q[4] * d1 + q[5] * d2)
+    dr2 = tr * (o2 - d2) - (q[2] * o0 + q[5] * o1 + q[8] * o2) + (q[6] * d0 + q[7] * d1 + q[8] * d2)
+    # e_p = Rᵀ(p − p_d) and its rate v − ω × e_p − R_ed v_d
+    de0 = v0 - (o1 * e2 - o2 * e1) - a0
+    de1 = v1 - (o2 * e0 - o0 * e2) - a1
+    de2 = v2 - (o0 * e1 - o1 * e0) - a2
     k = sign * zeta
-    Vd = np.concatenate((v_s - k * e_p, w_s - k * e_R))
-    dVd = np.concatenate((dv_s - k * de_p, dw_s - k * de_R))
-    return Vd, dVd, np.concatenate((e_p, e_R))
+    Vd = np.array((s0 - k * e0, s1 - k * e1, s2 - k * e2, w0 - k * r0, w1 - k * r1, w2 - k * r2))
+    dVd = np.array(
+        (dv0 - k * de0, dv1 - k * de1, dv2 - k * de2, dw0 - k * dr0, dw1 - k * dr1, dw2 - k * dr2)
+    )
+    return Vd, dVd, np.array((e0, e1, e2, r0, r1, r2))
 
 
 def force_field(
@@ -92,4 +108,4 @@ def force_field(
     R_ed = Rt @ des.R
     p_ed = Rt @ (des.p - p)
     f = R_ed @ F_d[:3]
-    return np.concatenate((f, R_ed @ F_d[3:] + np.cross(p_ed, f)))
+    return np.concatenate((f, R_ed @ F_d[3:] + cross(p_ed, f)))

@@ -25,19 +25,27 @@ class WrenchFilter:
             raise ValueError("natural_frequency and dt must be positive")
         w, h = natural_frequency, dt
         e = math.exp(-w * h)
-        self.phi = ((e * (1.0 + w * h), e * h), (-e * w * w * h, e * (1.0 - w * h)))
-        self.gamma = (1.0 - e * (1.0 + w * h), w * w * h * e)
-        self.y = np.zeros(n)
-        self.yd = np.zeros(n)
+        self.phi = np.array(((e * (1.0 + w * h), e * h), (-e * w * w * h, e * (1.0 - w * h))))
+        self.gamma = np.array(((1.0 - e * (1.0 + w * h),), (w * w * h * e,)))
+        self.state = np.zeros((2, n))  # rows: y, ẏ
+
+    @property
+    def y(self) -> np.ndarray:
+        """Filtered wrench."""
+        return self.state[0]
+
+    @property
+    def yd(self) -> np.ndarray:
+        """Its time derivative."""
+        return self.state[1]
 
     def reset(self, y0: np.ndarray | None = None) -> None:
         """Zero the state (or start at rest at ``y0``)."""
-        self.y = np.zeros_like(self.y) if y0 is None else np.array(y0, dtype=float)
-        self.yd = np.zeros_like(self.yd)
+        self.state = np.zeros_like(self.state)
+        if y0 is not None:
+            self.state[0] = y0
 
     def update(self, u: np.ndarray) -> None:
-        """Advance one step with input ``u`` held over the step."""
-        (a, b), (c, d) = self.phi
-        g0, g1 = self.gamma
-        y, yd = self.y, self.yd
-        self.y, self.yd = a * y + b * yd + g0 * u, c * y + d * yd + g1 * u
+        """Advance one step with input ``u`` held over the step (a new state array: views
+        handed out before stay valid)."""
+        self.state = self.phi @ self.state + self.gamma * u

@@ -17,8 +17,15 @@ _EYE3 = np.eye(3)
 
 def hat3(w: np.ndarray) -> np.ndarray:
     """ŵ, the skew matrix with ŵ x = w × x."""
-    x, y, z = w
+    x, y, z = w.tolist()
     return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs ~15 µs a call; this ~0.6 µs)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
 def vee3(W: np.ndarray) -> np.ndarray:
@@ -28,7 +35,8 @@ def vee3(W: np.ndarray) -> np.ndarray:
 
 def vee_skew(A: np.ndarray) -> np.ndarray:
     """(A − Aᵀ)^∨ for any 3x3 A, in one step (used for the rotational part of e_G and f_G)."""
-    return np.array((A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]))
+    a = A.ravel().tolist()
+    return np.array((a[7] - a[5], a[2] - a[6], a[3] - a[1]))
 
 
 def hat6(V: np.ndarray) -> np.ndarray:
@@ -56,13 +64,13 @@ def Ad(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 def Ad_apply(R: np.ndarray, p: np.ndarray, V: np.ndarray) -> np.ndarray:
     """Ad_g V without forming the 6x6 matrix: (R v + p × R ω, R ω)."""
     Rw = R @ V[3:]
-    return np.concatenate((R @ V[:3] + np.cross(p, Rw), Rw))
+    return np.concatenate((R @ V[:3] + cross(p, Rw), Rw))
 
 
 def Ad_inv_apply(R: np.ndarray, p: np.ndarray, V: np.ndarray) -> np.ndarray:
     """Ad_{g⁻¹} V = (Rᵀ(v − p × ω), Rᵀω) without inverting g."""
     v, w = V[:3], V[3:]
-    return np.concatenate((R.T @ (v - np.cross(p, w)), R.T @ w))
+    return np.concatenate((R.T @ (v - cross(p, w)), R.T @ w))
 
 
 def ad(V: np.ndarray) -> np.ndarray:
@@ -78,7 +86,7 @@ def ad(V: np.ndarray) -> np.ndarray:
 def ad_apply(V: np.ndarray, W: np.ndarray) -> np.ndarray:
     """ad_V W = (ω × w_v + v × w_ω, ω × w_ω) for V = (v, ω), W = (w_v, w_ω)."""
     v, w = V[:3], V[3:]
-    return np.concatenate((np.cross(w, W[:3]) + np.cross(v, W[3:]), np.cross(w, W[3:])))
+    return np.concatenate((cross(w, W[:3]) + cross(v, W[3:]), cross(w, W[3:])))
 
 
 def inverse(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -102,14 +110,30 @@ def relative(
     return Rt @ R_d, Rt @ (p_d - p)
 
 
-def exp_so3(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula: exp(ŵ)."""
-    th2 = float(w @ w)
-    W = hat3(w)
-    if th2 < 1e-16:
-        return _EYE3 + W + 0.5 * (W @ W)
+def _rodrigues_coeffs(th2: float) -> tuple[float, float, float]:
+    """(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³) with series near θ = 0."""
+    if th2 < 1e-8:
+        return 1.0 - th2 / 6.0, 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
     th = math.sqrt(th2)
-    return _EYE3 + (math.sin(th) / th) * W + ((1.0 - math.cos(th)) / th2) * (W @ W)
+    s, c = math.sin(th), math.cos(th)
+    return s / th, (1.0 - c) / th2, (th - s) / (th2 * th)
+
+
+def _so3_from(x: float, y: float, z: float, a: float, b: float) -> list[list[float]]:
+    """I + a ŵ + b ŵ² for w = (x, y, z), written out (ŵ² = wwᵀ − |w|²I)."""
+    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+    return [
+        [1.0 - b * (yy + zz), b * xy - a * z, b * xz + a * y],
+        [b * xy + a * z, 1.0 - b * (xx + zz), b * yz - a * x],
+        [b * xz - a * y, b * yz + a * x, 1.0 - b * (xx + yy)],
+    ]
+
+
+def exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula: exp(ŵ) = I + (sin θ/θ) ŵ + ((1 − cos θ)/θ²) ŵ², θ = |w|."""
+    x, y, z = w.tolist()
+    a, b, _ = _rodrigues_coeffs(x * x + y * y + z * z)
+    return np.array(_so3_from(x, y, z, a, b))
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:
@@ -137,18 +161,18 @@ def log_so3(R: np.ndarray) -> np.ndarray:
 
 def _left_jacobian_so3(w: np.ndarray) -> np.ndarray:
     """J_l(w) = I + (1−cos θ)/θ² ŵ + (θ − sin θ)/θ³ ŵ², the V matrix of exp on SE(3)."""
-    th2 = float(w @ w)
-    W = hat3(w)
-    if th2 < 1e-12:
-        return _EYE3 + 0.5 * W + (1.0 / 6.0) * (W @ W)
-    th = math.sqrt(th2)
-    return _EYE3 + ((1.0 - math.cos(th)) / th2) * W + ((th - math.sin(th)) / (th2 * th)) * (W @ W)
+    x, y, z = w.tolist()
+    _, b, c = _rodrigues_coeffs(x * x + y * y + z * z)
+    return np.array(_so3_from(x, y, z, b, c))
 
 
 def exp_se3(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """exp(V̂) = (exp(ω̂), J_l(ω) v) in closed form."""
-    w = V[3:]
-    return exp_so3(w), _left_jacobian_so3(w) @ V[:3]
+    v0, v1, v2, x, y, z = V.tolist()
+    a, b, c = _rodrigues_coeffs(x * x + y * y + z * z)
+    Jl = _so3_from(x, y, z, b, c)
+    p = [r[0] * v0 + r[1] * v1 + r[2] * v2 for r in Jl]
+    return np.array(_so3_from(x, y, z, a, b)), np.array(p)
 
 
 def log_se3(R: np.ndarray, p: np.ndarray) -> np.ndarray:

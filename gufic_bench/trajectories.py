@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -42,11 +42,13 @@ class Trajectory(ABC):
         return out
 
 
-def _body(R: np.ndarray, pd: np.ndarray, pdd: np.ndarray, w: np.ndarray) -> tuple:
-    Rt = R.T
-    v = Rt @ pd
-    dv = np.cross(-w, v) + Rt @ pdd
-    return np.concatenate((v, w)), np.concatenate((dv, np.zeros(3)))
+def _body(R: np.ndarray, pd: list[float], pdd: list[float], w: list[float]) -> tuple:
+    """(V_d^b, V̇_d^b) from world-frame ṗ_d, p̈_d and a constant body rate ω^b."""
+    (v0, v1, v2), (u0, u1, u2) = ((np.array((pd, pdd))) @ R).tolist()  # rows Rᵀṗ, Rᵀp̈
+    x, y, z = w
+    V = np.array((v0, v1, v2, x, y, z))
+    dV = np.array((u0 - (y * v2 - z * v1), u1 - (z * v0 - x * v2), u2 - (x * v1 - y * v0), 0.0, 0.0, 0.0))
+    return V, dV
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,21 +59,15 @@ class CircleTrajectory(Trajectory):
     radius: float
     omega: float
     R0: np.ndarray
-    _w: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
 
     def __call__(self, t: float) -> DesiredState:
         r, om = self.radius, self.omega
         c, s = math.cos(om * t), math.sin(om * t)
         p = self.center + np.array((r * c, r * s, 0.0))
-        pd = np.array((-r * om * s, r * om * c, 0.0))
-        pdd = np.array((-r * om * om * c, -r * om * om * s, 0.0))
-        V, dV = _body(self.R0, pd, pdd, self._w)
+        pd = [-r * om * s, r * om * c, 0.0]
+        pdd = [-r * om * om * c, -r * om * om * s, 0.0]
+        V, dV = _body(self.R0, pd, pdd, [0.0, 0.0, 0.0])
         return DesiredState(p, self.R0, V, dV)
-
-    def to_record(self) -> dict:
-        d = super().to_record()
-        d.pop("_w")
-        return d
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,12 +84,11 @@ class SphereArcTrajectory(Trajectory):
         th, thd, r = self.theta0 + self.theta_rate * t, self.theta_rate, self.radius
         c, s = math.cos(th), math.sin(th)
         p = self.center + np.array((0.0, r * s, r * c))
-        pd = np.array((0.0, r * thd * c, -r * thd * s))
-        pdd = np.array((0.0, -r * thd * thd * s, -r * thd * thd * c))
+        pd = [0.0, r * thd * c, -r * thd * s]
+        pdd = [0.0, -r * thd * thd * s, -r * thd * thd * c]
         R = self.R0 @ rot_y(-th)
-        # R_d = R0 R_y(−θ)  =>  R_dᵀṘ_d = (−θ̇ e_y)^
-        w = np.array((0.0, -thd, 0.0))
-        V, dV = _body(R, pd, pdd, w)
+        # R_d = R0 R_y(−θ)  =>  R_dᵀṘ_d = (−θ̇ e_y)^, constant
+        V, dV = _body(R, pd, pdd, [0.0, -thd, 0.0])
         return DesiredState(p, R, V, dV)
 
 

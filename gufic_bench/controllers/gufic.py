@@ -38,15 +38,18 @@ def direction_shaping(
     per axis, ½(1 + cos(π e_p,i / w)) for |e_p,i| ≤ w and 0 beyond. Rotation, as published:
     ρ_R = 1 while e_R·m_d ≤ 0; else ½(1 + cos(π‖e_R‖/w_R)) for ‖e_R‖ ≥ w_R and 0 below.
     """
-    e_p, e_R = e_G[:3], e_G[3:]
-    rho = np.ones(6)
-    if float(e_p @ F_d[:3]) > 0.0:
-        inside = np.abs(e_p) <= width_p
-        rho[:3] = np.where(inside, 0.5 * (1.0 + np.cos((math.pi / width_p) * e_p)), 0.0)
-    if float(e_R @ F_d[3:]) > 0.0:
-        n = math.sqrt(float(e_R @ e_R))
-        rho[3:] = 0.5 * (1.0 + math.cos(math.pi * n / width_r)) if n >= width_r else 0.0
-    return rho
+    e = e_G.tolist()
+    fd = F_d.tolist()
+    rho = [1.0] * 6
+    if e[0] * fd[0] + e[1] * fd[1] + e[2] * fd[2] > 0.0:
+        for i in range(3):
+            x = e[i]
+            rho[i] = 0.5 * (1.0 + math.cos(math.pi * x / width_p)) if abs(x) <= width_p else 0.0
+    if e[3] * fd[3] + e[4] * fd[4] + e[5] * fd[5] > 0.0:
+        n = math.sqrt(e[3] ** 2 + e[4] ** 2 + e[5] ** 2)
+        r = 0.5 * (1.0 + math.cos(math.pi * n / width_r)) if n >= width_r else 0.0
+        rho[3:] = [r, r, r]
+    return np.array(rho)
 
 
 class GUFIC(Controller):

@@ -1,0 +1,148 @@
+"""MuJoCo backend: the scenario's scene in MuJoCo, one :class:`RobotState` per control step.
+
+Timing of one :meth:`MujocoBackend.step` (the mj_step1 / mj_step2 split):
+
+1. ``tau`` goes to ``qfrc_applied`` (no actuators: nothing clips or filters the torque).
+2. ``mj_step2`` at the current state x_k: actuation, acceleration, constraint solve, the
+   acceleration-stage sensors (the F/T force and torque), then integration to x_{k+1}.
+3. ``mj_step1`` at x_{k+1}: kinematics, M(q), bias, collision detection.
+
+So in the returned snapshot q, q̇, g, J_b, M and bias belong to x_{k+1} at t_{k+1}, whereas
+``wrench`` and ``in_contact`` come from the constraint solve of the step just taken, i.e. they
+describe x_k under ``tau``. That is what the published setup reads (its controller samples
+sensordata after mj_step); the core's F/T filter adds one more step of delay on top.
+
+``in_contact``: some contact constraint row carries a positive force in that solve. Every
+contact in this scene involves a tool pad (collision filtering in :mod:`backends.mujoco_scene`),
+so no per-contact geom test is needed. A pad within the margin but not pushing does not count.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from backends import mujoco_scene as scene
+from backends.robot_model import RobotDescription, load_robot
+from gufic_bench.backend import Backend, RobotState
+from gufic_bench.scenario import Scenario
+
+
+class MujocoBackend(Backend):
+    """A scenario simulated by MuJoCo. Holds no control law."""
+
+    name: ClassVar[str] = "mujoco"
+    contact_models: ClassVar[tuple[str, ...]] = ("published",)
+
+    def __init__(self, scenario: Scenario, contact_model: str | None = None) -> None:
+        self.scenario = scenario
+        self.robot: RobotDescription = load_robot(scenario.robot_dir)
+        self.contact: scene.MujocoContact = scene.contact_model(scenario, contact_model)
+        self.spec = scene.build_spec(scenario, self.robot, self.contact)
+        self.model: mujoco.MjModel = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self._kin = mujoco.MjData(self.model)  # scratch data for kinematics(q)
+        m = self.model
+        self.nv = m.nv
+        if m.nv != self.robot.nq or m.nq != self.robot.nq:
+            raise RuntimeError(f"MuJoCo model has nq={m.nq}, nv={m.nv}; expected {self.robot.nq}")
+        adr = [int(m.joint(j).qposadr[0]) for j in self.robot.joints]
+        if adr != list(range(self.robot.nq)):  # q order is the URDF chain order: no permutation
+            raise RuntimeError(f"joint order {self.robot.joints} maps to qpos {adr}")
+        self._site = int(m.site(scene.TCP_SITE).id)
+        f, t = m.sensor(scene.FORCE_SENSOR), m.sensor(scene.TORQUE_SENSOR)
+        f_adr, t_adr = int(f.adr[0]), int(t.adr[0])
+        if t_adr != f_adr + 3:
+            raise RuntimeError("force and torque sensors are expected to be adjacent")
+        self._w_slice = slice(f_adr, f_adr + 6)
+        # Engine buffers, viewed once (a binding attribute access allocates a new view).
+        d = self.data
+        self._qpos, self._qvel, self._qfrc = d.qpos, d.qvel, d.qfrc_applied
+        self._site_xpos, self._site_xmat = d.site_xpos[self._site], d.site_xmat[self._site]
+        self._bias, self._sensordata = d.qfrc_bias, d.sensordata
+        self._jac = np.zeros((6, m.nv))  # rows: jacp (3), jacr (3), world frame
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
+        self._jac3 = self._jac.reshape(2, 3, m.nv)
+        self._wrench = np.zeros(6)
+        self._in_contact = False
+
+    # --- stepping --------------------------------------------------------------------------
+
+    def reset(self, q: np.ndarray) -> RobotState:
+        """At rest at ``q``, t = 0, no applied torque; wrench and contact from mj_forward."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self._qpos[:] = q
+        mujoco.mj_forward(m, d)
+        self._read_constraint_stage()
+        return self._snapshot()
+
+    def step(self, tau: np.ndarray) -> RobotState:
+        """Apply ``tau`` (N·m) for one dt; see the module docstring for the timing."""
+        m, d = self.model, self.data
+        self._qfrc[:] = tau
+        mujoco.mj_step2(m, d)
+        self._read_constraint_stage()
+        mujoco.mj_step1(m, d)
+        return self._snapshot()
+
+    def _read_constraint_stage(self) -> None:
+        """F/T wrench and contact flag from the constraint solve just done (before mj_step1
+        reallocates the constraint rows)."""
+        d = self.data
+        self._wrench = self._sensordata[self._w_slice].copy()  # (force, torque), adjacent
+        ncon = d.ncon  # every contact involves a pad (collision filtering)
+        if ncon == 0:
+            self._in_contact = False
+            return
+        # Constraint rows are ordered equality, friction, limits, contacts; contact forces are
+        # >= 0 on pyramid edges (and friction is 0 without normal force for elliptic cones), so
+        # "some contact row pushes" is "the L1 norm of the contact rows is positive".
+        first = d.ne + d.nf + d.nl
+        forces = d.efc_force if first == 0 else d.efc_force[first:]
+        self._in_contact = forces.size > 0 and mujoco.mju_L1(forces) > 0.0
+
+    def _snapshot(self) -> RobotState:
+        """Copies of the engine state after the position/velocity stage (mj_step1/mj_forward)."""
+        m, d, nv = self.model, self.data, self.nv
+        R = self._site_xmat.reshape(3, 3).copy()
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._site)
+        J_b = (R.T @ self._jac3).reshape(6, nv)  # [Rᵀ jacp; Rᵀ jacr]
+        M = np.empty((nv, nv))
+        mujoco.mj_fullM(m, d, M)  # dense M(q), armature included
+        return RobotState(
+            d.time,
+            self._qpos.copy(),
+            self._qvel.copy(),
+            self._site_xpos.copy(),
+            R,
+            J_b,
+            M,
+            self._bias.copy(),
+            self._wrench,
+            self._in_contact,
+        )
+
+    # --- queries ---------------------------------------------------------------------------
+
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """TCP pose (p, R) and body Jacobian J_b at ``q``, computed on scratch data."""
+        m, k = self.model, self._kin
+        k.qpos[:] = q
+        mujoco.mj_kinematics(m, k)
+        mujoco.mj_comPos(m, k)
+        jacp, jacr = np.zeros((3, self.nv)), np.zeros((3, self.nv))
+        mujoco.mj_jacSite(m, k, jacp, jacr, self._site)
+        R = k.site_xmat[self._site].reshape(3, 3).copy()
+        return k.site_xpos[self._site].copy(), R, np.vstack((R.T @ jacp, R.T @ jacr))
+
+    @staticmethod
+    def versions() -> dict[str, str]:
+        return {"mujoco": mujoco.__version__}
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        r = self.model.jnt_range
+        return r[:, 0].copy(), r[:, 1].copy()

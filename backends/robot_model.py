@@ -1,0 +1,134 @@
+"""The robot description every backend loads: ``robots/<name>/robot.toml`` + its URDF.
+
+The URDF holds kinematics, inertia, damping, limits and geometry; ``robot.toml`` holds what URDF
+cannot say (joint order, rotor armature, which frames are the TCP and the F/T sensor, which links
+carry the tool's collision pads). Backends share this loader; the engine-free core never needs it.
+"""
+
+from __future__ import annotations
+
+import tomllib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gufic_bench.errors import ScenarioError
+
+ROBOT_FILE = "robot.toml"
+_KEYS = (
+    "name",
+    "urdf",
+    "base_link",
+    "joints",
+    "armature",
+    "tcp_link",
+    "sensor_body",
+    "tool_collision_links",
+)
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """A validated robot description.
+
+    * ``urdf_path`` — the URDF file every engine loads.
+    * ``joints`` — actuated joint names in q order; ``armature`` (kg·m²) per joint, added to the
+      diagonal of M(q).
+    * ``tcp_link`` — the TCP frame (a massless fixed link).
+    * ``sensor_body`` — the F/T sensor measures the wrench between this body's parent and its
+      subtree, reported at the TCP in the TCP frame.
+    * ``tool_collision_links`` — links whose collision geometry is the tool (the fingertip pads).
+    """
+
+    name: str
+    file: str
+    urdf_path: Path
+    base_link: str
+    joints: tuple[str, ...]
+    armature: tuple[float, ...]
+    tcp_link: str
+    sensor_body: str
+    tool_collision_links: tuple[str, ...]
+
+    @property
+    def nq(self) -> int:
+        """Number of actuated joints."""
+        return len(self.joints)
+
+
+def _string(file: str, data: dict[str, Any], key: str) -> str:
+    v = data.get(key)
+    if not isinstance(v, str) or not v:
+        raise ScenarioError(file, key, "a non-empty string", v)
+    return v
+
+
+def _strings(file: str, data: dict[str, Any], key: str) -> tuple[str, ...]:
+    v = data.get(key)
+    if not isinstance(v, list) or not v or not all(isinstance(s, str) and s for s in v):
+        raise ScenarioError(file, key, "a non-empty list of names", v)
+    if len(set(v)) != len(v):
+        raise ScenarioError(file, key, "a list of distinct names", v)
+    return tuple(v)
+
+
+def _numbers(file: str, data: dict[str, Any], key: str, n: int) -> tuple[float, ...]:
+    v = data.get(key)
+    ok = isinstance(v, list) and len(v) == n
+    ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) and x >= 0 for x in v)
+    if not ok:
+        raise ScenarioError(file, key, f"a list of {n} non-negative numbers (one per joint)", v)
+    return tuple(float(x) for x in v)
+
+
+def _check_names(file: str, urdf: Path, robot: RobotDescription) -> None:
+    """Every name in robot.toml must exist in the URDF (joints: revolute or continuous)."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as exc:
+        raise ScenarioError(str(urdf), "<syntax>", f"well-formed URDF XML ({exc})") from exc
+    links = {e.get("name") for e in root.iter("link")}
+    joints = {e.get("name"): e.get("type") for e in root.iter("joint")}
+    for j in robot.joints:
+        if joints.get(j) not in ("revolute", "continuous"):
+            raise ScenarioError(file, "joints", f"revolute joints of {urdf.name}", j)
+    for key in ("base_link", "tcp_link", "sensor_body"):
+        if getattr(robot, key) not in links:
+            raise ScenarioError(file, key, f"a link of {urdf.name}", getattr(robot, key))
+    for link in robot.tool_collision_links:
+        if link not in links:
+            raise ScenarioError(file, "tool_collision_links", f"links of {urdf.name}", link)
+
+
+def load_robot(robot_dir: str | Path) -> RobotDescription:
+    """Load and validate ``robot_dir/robot.toml``; errors name the file and the key."""
+    path = Path(robot_dir) / ROBOT_FILE
+    file = str(path)
+    if not path.is_file():
+        raise ScenarioError(file, "<file>", "an existing robot description file")
+    try:
+        with path.open("rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(file, "<syntax>", f"valid TOML ({exc})") from exc
+    unknown = sorted(set(data) - set(_KEYS))
+    if unknown:
+        raise ScenarioError(file, unknown[0], f"a known key (known: {', '.join(_KEYS)})")
+    joints = _strings(file, data, "joints")
+    urdf = path.parent / _string(file, data, "urdf")
+    if not urdf.is_file():
+        raise ScenarioError(file, "urdf", f"a URDF file next to {ROBOT_FILE}", data["urdf"])
+    robot = RobotDescription(
+        name=_string(file, data, "name"),
+        file=file,
+        urdf_path=urdf,
+        base_link=_string(file, data, "base_link"),
+        joints=joints,
+        armature=_numbers(file, data, "armature", len(joints)),
+        tcp_link=_string(file, data, "tcp_link"),
+        sensor_body=_string(file, data, "sensor_body"),
+        tool_collision_links=_strings(file, data, "tool_collision_links"),
+    )
+    _check_names(file, urdf, robot)
+    return robot
