@@ -180,7 +180,9 @@ def _relative_pose(spec: mujoco.MjSpec, child: str, ancestor: str) -> tuple[np.n
     return pos, quat
 
 
-def build_spec(scenario: Scenario, robot: RobotDescription, contact: MujocoContact) -> mujoco.MjSpec:
+def build_spec(
+    scenario: Scenario, robot: RobotDescription, contact: MujocoContact
+) -> mujoco.MjSpec:
     """The scene of ``scenario``: robot from the shared URDF + sensor site/sensors, floor,
     surface, options and contact parameters. Returns the (uncompiled) spec."""
     spec = mujoco.MjSpec.from_file(str(robot.urdf_path))
@@ -207,11 +209,17 @@ def build_spec(scenario: Scenario, robot: RobotDescription, contact: MujocoConta
     try:
         pos, quat = _relative_pose(spec, robot.tcp_link, robot.sensor_body)
     except ValueError as exc:
-        raise ScenarioError(robot.file, "tcp_link", f"a link rigidly below sensor_body ({exc})") from exc
+        raise ScenarioError(
+            robot.file, "tcp_link", f"a link rigidly below sensor_body ({exc})"
+        ) from exc
     spec.body(robot.sensor_body).add_site(name=TCP_SITE, pos=pos, quat=quat)
     site = mujoco.mjtObj.mjOBJ_SITE
-    spec.add_sensor(name=FORCE_SENSOR, type=mujoco.mjtSensor.mjSENS_FORCE, objtype=site, objname=TCP_SITE)
-    spec.add_sensor(name=TORQUE_SENSOR, type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=site, objname=TCP_SITE)
+    spec.add_sensor(
+        name=FORCE_SENSOR, type=mujoco.mjtSensor.mjSENS_FORCE, objtype=site, objname=TCP_SITE
+    )
+    spec.add_sensor(
+        name=TORQUE_SENSOR, type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=site, objname=TCP_SITE
+    )
 
     # Robot geoms: collision geoms of the tool links are the pads; everything else is visual.
     tool_links = set(robot.tool_collision_links)
@@ -234,11 +242,17 @@ def build_spec(scenario: Scenario, robot: RobotDescription, contact: MujocoConta
     s = scenario.surface
     if s.kind == "box":
         surface = world.add_geom(
-            name=SURFACE_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(s.center), size=list(s.half_size)
+            name=SURFACE_GEOM,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=list(s.center),
+            size=list(s.half_size),
         )
     else:
         surface = world.add_geom(
-            name=SURFACE_GEOM, type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=list(s.center), size=[s.radius, 0, 0]
+            name=SURFACE_GEOM,
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            pos=list(s.center),
+            size=[s.radius, 0, 0],
         )
     surface.contype, surface.conaffinity = _ENV_BITS
     _contact_params(surface, contact.tool_solref, contact.tool_solimp)
@@ -251,4 +265,4 @@ def build_spec(scenario: Scenario, robot: RobotDescription, contact: MujocoConta
 def _contact_params(geom: Any, solref: tuple[float, ...], solimp: tuple[float, ...]) -> None:
     """solref and solimp (3 values are completed with MuJoCo's defaults midpoint 0.5, power 2)."""
     geom.solref = list(solref)
-    geom.solimp = list(solimp) + [0.5, 2.0] if len(solimp) == 3 else list(solimp)
+    geom.solimp = [*solimp, 0.5, 2.0] if len(solimp) == 3 else list(solimp)

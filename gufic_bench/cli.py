@@ -33,9 +33,13 @@ def run_parser() -> argparse.ArgumentParser:
         help=f"scenario name or path to a .toml file (repeatable; default: {', '.join(PAPER_SUITE)})",
     )
     ap.add_argument("--controller", default="gufic,gic", help="comma list of: gufic, gic")
-    ap.add_argument("--contact-model", default=None, help="contact model name (default: scenario's)")
+    ap.add_argument(
+        "--contact-model", default=None, help="contact model name (default: scenario's)"
+    )
     ap.add_argument("--preset", default="published", choices=sorted(PRESETS))
-    ap.add_argument("--out", type=Path, default=None, help="result directory (default: runs/<time>)")
+    ap.add_argument(
+        "--out", type=Path, default=None, help="result directory (default: runs/<time>)"
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     return ap
 

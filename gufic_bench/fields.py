@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gufic_bench.se3 import cross, vee_skew
+from gufic_bench.se3 import cross
 from gufic_bench.trajectories import DesiredState
 
 
@@ -56,14 +56,20 @@ def velocity_field(
     numpy's per-call overhead dominates on 3-vectors (:func:`translated_twist` is the plain
     numpy form of the first half, and the tests hold the two equal).
     """
-    Q = des.R.T @ R  # R_dᵀR; R_ed = Qᵀ
-    # rows: R_ed v_d, R_ed ω_d, R_ed v̇_d, R_ed ω̇_d  (xᵀQ = (Qᵀx)ᵀ)
-    Y = np.vstack((des.V.reshape(2, 3), des.dV.reshape(2, 3))) @ Q
-    (a0, a1, a2), (w0, w1, w2), (b0, b1, b2), (c0, c1, c2) = Y.tolist()
+    q = (des.R.T @ R).ravel().tolist()  # Q = R_dᵀR, row-major; R_ed = Qᵀ
+    x0, x1, x2, d0, d1, d2 = des.V.tolist()  # v_d^b, ω_d^b
+    y0, y1, y2, z0, z1, z2 = des.dV.tolist()
+    # R_ed x = Qᵀx for x = v_d, ω_d, v̇_d, ω̇_d
+    a0, a1, a2 = (q[0] * x0 + q[3] * x1 + q[6] * x2, q[1] * x0 + q[4] * x1 + q[7] * x2,
+                  q[2] * x0 + q[5] * x1 + q[8] * x2)  # fmt: skip
+    w0, w1, w2 = (q[0] * d0 + q[3] * d1 + q[6] * d2, q[1] * d0 + q[4] * d1 + q[7] * d2,
+                  q[2] * d0 + q[5] * d1 + q[8] * d2)  # fmt: skip
+    b0, b1, b2 = (q[0] * y0 + q[3] * y1 + q[6] * y2, q[1] * y0 + q[4] * y1 + q[7] * y2,
+                  q[2] * y0 + q[5] * y1 + q[8] * y2)  # fmt: skip
+    c0, c1, c2 = (q[0] * z0 + q[3] * z1 + q[6] * z2, q[1] * z0 + q[4] * z1 + q[7] * z2,
+                  q[2] * z0 + q[5] * z1 + q[8] * z2)  # fmt: skip
     e0, e1, e2 = (R.T @ (p - des.p)).tolist()
-    q = Q.ravel().tolist()
     v0, v1, v2, o0, o1, o2 = V.tolist()
-    _, _, _, d0, d1, d2 = des.V.tolist()  # ω_d^b
     # V_d* = (R_ed v_d − e_p × w_s, w_s), w_s = R_ed ω_d   (p_ed = −e_p)
     s0 = a0 - (e1 * w2 - e2 * w1)
     s1 = a1 - (e2 * w0 - e0 * w2)

@@ -12,8 +12,8 @@ from collections.abc import Callable
 import numpy as np
 
 from gufic_bench.errors import BenchError
-from gufic_bench.se3 import log_se3, relative, rot_x, rot_y, rot_z
 from gufic_bench.scenario import Scenario
+from gufic_bench.se3 import log_se3, relative, rot_x, rot_y, rot_z
 
 Kinematics = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 

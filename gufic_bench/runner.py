@@ -123,12 +123,13 @@ def _run(spec: RunSpec, backend) -> RunResult:
     log_tank = np.empty((n, 2))
     log_contact = np.zeros(n, dtype=bool)
 
+    lo_l, hi_l = lo.tolist(), hi.tolist()
     status, reason = "ok", ""
     wall0 = time.perf_counter()
     s = backend.reset(q0)
     ctrl.reset(s)
     k = 0
-    for k in range(n):  # noqa: B007 - k is used after the loop
+    for k in range(n):
         tau = ctrl(s)
         des = ctrl.des
         log_t[k] = s.t
@@ -145,7 +146,8 @@ def _run(spec: RunSpec, backend) -> RunResult:
         log_tank[k, 1] = ctrl.tank_i
         log_contact[k] = s.in_contact
         s = backend.step(tau)
-        speed = float(np.abs(s.qd).max())
+        # Safe-set checks on Python floats (numpy's reductions cost ~10x more on 6-vectors).
+        speed = max(map(abs, s.qd.tolist()))
         if not speed < MAX_JOINT_SPEED:  # also catches NaN
             status = "failed"
             reason = (
@@ -154,7 +156,7 @@ def _run(spec: RunSpec, backend) -> RunResult:
                 else f"diverged at t={s.t:.3f} s: joint speed {speed:.1f} rad/s > {MAX_JOINT_SPEED}"
             )
             break
-        if np.any(s.q <= lo) or np.any(s.q >= hi):
+        if not all(a < x < b for x, a, b in zip(s.q.tolist(), lo_l, hi_l, strict=True)):
             status, reason = "failed", f"diverged at t={s.t:.3f} s: joint limit reached"
             break
     wall = time.perf_counter() - wall0
@@ -172,7 +174,9 @@ def _run(spec: RunSpec, backend) -> RunResult:
         ):
             if tmin < spec_t.lower:
                 status = "failed"
-                reason = f"{label} tank fell to {tmin:.4g} J, below its lower bound {spec_t.lower} J"
+                reason = (
+                    f"{label} tank fell to {tmin:.4g} J, below its lower bound {spec_t.lower} J"
+                )
                 break
 
     rot_err = 3.0 - np.einsum("nij,nij->n", log_Rd[sl], log_R[sl])
@@ -202,7 +206,7 @@ def _run(spec: RunSpec, backend) -> RunResult:
         "contact_model": contact_name,
         "contact_params": _plain(dict(contact_params)),
         "preset": spec.preset,
-        "controller": ctrl.config(),
+        "controller": _plain(ctrl.config()),
         "start": {"q0": q0.tolist(), "ik_residual": ik_res, "p0": p0.tolist(), "R0": R0.tolist()},
     }
     return RunResult(
@@ -220,7 +224,9 @@ def _run(spec: RunSpec, backend) -> RunResult:
 
 
 def _plain(x):
-    """Mappings and tuples -> JSON-friendly dicts and lists."""
+    """Mappings, dataclasses and tuples -> JSON-friendly dicts and lists."""
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
     if isinstance(x, dict) or hasattr(x, "items"):
         return {k: _plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):

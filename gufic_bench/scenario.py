@@ -229,7 +229,9 @@ class _Table:
         rows = [self._row(k, i, r) for i, r in enumerate(v)]
         R = np.array(rows, dtype=float)
         if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
-            raise ScenarioError(self.file, self.key(k), "a rotation matrix (RᵀR = I, det R = +1)", v)
+            raise ScenarioError(
+                self.file, self.key(k), "a rotation matrix (RᵀR = I, det R = +1)", v
+            )
         return R
 
     def _row(self, k: str, i: int, r: list) -> list[float]:
@@ -396,7 +398,9 @@ def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
     robot = top.string("robot")
     if not (ROBOT_DIR / robot / "robot.toml").is_file():
         known = sorted(p.name for p in ROBOT_DIR.iterdir() if (p / "robot.toml").is_file())
-        raise ScenarioError(file, "robot", f"a robot under robots/ (known: {', '.join(known)})", robot)
+        raise ScenarioError(
+            file, "robot", f"a robot under robots/ (known: {', '.join(known)})", robot
+        )
     dt = top.number("dt", positive=True, hi=0.1)
     duration = top.number("duration", positive=True)
     if duration < dt:
@@ -408,7 +412,9 @@ def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
     wn = filt.number("natural_frequency", positive=True)
     filt.done()
     if wn * dt > 1.0:
-        raise ScenarioError(file, "filter.natural_frequency", f"ω_n·dt <= 1 (ω_n <= {1 / dt:g} rad/s)", wn)
+        raise ScenarioError(
+            file, "filter.natural_frequency", f"ω_n·dt <= 1 (ω_n <= {1 / dt:g} rad/s)", wn
+        )
     ctrl = top.table("controllers")
     sc = Scenario(
         name=name,
@@ -446,7 +452,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     path = resolve_scenario_path(str(name_or_path))
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
-        raise ScenarioError(str(path), "<file>", f"an existing scenario file (known names: {known})")
+        raise ScenarioError(
+            str(path), "<file>", f"an existing scenario file (known names: {known})"
+        )
     try:
         with path.open("rb") as f:
             data = tomllib.load(f)

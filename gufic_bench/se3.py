@@ -9,6 +9,7 @@ second, so closed forms (Rodrigues, explicit blocks) are used throughout.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -166,12 +167,16 @@ def _left_jacobian_so3(w: np.ndarray) -> np.ndarray:
     return np.array(_so3_from(x, y, z, b, c))
 
 
-def exp_se3(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def exp_se3(V: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """exp(V̂) = (exp(ω̂), J_l(ω) v) in closed form."""
-    v0, v1, v2, x, y, z = V.tolist()
+    v0, v1, v2, x, y, z = V.tolist() if isinstance(V, np.ndarray) else V
     a, b, c = _rodrigues_coeffs(x * x + y * y + z * z)
-    Jl = _so3_from(x, y, z, b, c)
-    p = [r[0] * v0 + r[1] * v1 + r[2] * v2 for r in Jl]
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = _so3_from(x, y, z, b, c)
+    p = (
+        j00 * v0 + j01 * v1 + j02 * v2,
+        j10 * v0 + j11 * v1 + j12 * v2,
+        j20 * v0 + j21 * v1 + j22 * v2,
+    )
     return np.array(_so3_from(x, y, z, a, b)), np.array(p)
 
 
@@ -201,6 +206,61 @@ def f_G(
     Q = R_d.T @ R
     KQ = K_R @ Q
     return np.concatenate((Q.T @ (K_p @ (R_d.T @ (p - p_d))), vee_skew(KQ)))
+
+
+def error_terms(
+    R: np.ndarray, p: np.ndarray, R_d: np.ndarray, p_d: np.ndarray
+) -> tuple[list[float], list[float]]:
+    """Q = R_dᵀR (row-major, 9 floats) and d = R_dᵀ(p − p_d) (3 floats): the two products from
+    which e_G, f_G and Ad_{(g⁻¹g_d)⁻¹} are all built on scalars in the control loop."""
+    return (R_d.T @ R).ravel().tolist(), (R_d.T @ (p - p_d)).tolist()
+
+
+def f_G_terms(
+    q: list[float], d: list[float], k_p: Sequence[float], k_R: Sequence[float]
+) -> list[float]:
+    """:func:`f_G` (paper eq. 4) from :func:`error_terms`, K_p = diag(k_p), K_R = diag(k_R):
+    (Qᵀ K_p d, (K_R Q − Qᵀ K_R)^∨) as six floats."""
+    u0, u1, u2 = k_p[0] * d[0], k_p[1] * d[1], k_p[2] * d[2]
+    a, b, c = k_R
+    return [
+        q[0] * u0 + q[3] * u1 + q[6] * u2,
+        q[1] * u0 + q[4] * u1 + q[7] * u2,
+        q[2] * u0 + q[5] * u1 + q[8] * u2,
+        c * q[7] - b * q[5],
+        a * q[2] - c * q[6],
+        b * q[3] - a * q[1],
+    ]
+
+
+def f_G_diag(
+    R: np.ndarray,
+    p: np.ndarray,
+    R_d: np.ndarray,
+    p_d: np.ndarray,
+    k_p: Sequence[float],
+    k_R: Sequence[float],
+) -> list[float]:
+    """:func:`f_G` for diagonal gains K_p = diag(k_p), K_R = diag(k_R), as six floats."""
+    q, d = error_terms(R, p, R_d, p_d)
+    return f_G_terms(q, d, k_p, k_R)
+
+
+def Ad_inv_relative_terms(q: list[float], d: list[float], V: Sequence[float]) -> list[float]:
+    """Ad_{g_ed⁻¹} V for g_ed = g⁻¹g_d, from :func:`error_terms` of (g, g_d): V expressed in the
+    frame of g_d. With R_ed = Qᵀ, p_ed = −Qᵀd and Q(a × b) = Qa × Qb it is (Qv + d × Qω, Qω)."""
+    v0, v1, v2, w0, w1, w2 = V
+    x0 = q[0] * w0 + q[1] * w1 + q[2] * w2  # Qω
+    x1 = q[3] * w0 + q[4] * w1 + q[5] * w2
+    x2 = q[6] * w0 + q[7] * w1 + q[8] * w2
+    return [
+        q[0] * v0 + q[1] * v1 + q[2] * v2 + (d[1] * x2 - d[2] * x1),
+        q[3] * v0 + q[4] * v1 + q[5] * v2 + (d[2] * x0 - d[0] * x2),
+        q[6] * v0 + q[7] * v1 + q[8] * v2 + (d[0] * x1 - d[1] * x0),
+        x0,
+        x1,
+        x2,
+    ]
 
 
 def potential(

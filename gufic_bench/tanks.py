@@ -9,13 +9,13 @@ command, and the tank's energy rate Ṫ = x ẋ).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class PortFlow:
+class PortFlow(NamedTuple):
     """Result of one port evaluation: the command scale γ + α(1 − γ), the tank's energy rate Ṫ
-    and the switching variables, for logging."""
+    and the switching variables, for logging. (A NamedTuple: immutable, and cheap to build
+    a thousand times per simulated second.)"""
 
     scale: float
     energy_rate: float

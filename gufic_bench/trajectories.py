@@ -42,12 +42,23 @@ class Trajectory(ABC):
         return out
 
 
-def _body(R: np.ndarray, pd: list[float], pdd: list[float], w: list[float]) -> tuple:
-    """(V_d^b, V̇_d^b) from world-frame ṗ_d, p̈_d and a constant body rate ω^b."""
-    (v0, v1, v2), (u0, u1, u2) = ((np.array((pd, pdd))) @ R).tolist()  # rows Rᵀṗ, Rᵀp̈
+def _body(R: list[list[float]], pd: list[float], pdd: list[float], w: list[float]) -> tuple:
+    """(V_d^b, V̇_d^b) from world-frame ṗ_d, p̈_d and a constant body rate ω^b = w.
+
+    ``R`` is R_d as nested lists: scalar arithmetic beats numpy's call overhead on 3-vectors.
+    """
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    v0 = r00 * pd[0] + r10 * pd[1] + r20 * pd[2]  # Rᵀṗ_d
+    v1 = r01 * pd[0] + r11 * pd[1] + r21 * pd[2]
+    v2 = r02 * pd[0] + r12 * pd[1] + r22 * pd[2]
+    u0 = r00 * pdd[0] + r10 * pdd[1] + r20 * pdd[2]  # Rᵀp̈_d
+    u1 = r01 * pdd[0] + r11 * pdd[1] + r21 * pdd[2]
+    u2 = r02 * pdd[0] + r12 * pdd[1] + r22 * pdd[2]
     x, y, z = w
     V = np.array((v0, v1, v2, x, y, z))
-    dV = np.array((u0 - (y * v2 - z * v1), u1 - (z * v0 - x * v2), u2 - (x * v1 - y * v0), 0.0, 0.0, 0.0))
+    dV = np.array(
+        (u0 - (y * v2 - z * v1), u1 - (z * v0 - x * v2), u2 - (x * v1 - y * v0), 0.0, 0.0, 0.0)
+    )
     return V, dV
 
 
@@ -63,10 +74,11 @@ class CircleTrajectory(Trajectory):
     def __call__(self, t: float) -> DesiredState:
         r, om = self.radius, self.omega
         c, s = math.cos(om * t), math.sin(om * t)
-        p = self.center + np.array((r * c, r * s, 0.0))
+        c0, c1, c2 = self.center.tolist()
+        p = np.array((c0 + r * c, c1 + r * s, c2))
         pd = [-r * om * s, r * om * c, 0.0]
         pdd = [-r * om * om * c, -r * om * om * s, 0.0]
-        V, dV = _body(self.R0, pd, pdd, [0.0, 0.0, 0.0])
+        V, dV = _body(self.R0.tolist(), pd, pdd, [0.0, 0.0, 0.0])
         return DesiredState(p, self.R0, V, dV)
 
 
@@ -83,12 +95,13 @@ class SphereArcTrajectory(Trajectory):
     def __call__(self, t: float) -> DesiredState:
         th, thd, r = self.theta0 + self.theta_rate * t, self.theta_rate, self.radius
         c, s = math.cos(th), math.sin(th)
-        p = self.center + np.array((0.0, r * s, r * c))
+        c0, c1, c2 = self.center.tolist()
+        p = np.array((c0, c1 + r * s, c2 + r * c))
         pd = [0.0, r * thd * c, -r * thd * s]
         pdd = [0.0, -r * thd * thd * s, -r * thd * thd * c]
         R = self.R0 @ rot_y(-th)
         # R_d = R0 R_y(−θ)  =>  R_dᵀṘ_d = (−θ̇ e_y)^, constant
-        V, dV = _body(R, pd, pdd, [0.0, -thd, 0.0])
+        V, dV = _body(R.tolist(), pd, pdd, [0.0, -thd, 0.0])
         return DesiredState(p, R, V, dV)
 
 

@@ -94,9 +94,7 @@ def test_f_G_left_invariant(g, gd, gl, Kp, KR):
     Rd1, pd1 = se3.compose(Rl, pl, Rd, pd)
     assert np.allclose(se3.f_G(R, p, Rd, pd, Kp, KR), se3.f_G(R1, p1, Rd1, pd1, Kp, KR))
     assert np.allclose(se3.e_G(R, p, Rd, pd), se3.e_G(R1, p1, Rd1, pd1))
-    assert np.isclose(
-        se3.potential(R, p, Rd, pd, Kp, KR), se3.potential(R1, p1, Rd1, pd1, Kp, KR)
-    )
+    assert np.isclose(se3.potential(R, p, Rd, pd, Kp, KR), se3.potential(R1, p1, Rd1, pd1, Kp, KR))
 
 
 @settings(max_examples=50)
@@ -138,3 +136,25 @@ def test_psi_is_half_frobenius(R, Rd):
     p, pd = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.4, -0.1])
     G = np.linalg.inv(as_matrix(Rd, pd)) @ as_matrix(R, p)
     assert np.isclose(se3.psi(R, p, Rd, pd), 0.5 * np.linalg.norm(np.eye(4) - G) ** 2)
+
+
+@given(
+    pose(),
+    pose(),
+    st.tuples(*[st.floats(0.1, 3000.0)] * 3),
+    st.tuples(*[st.floats(0.1, 3000.0)] * 3),
+)
+def test_f_G_diag_matches_f_G(g, gd, kp, kr):
+    """The scalar fast path of the control loop equals the matrix form of eq. 4."""
+    (R, p), (Rd, pd) = g, gd
+    ref = se3.f_G(R, p, Rd, pd, np.diag(kp), np.diag(kr))
+    assert np.allclose(se3.f_G_diag(R, p, Rd, pd, kp, kr), ref, rtol=1e-12, atol=1e-9)
+
+
+@given(pose(), pose(), twist)
+def test_Ad_inv_relative_terms_matches_Ad_inv(g, gd, V):
+    """The control loop's scalar Ad_{(g⁻¹g_d)⁻¹} V equals the matrix form."""
+    (R, p), (Rd, pd) = g, gd
+    R_ed, p_ed = se3.relative(R, p, Rd, pd)
+    q, d = se3.error_terms(R, p, Rd, pd)
+    assert np.allclose(se3.Ad_inv_relative_terms(q, d, V.tolist()), se3.Ad_inv_apply(R_ed, p_ed, V))

@@ -23,4 +23,12 @@ def make_controller(name: str, scenario: Scenario, preset: str = "published") ->
     raise BenchError(f"unknown controller '{name}': expected one of {', '.join(CONTROLLERS)}")
 
 
-__all__ = ["CONTROLLERS", "GIC", "GUFIC", "PRESETS", "Controller", "GUFICOptions", "make_controller"]
+__all__ = [
+    "CONTROLLERS",
+    "GIC",
+    "GUFIC",
+    "PRESETS",
+    "Controller",
+    "GUFICOptions",
+    "make_controller",
+]

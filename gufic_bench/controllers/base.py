@@ -7,6 +7,7 @@ from abc import ABC, abstractmethod
 from typing import ClassVar
 
 import numpy as np
+from scipy.linalg.lapack import dgesv
 
 from gufic_bench.backend import RobotState
 from gufic_bench.filters import WrenchFilter
@@ -18,10 +19,14 @@ def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> 
     """τ = J_bᵀ(M̃ a + F) with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper eq. 1).
 
     For a square J_b (6 joints) J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one 6x6 solve and
-    no inverse. For redundant arms the general form uses two solves.
+    no inverse, through LAPACK's dgesv directly (numpy's wrapper costs five times more on 6x6).
+    For redundant arms the general form uses two solves.
     """
     if J.shape[0] == J.shape[1]:
-        return M @ np.linalg.solve(J, a) + J.T @ F
+        _, _, x, info = dgesv(J, a)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular body Jacobian (dgesv info={info})")
+        return M @ x + J.T @ F
     X = np.linalg.solve(M, J.T)  # M⁻¹J_bᵀ
     return J.T @ (np.linalg.solve(J @ X, a) + F)
 

@@ -10,7 +10,7 @@ from gufic_bench.backend import RobotState
 from gufic_bench.controllers.base import Controller, joint_torque
 from gufic_bench.fields import translated_twist
 from gufic_bench.scenario import Scenario
-from gufic_bench.se3 import f_G
+from gufic_bench.se3 import f_G_diag
 
 
 class GIC(Controller):
@@ -23,15 +23,14 @@ class GIC(Controller):
         super().__init__(scenario)
         g = scenario.gic
         self.gains = g
-        self.K_p = np.diag(g.K_p)
-        self.K_R = np.diag(g.K_R)
         self.K_d = np.array(g.K_d)
 
     def control(self, s: RobotState) -> np.ndarray:
+        g = self.gains
         des = self.des = self.trajectory(s.t)
         V = s.J_b @ s.qd
         Vs, dVs = translated_twist(s.R, s.p, V, des)
-        F = -self.K_d * (V - Vs) - f_G(s.R, s.p, des.R, des.p, self.K_p, self.K_R)
+        F = -self.K_d * (V - Vs) - np.array(f_G_diag(s.R, s.p, des.R, des.p, g.K_p, g.K_R))
         self.p_set, self.R_set = des.p, des.R
         return joint_torque(s.J_b, s.M, dVs, F) + s.bias
 

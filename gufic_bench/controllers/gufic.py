@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -25,13 +26,13 @@ from gufic_bench.controllers.base import Controller, joint_torque
 from gufic_bench.controllers.options import GUFICOptions
 from gufic_bench.fields import force_field, velocity_field
 from gufic_bench.scenario import Scenario
-from gufic_bench.se3 import Ad_inv_apply, exp_se3, f_G
+from gufic_bench.se3 import Ad_inv_relative_terms, error_terms, exp_se3, f_G_terms
 from gufic_bench.tanks import EnergyTank, force_port, impedance_port
 
 
 def direction_shaping(
-    e_G: np.ndarray, F_d: np.ndarray, width_p: float, width_r: float
-) -> np.ndarray:
+    e_G: np.ndarray, F_d: Sequence[float], width_p: float, width_r: float
+) -> list[float]:
     """ρ ∈ [0, 1]⁶ (reference-facts §5.3), from the pose error e_G = (e_p, e_R) against g_d(t).
 
     Translation: ρ_p = 1 while e_p·f_d ≤ 0 (not past the target along the desired force); else,
@@ -39,7 +40,7 @@ def direction_shaping(
     ρ_R = 1 while e_R·m_d ≤ 0; else ½(1 + cos(π‖e_R‖/w_R)) for ‖e_R‖ ≥ w_R and 0 below.
     """
     e = e_G.tolist()
-    fd = F_d.tolist()
+    fd = list(F_d)
     rho = [1.0] * 6
     if e[0] * fd[0] + e[1] * fd[1] + e[2] * fd[2] > 0.0:
         for i in range(3):
@@ -49,7 +50,12 @@ def direction_shaping(
         n = math.sqrt(e[3] ** 2 + e[4] ** 2 + e[5] ** 2)
         r = 0.5 * (1.0 + math.cos(math.pi * n / width_r)) if n >= width_r else 0.0
         rho[3:] = [r, r, r]
-    return np.array(rho)
+    return rho
+
+
+def _dot6(a: Sequence[float], b: Sequence[float]) -> float:
+    """aᵀb for two 6-sequences of floats, unrolled (several times faster than sum() here)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 
 
 class GUFIC(Controller):
@@ -63,9 +69,8 @@ class GUFIC(Controller):
         self.gains = g
         opt = options or GUFICOptions()
         self.options = opt.with_overrides(g.options, scenario.file, "controllers.gufic.options")
-        self.K_p = np.diag(g.K_p)
-        self.K_R = np.diag(g.K_R)
-        self.K_d = np.array(g.K_d)
+        self.K_d = tuple(float(k) for k in g.K_d)
+        self._F_d_list = self.F_d.tolist()
         self.sign = 1.0 if self.options.field_sign == "descent" else -1.0
         self._tank_specs = (g.force_tank, g.impedance_tank)
         self.reset_state()
@@ -75,7 +80,7 @@ class GUFIC(Controller):
         integ = self.options.tank_integration
         self.force_tank = EnergyTank(tf.initial, tf.lower, tf.margin, tf.upper, integ)
         self.impedance_tank = EnergyTank(ti.initial, ti.lower, ti.margin, ti.upper, integ)
-        self.integral = np.zeros(6)
+        self.integral = [0.0] * 6
         self.tank_f, self.tank_i = self.force_tank.energy, self.impedance_tank.energy
 
     def reset(self, state: RobotState) -> None:
@@ -88,54 +93,71 @@ class GUFIC(Controller):
             self.p_set, self.R_set = des.p.copy(), des.R.copy()
 
     def control(self, s: RobotState) -> np.ndarray:
+        """One step of the law (module docstring, steps 1-8).
+
+        The 6-vector algebra of steps 2-5 and 7 runs on Python floats: numpy's per-call cost
+        dominates on 6-vectors, and this runs a thousand times per simulated second. Matrix
+        work (J_b q̇, the field's rotations, f_G's products, the torque solve) stays in numpy.
+        """
         o, g, dt = self.options, self.gains, self.dt
         R, p = s.R, s.p
         des = self.des = self.trajectory(s.t)
         V = s.J_b @ s.qd
 
         # 1. velocity field and its derivative (nominal g_d)
-        Vd, dVd, eG = velocity_field(R, p, V, des, g.zeta, self.sign)
+        Vd_a, dVd_a, eG = velocity_field(R, p, V, des, g.zeta, self.sign)
+        Vl, Vd = V.tolist(), Vd_a.tolist()
 
-        # 2. force PID on the filtered wrench
-        f = self.f_m
-        F_d = force_field(R, p, des, self.F_d, o.transport_desired_wrench)
-        e_f = f - F_d
-        Ff = F_d - g.force_kp * (f if o.p_on_measurement else e_f)
-        Ff = Ff - g.force_kd * self.fdot - g.force_ki * self.integral
+        # 2. force PID on the filtered wrench: F_f = F_d − k_p (f_m or e_f) − k_d ḟ_m − k_i ∫e_f
+        f = self.f_m.tolist()
+        fdot = self.fdot.tolist()
+        if o.transport_desired_wrench:
+            F_d = force_field(R, p, des, self.F_d, True).tolist()
+        else:
+            F_d = self._F_d_list
+        e_f = [f[i] - F_d[i] for i in range(6)]
+        prop = f if o.p_on_measurement else e_f
+        kp, kd, ki = g.force_kp, g.force_kd, g.force_ki
+        I = self.integral
+        Ff = [F_d[i] - kp * prop[i] - kd * fdot[i] - ki * I[i] for i in range(6)]
         w = dt
         if o.integral_gate_width_n > 0.0:
-            w *= math.exp(-float(e_f @ e_f) / (o.integral_gate_width_n**2))
-        self.integral = self.integral + w * e_f
-        if o.integral_clamp > 0.0:
-            np.clip(self.integral, -o.integral_clamp, o.integral_clamp, out=self.integral)
+            w *= math.exp(-_dot6(e_f, e_f) / (o.integral_gate_width_n**2))
+        I = [I[i] + w * e_f[i] for i in range(6)]
+        c = o.integral_clamp
+        if c > 0.0 and (max(I) > c or min(I) < -c):
+            I = [min(c, max(-c, x)) for x in I]
+        self.integral = I
 
         # 3. direction shaping
         if o.direction_shaping:
-            Ff = Ff * direction_shaping(eG, F_d, o.shaping_translation_m, o.shaping_rotation)
+            rho = direction_shaping(eG, F_d, o.shaping_translation_m, o.shaping_rotation)
+            Ff = [Ff[i] * rho[i] for i in range(6)]
 
         # 4. force tank on the port (V^b, F_f)
-        flow_f = force_port(self.force_tank, float(V @ Ff))
-        Ff = flow_f.scale * Ff
+        flow_f = force_port(self.force_tank, _dot6(Vl, Ff))
+        Ff = [flow_f.scale * x for x in Ff]
 
         # 5. impedance tank on the port (V_d, −(F_f' + F_e)), F_e = −f_m
-        power_i = float(Vd @ (Ff - f))
+        power_i = _dot6(Vd, Ff) - _dot6(Vd, f)
         flow_i = impedance_port(self.impedance_tank, power_i, 0.0)
-        Vd1, dVd1 = flow_i.scale * Vd, flow_i.scale * dVd
-        eV = V - Vd1
-        KeV = self.K_d * eV
-        diss = float(eV @ KeV)
+        k = flow_i.scale
+        Vd1 = [k * x for x in Vd]
+        eV = [Vl[i] - Vd1[i] for i in range(6)]
+        KeV = [self.K_d[i] * eV[i] for i in range(6)]
+        diss = _dot6(eV, KeV)
         if o.dissipation_cap_w > 0.0 and diss > o.dissipation_cap_w:
             diss = o.dissipation_replacement_w
         rate_i = flow_i.energy_rate + flow_i.beta * diss
 
-        # 6. torque
-        F = Ff - KeV - f_G(R, p, self.R_set, self.p_set, self.K_p, self.K_R)
-        tau = joint_torque(s.J_b, s.M, dVd1, F) + s.bias
+        # 6. torque: τ = J_bᵀ(M̃ V̇_d' + F_f' − K_d e_V' − f_G(g, g_d')) + C(q, q̇)q̇ + g(q)
+        q, d = error_terms(R, p, self.R_set, self.p_set)
+        fG = f_G_terms(q, d, g.K_p, g.K_R)
+        F = np.array([Ff[i] - KeV[i] - fG[i] for i in range(6)])
+        tau = joint_torque(s.J_b, s.M, k * dVd_a, F) + s.bias
 
-        # 7. integrate the set-point g_d' with V_d' expressed in its own frame
-        Rt = R.T
-        R_ed, p_ed = Rt @ self.R_set, Rt @ (self.p_set - p)
-        dR, dp = exp_se3(dt * Ad_inv_apply(R_ed, p_ed, Vd1))
+        # 7. integrate the set-point g_d' ← g_d' exp(dt (Ad_{g_ed'⁻¹} V_d')^), g_ed' = g⁻¹g_d'
+        dR, dp = exp_se3([dt * x for x in Ad_inv_relative_terms(q, d, Vd1)])
         self.p_set = self.R_set @ dp + self.p_set
         self.R_set = self.R_set @ dR
 
@@ -148,7 +170,12 @@ class GUFIC(Controller):
     def config(self) -> dict:
         return {
             "controller": self.name,
-            "gains": dataclasses.asdict(self.gains) | {"options": dict(self.gains.options)},
+            "gains": {
+                f.name: getattr(self.gains, f.name)
+                for f in dataclasses.fields(self.gains)
+                if f.name != "options"
+            }
+            | {"overrides": dict(self.gains.options)},
             "options": {
                 f.name: getattr(self.options, f.name) for f in dataclasses.fields(self.options)
             },

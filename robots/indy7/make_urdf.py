@@ -129,7 +129,14 @@ def quat_to_matrix(q: Quat) -> np.ndarray:
 def rpy_to_matrix(rpy: Vec3) -> np.ndarray:
     """URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     return np.array(
         [
             [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
@@ -183,7 +190,7 @@ def _origin(xyz: tuple[float, ...] | np.ndarray, rpy: tuple[float, ...] = (0.0, 
 
 def _inertial(mass: float, com: tuple[float, ...], I: np.ndarray) -> str:
     return (
-        f"    <inertial>\n      {_origin(com)}\n      <mass value=\"{_f(mass)}\"/>\n"
+        f'    <inertial>\n      {_origin(com)}\n      <mass value="{_f(mass)}"/>\n'
         f'      <inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" '
         f'iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>\n    </inertial>\n'
     )
@@ -264,16 +271,18 @@ def urdf_text() -> str:
         )
         rpy = matrix_to_rpy(quat_to_matrix(link.quat))
         out.append(
-            _joint(link.joint or "", "revolute", link.parent, link.name, _origin(link.pos, rpy), limit)
+            _joint(
+                link.joint or "", "revolute", link.parent, link.name, _origin(link.pos, rpy), limit
+            )
         )
 
     # Tool: F/T adapter (massless) with the gripper body as a visual, TCP frame, two fingers.
-    gripper = _visual(
-        '<box size="0.1 0.05 0.128"/>', (0.0, 0.0, 0.064), (0.0, 0.0, 0.0)
-    )
+    gripper = _visual('<box size="0.1 0.05 0.128"/>', (0.0, 0.0, 0.064), (0.0, 0.0, 0.0))
     out.append(_link("ft_adapter", _massless() + gripper))
     out.append(
-        _joint("ft_adapter_joint", "fixed", "link6", "ft_adapter", _origin((0.0, 0.0, ADAPTER_OFFSET)))
+        _joint(
+            "ft_adapter_joint", "fixed", "link6", "ft_adapter", _origin((0.0, 0.0, ADAPTER_OFFSET))
+        )
     )
     out.append(_link("tcp", _massless()))
     out.append(_joint("tcp_joint", "fixed", "ft_adapter", "tcp", _origin((0.0, 0.0, TCP_OFFSET))))
@@ -285,7 +294,11 @@ def urdf_text() -> str:
             f'    <collision name="{finger}_pad">\n      {_origin(centre)}\n'
             f"      <geometry>{shape}</geometry>\n    </collision>\n"
         )
-        body = _inertial(FINGER_MASS, (0.0, 0.0, 0.0), finger_I) + _visual(shape, centre, (0.0, 0.0, 0.0)) + pad
+        body = (
+            _inertial(FINGER_MASS, (0.0, 0.0, 0.0), finger_I)
+            + _visual(shape, centre, (0.0, 0.0, 0.0))
+            + pad
+        )
         out.append(_link(finger, body))
         out.append(_joint(f"{finger}_joint", "fixed", "ft_adapter", finger, _origin(pos)))
     out.append("</robot>\n")
