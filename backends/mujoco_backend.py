@@ -19,6 +19,7 @@ so no per-contact geom test is needed. A pad within the margin but not pushing d
 
 from __future__ import annotations
 
+import time
 from typing import ClassVar
 
 import mujoco
@@ -137,6 +138,16 @@ class MujocoBackend(Backend):
         mujoco.mj_jacSite(m, k, jacp, jacr, self._site)
         R = k.site_xmat[self._site].reshape(3, 3).copy()
         return k.site_xpos[self._site].copy(), R, np.vstack((R.T @ jacp, R.T @ jacr))
+
+    def bare_step_seconds(self, n: int) -> float:
+        """``n`` plain ``mj_step`` calls with zero applied torque (no snapshot, no sensors read)."""
+        m, d = self.model, self.data
+        self._qfrc[:] = 0.0
+        step = mujoco.mj_step
+        t0 = time.perf_counter()
+        for _ in range(n):
+            step(m, d)
+        return time.perf_counter() - t0
 
     @staticmethod
     def versions() -> dict[str, str]:

@@ -84,6 +84,11 @@ class Backend(ABC):
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper joint position limits (rad)."""
 
+    def bare_step_seconds(self, n: int) -> float:
+        """Wall seconds for ``n`` engine steps from the current state with zero applied torque
+        and no snapshot: the engine alone, for the speed benchmark's ratio. Optional."""
+        raise NotImplementedError(f"backend '{self.name}' does not time bare stepping")
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release engine resources."""
 

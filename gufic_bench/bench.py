@@ -1,0 +1,176 @@
+"""``python -m gufic_bench bench``: how fast the closed loop runs, and where the time goes.
+
+For each backend and controller, on one scenario (plane_circle by default):
+
+* closed loop — full runs through :func:`gufic_bench.runner.run` (IK, control, physics and
+  logging, exactly what a user's run costs), in control steps per wall second: the best of
+  ``--repeat`` runs (the machine's noise only ever slows a run down) and their median;
+* controller — the control law's own cost per step (µs), timed call by call in a second
+  closed loop that does no logging;
+* adapter — the backend's ``step`` (torque in, engine step, snapshot out) per step (µs);
+* engine — bare engine stepping of the same scene with zero torque (µs per step), and the ratio
+  of closed-loop to bare-engine speed.
+
+The figures depend on the machine: the command prints the Python, numpy and engine versions and
+the CPU count beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gufic_bench.backend import load_backend
+from gufic_bench.controllers import CONTROLLERS, make_controller
+from gufic_bench.errors import BenchError
+from gufic_bench.ik import solve_ik, start_pose
+from gufic_bench.results import package_versions
+from gufic_bench.runner import RunSpec, run
+from gufic_bench.scenario import Scenario, load_scenario
+
+#: Steps of the timed loop for the per-step split (the full run is the scenario's length).
+SPLIT_STEPS = 5000
+BARE_STEPS = 20000
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    """One backend x controller measurement."""
+
+    backend: str
+    controller: str
+    closed_loop_steps_per_s: float  # best of the repeats
+    closed_loop_median: float
+    controller_us: float
+    adapter_us: float
+    engine_us: float
+
+    @property
+    def ratio(self) -> float:
+        """Closed-loop speed as a fraction of bare engine speed."""
+        return (1e6 / self.engine_us) / self.closed_loop_steps_per_s
+
+
+def split_timing(
+    scenario: Scenario, backend_name: str, controller: str, steps: int
+) -> tuple[float, float]:
+    """(controller µs/step, adapter µs/step) over ``steps`` closed-loop steps without logging."""
+    backend = load_backend(backend_name)(scenario, None)
+    try:
+        ctrl = make_controller(controller, scenario, "published")
+        p0, R0 = start_pose(scenario)
+        q0, _ = solve_ik(
+            backend.kinematics, p0, R0, np.array(scenario.start.q_guess), backend.joint_limits
+        )
+        s = backend.reset(q0)
+        ctrl.reset(s)
+        clock = time.perf_counter
+        t_ctrl = t_step = 0.0
+        for _ in range(steps):
+            t0 = clock()
+            tau = ctrl(s)
+            t1 = clock()
+            s = backend.step(tau)
+            t_step += clock() - t1
+            t_ctrl += t1 - t0
+        return 1e6 * t_ctrl / steps, 1e6 * t_step / steps
+    finally:
+        backend.close()
+
+
+def bare_engine_us(scenario: Scenario, backend_name: str, steps: int) -> float:
+    """µs per bare engine step of the scenario's scene, from the IK start pose."""
+    backend = load_backend(backend_name)(scenario, None)
+    try:
+        p0, R0 = start_pose(scenario)
+        q0, _ = solve_ik(
+            backend.kinematics, p0, R0, np.array(scenario.start.q_guess), backend.joint_limits
+        )
+        backend.reset(q0)
+        try:
+            return 1e6 * backend.bare_step_seconds(steps) / steps
+        except NotImplementedError:
+            return float("nan")
+    finally:
+        backend.close()
+
+
+def measure(
+    scenario: Scenario, backends: list[str], controllers: list[str], repeat: int, quiet: bool
+) -> list[BenchRow]:
+    """Every figure of the table, for each backend x controller."""
+    rows = []
+    for b in backends:
+        engine = bare_engine_us(scenario, b, BARE_STEPS)
+        for c in controllers:
+            if not quiet:
+                print(f"bench: {b} {c} ...", file=sys.stderr, flush=True)
+            speeds = []
+            for _ in range(repeat):
+                r = run(RunSpec(scenario, c, b))
+                if r.status != "ok":
+                    raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
+                speeds.append(r.steps_per_s)
+            ctrl_us, step_us = split_timing(scenario, b, c, SPLIT_STEPS)
+            best, median = max(speeds), float(np.median(speeds))
+            rows.append(BenchRow(b, c, best, median, ctrl_us, step_us, engine))
+    return rows
+
+
+def format_rows(rows: list[BenchRow]) -> str:
+    head = (
+        f"{'backend':<10}{'controller':<11}{'closed loop [steps/s]':>22}{'median':>9}"
+        f"{'controller [µs]':>16}"
+        f"{'adapter step [µs]':>19}{'bare engine [µs]':>18}{'bare/closed':>12}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(
+            f"{r.backend:<10}{r.controller:<11}{r.closed_loop_steps_per_s:>22,.0f}"
+            f"{r.closed_loop_median:>9,.0f}"
+            f"{r.controller_us:>16.1f}{r.adapter_us:>19.1f}{r.engine_us:>18.1f}{r.ratio:>12.1f}"
+        )
+    return "\n".join(lines)
+
+
+def main_bench(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m gufic_bench bench", description=__doc__.splitlines()[0]
+    )
+    ap.add_argument(
+        "--backend", default="mujoco", help="engine name or comma list (default mujoco)"
+    )
+    ap.add_argument("--scenario", default="plane_circle", help="scenario name or path")
+    ap.add_argument("--controller", default="gufic,gic", help="comma list of: gufic, gic")
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="closed-loop runs per row (best is shown)"
+    )
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args(argv)
+    backends = [b.strip() for b in args.backend.split(",") if b.strip()]
+    controllers = [c.strip() for c in args.controller.split(",") if c.strip()]
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise BenchError(f"--controller: unknown '{c}', expected a comma list of {CONTROLLERS}")
+    versions: dict[str, str] = {}
+    for b in backends:
+        versions |= load_backend(b).versions()
+    scenario = load_scenario(args.scenario)
+    if args.repeat < 1:
+        raise BenchError("--repeat: expected a positive integer")
+    rows = measure(scenario, backends, controllers, args.repeat, args.quiet)
+    print(f"speed on {scenario.name} ({scenario.steps} control steps, dt = {scenario.dt} s)")
+    print(format_rows(rows))
+    info = package_versions(versions)
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs; "
+        + ", ".join(f"{k} {v}" for k, v in info.items()),
+        flush=True,
+    )
+    return 0
