@@ -69,6 +69,11 @@ class MujocoBackend(Backend):
         self._wrench = np.zeros(6)
         self._in_contact = False
 
+    @classmethod
+    def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:
+        """The scenario's MuJoCo contact model parameters are valid."""
+        scene.contact_model(scenario, contact_model)
+
     # --- stepping --------------------------------------------------------------------------
 
     def reset(self, q: np.ndarray) -> RobotState:

@@ -84,6 +84,12 @@ class Backend(ABC):
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper joint position limits (rad)."""
 
+    @classmethod
+    def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:  # noqa: B027
+        """Validate what this engine reads from ``scenario`` (its contact model parameters)
+        without building anything; raise :class:`~gufic_bench.errors.ScenarioError`. The CLI
+        calls it for every run before the first run starts."""
+
     def bare_step_seconds(self, n: int) -> float:
         """Wall seconds for ``n`` engine steps from the current state with zero applied torque
         and no snapshot: the engine alone, for the speed benchmark's ratio. Optional."""

@@ -11,7 +11,7 @@ from datetime import datetime
 from pathlib import Path
 
 from gufic_bench.backend import available_backends, load_backend
-from gufic_bench.controllers import CONTROLLERS, PRESETS
+from gufic_bench.controllers import CONTROLLERS, PRESETS, make_controller
 from gufic_bench.errors import BenchError
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
 
@@ -72,8 +72,9 @@ def main_run(argv: list[str]) -> int:
         for c in controllers
         for b in backends
     ]
-    for sp in specs:  # validate contact models before running anything
-        sp.scenario.contact_params(sp.backend, sp.contact_model)
+    for sp in specs:  # validate everything each run reads before running anything
+        load_backend(sp.backend).check_scenario(sp.scenario, sp.contact_model)
+        make_controller(sp.controller, sp.scenario, sp.preset)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
 
     results = []

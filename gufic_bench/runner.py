@@ -54,6 +54,8 @@ class RunResult:
     timeseries: pd.DataFrame = field(repr=False)
     config: dict = field(repr=False)
     contact_model: str = ""
+    #: Engine and helper-package versions of the backend that produced this run.
+    engine_versions: dict = field(default_factory=dict)
 
     @property
     def steps_per_s(self) -> float:
@@ -68,6 +70,7 @@ class RunResult:
             "preset": self.spec.preset,
             "status": self.status,
             "reason": self.reason,
+            "engine_versions": ";".join(f"{k}={v}" for k, v in self.engine_versions.items()),
         }
         m = dataclasses.asdict(self.metrics)
         row |= {k: v for k, v in m.items() if k != "first_contact_s"}
@@ -220,6 +223,7 @@ def _run(spec: RunSpec, backend) -> RunResult:
         timeseries=ts,
         config=config,
         contact_model=contact_name,
+        engine_versions=type(backend).versions(),
     )
 
 
