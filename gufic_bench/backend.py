@@ -85,10 +85,12 @@ class Backend(ABC):
         """Lower and upper joint position limits (rad)."""
 
     @classmethod
-    def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:  # noqa: B027
+    def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:
         """Validate what this engine reads from ``scenario`` (its contact model parameters)
         without building anything; raise :class:`~gufic_bench.errors.ScenarioError`. The CLI
-        calls it for every run before the first run starts."""
+        calls it for every run before the first run starts. The default checks only that the
+        contact model exists."""
+        scenario.contact_params(cls.name, contact_model)
 
     def bare_step_seconds(self, n: int) -> float:
         """Wall seconds for ``n`` engine steps from the current state with zero applied torque

@@ -76,7 +76,7 @@ def test_body_jacobian_is_the_body_twist(backend):
     """J_b q̇ = (Rᵀṗ, (RᵀṘ)^∨), checked by central differences of the TCP pose."""
     h = 1e-6
     for q, qd in random_states(10, seed=1):
-        p, R, J = backend.kinematics(q)
+        _, R, J = backend.kinematics(q)
         p1, R1, _ = backend.kinematics(q + h * qd)
         p0, R0, _ = backend.kinematics(q - h * qd)
         v = R.T @ (p1 - p0) / (2 * h)
@@ -129,10 +129,10 @@ def test_sensor_reads_the_pressing_force_with_a_positive_sign(tmp_path, force):
 def test_sensor_in_free_space_reads_the_finger_weight(backend):
     """No contact: the reading is the fingers' weight as the arm holds them, −m g along the
     downward tool z (the sensor reports what the tool exerts on the world through its tip)."""
+    guess = np.array([0.0, 0.0, -1.57, 0.0, -1.57, 1.57])
     q, _ = solve_ik(
-        backend.kinematics, np.array([0.5, 0.0, 0.3]), R_DOWN, np.zeros(6) + [0, 0, -1.57, 0, -1.57, 1.57],
-        backend.joint_limits,
-    )  # fmt: skip
+        backend.kinematics, np.array([0.5, 0.0, 0.3]), R_DOWN, guess, backend.joint_limits
+    )
     s = backend.reset(q)
     for _ in range(5):
         s = backend.step(s.bias)

@@ -83,7 +83,7 @@ def test_bad_toml_syntax(tmp_path):
 
 
 def test_missing_file_lists_known_names():
-    with pytest.raises(ScenarioError, match="known names: .*plane_circle"):
+    with pytest.raises(ScenarioError, match=r"known names: .*plane_circle"):
         load_scenario("no_such_scenario")
 
 
@@ -93,7 +93,7 @@ def test_controller_options_are_validated(tmp_path):
         "force_ki = 4.0",
         "force_ki = 4.0\n\n[controllers.gufic.options]\nfield_sign = 'up'",
     )
-    with pytest.raises(ScenarioError, match="controllers.gufic.options.field_sign.*descent"):
+    with pytest.raises(ScenarioError, match=r"controllers\.gufic\.options\.field_sign.*descent"):
         make_controller("gufic", load_scenario(path))
 
 
