@@ -14,6 +14,7 @@ from gufic_bench.backend import available_backends, load_backend
 from gufic_bench.controllers import CONTROLLERS, PRESETS, make_controller
 from gufic_bench.errors import BenchError
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
+from gufic_bench.suite import default_jobs
 
 
 def _comma(value: str) -> list[str]:
@@ -24,7 +25,8 @@ def run_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="python -m gufic_bench",
         description="Run GUFIC/GIC scenarios on physics engines; print a Table-1-style table and "
-        "write a result directory. Subcommand: 'bench' (speed).",
+        "write a result directory. Subcommands: 'bench' (speed), 'plot DIR' (figures and "
+        "report.md), 'check' (regression thresholds).",
     )
     ap.add_argument("--backend", default="mujoco", help="engine name, comma list, or 'all'")
     ap.add_argument(
@@ -40,7 +42,14 @@ def run_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--out", type=Path, default=None, help="result directory (default: runs/<time>)"
     )
-    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument(
+        "--jobs", type=int, default=None, help="parallel runs (default: the number of cores)"
+    )
+    ap.add_argument("--force", action="store_true", help="overwrite results already in --out")
+    ap.add_argument("--quiet", action="store_true", help="no progress (also off when not a TTY)")
+    ap.add_argument(
+        "--plot", action="store_true", help="also write figures/ and report.md (see 'plot')"
+    )
     return ap
 
 
@@ -54,12 +63,12 @@ def _backends(arg: str) -> list[str]:
     return names
 
 
-def main_run(argv: list[str]) -> int:
-    from gufic_bench.results import summary_frame, write_results
-    from gufic_bench.runner import RunSpec, run
-    from gufic_bench.table import paper_comparison, summary_table
+def build_specs(args: argparse.Namespace) -> list:
+    """Every (scenario, controller, backend) run the arguments ask for, validated up front:
+    each scenario file, backend, contact model and controller option is checked before the
+    first run starts."""
+    from gufic_bench.runner import RunSpec
 
-    args = run_parser().parse_args(argv)
     backends = _backends(args.backend)
     controllers = _comma(args.controller)
     for c in controllers:
@@ -72,25 +81,40 @@ def main_run(argv: list[str]) -> int:
         for c in controllers
         for b in backends
     ]
-    for sp in specs:  # validate everything each run reads before running anything
+    for sp in specs:
         load_backend(sp.backend).check_scenario(sp.scenario, sp.contact_model)
         make_controller(sp.controller, sp.scenario, sp.preset)
-    out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    return specs
 
-    results = []
-    for i, sp in enumerate(specs, 1):
-        if not args.quiet:
-            print(f"[{i}/{len(specs)}] {sp.run_id} ...", end="", file=sys.stderr, flush=True)
-        r = run(sp)
-        results.append(r)
-        if not args.quiet:
-            print(
-                f" {r.status} in {r.wall_time_s:.2f} s ({r.steps_per_s:,.0f} steps/s)"
-                + (f": {r.reason}" if r.reason else ""),
-                file=sys.stderr,
-            )
+
+def _check_out_dir(out: Path, force: bool) -> None:
+    """Refuse to write over earlier results unless --force."""
+    held = [n for n in ("summary.csv", "manifest.json") if (out / n).exists()]
+    if held and not force:
+        raise BenchError(
+            f"--out {out}: the directory already holds results ({', '.join(held)}); "
+            "choose another directory or pass --force to overwrite"
+        )
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {out}: exists and is not a directory")
+
+
+def main_run(argv: list[str]) -> int:
+    from gufic_bench.results import summary_frame, write_results
+    from gufic_bench.suite import Progress, run_all
+    from gufic_bench.table import paper_comparison, summary_table
+
+    args = run_parser().parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        raise BenchError("--jobs: expected a positive integer")
+    specs = build_specs(args)
+    out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    _check_out_dir(out, args.force)
+
+    progress = Progress(len(specs), enabled=not args.quiet and sys.stderr.isatty())
+    results = run_all(specs, args.jobs or default_jobs(), progress)
     versions: dict[str, str] = {}
-    for b in backends:
+    for b in sorted({sp.backend for sp in specs}):
         versions |= load_backend(b).versions()
     write_results(out, results, versions, argv)
     df = summary_frame(results)
@@ -103,7 +127,15 @@ def main_run(argv: list[str]) -> int:
     print()
     print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
     print(f"results: {out}/ (summary.csv, manifest.json, timeseries/)")
-    return 0 if all(r.status == "ok" for r in results) else 1
+    if args.plot:
+        from gufic_bench.plots import plot_results, write_report
+
+        report = write_report(out, plot_results(out))
+        print(f"figures: {out}/figures/, report: {report}")
+    failed = [r for r in results if r.status != "ok"]
+    for r in failed:
+        print(f"failed: {r.spec.run_id}: {r.reason}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,6 +145,14 @@ def main(argv: list[str] | None = None) -> int:
             from gufic_bench.bench import main_bench
 
             return main_bench(argv[1:])
+        if argv and argv[0] == "plot":
+            from gufic_bench.plots import main_plot
+
+            return main_plot(argv[1:])
+        if argv and argv[0] == "check":
+            from gufic_bench.thresholds import main_check
+
+            return main_check(argv[1:])
         return main_run(argv)
     except BenchError as exc:
         print(f"gufic_bench: error: {exc}", file=sys.stderr)

@@ -85,7 +85,8 @@ def write_results(
             ts_dir / f"{r.spec.run_id}.parquet", lambda p, r=r: r.timeseries.to_parquet(p)
         )
     df = summary_frame(results)
-    _atomic_write(out / "summary.csv", lambda p: df.to_csv(p, index=False, float_format="%.6g"))
+    # full precision (shortest round-trip repr): the same run gives the same text, bit for bit
+    _atomic_write(out / "summary.csv", lambda p: df.to_csv(p, index=False))
     manifest = {
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": ["python", "-m", "gufic_bench", *argv],

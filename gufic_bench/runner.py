@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +20,8 @@ from gufic_bench.scenario import Scenario
 
 #: A joint faster than this (rad/s) counts as a runaway: the run is stopped as diverged.
 MAX_JOINT_SPEED = 20.0
+#: Steps between calls of a run's progress callback.
+PROGRESS_EVERY = 500
 
 
 @dataclass(frozen=True)
@@ -84,23 +87,25 @@ class RunResult:
         return row
 
 
-def run(spec: RunSpec) -> RunResult:
+def run(spec: RunSpec, progress: Callable[[float], None] | None = None) -> RunResult:
     """Build the backend, solve the start pose, run the closed loop, compute the metrics.
 
     A run that diverges (non-finite state, a joint faster than ``MAX_JOINT_SPEED``, a joint at its
     limit) stops early with ``status="failed"`` and a reason; a GUFIC run whose tank falls below
     its lower bound also fails. Bad input raises :class:`BenchError` before anything runs.
+    ``progress``, if given, is called with the fraction of simulated time done every
+    ``PROGRESS_EVERY`` steps.
     """
     sc = spec.scenario
     backend_cls = load_backend(spec.backend)
     backend = backend_cls(sc, spec.contact_model)
     try:
-        return _run(spec, backend)
+        return _run(spec, backend, progress)
     finally:
         backend.close()
 
 
-def _run(spec: RunSpec, backend) -> RunResult:
+def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None) -> RunResult:
     sc = spec.scenario
     contact_name, contact_params = sc.contact_params(spec.backend, spec.contact_model)
     ctrl = make_controller(spec.controller, sc, spec.preset)
@@ -133,6 +138,8 @@ def _run(spec: RunSpec, backend) -> RunResult:
     ctrl.reset(s)
     k = 0
     for k in range(n):
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k / n)
         tau = ctrl(s)
         des = ctrl.des
         log_t[k] = s.t

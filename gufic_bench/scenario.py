@@ -8,6 +8,7 @@ file, the key and what was expected. See ``scenarios/plane_circle.toml`` for a c
 
 from __future__ import annotations
 
+import copyreg
 import math
 import tomllib
 from collections.abc import Mapping
@@ -25,6 +26,16 @@ from gufic_bench.trajectories import (
     SphereArcTrajectory,
     Trajectory,
 )
+
+
+def _frozen_mapping(data: dict) -> MappingProxyType:
+    """Rebuild a read-only mapping (the pickle reducer below refers to this function)."""
+    return MappingProxyType(data)
+
+
+# Scenarios hold read-only mappings (MappingProxyType), which pickle cannot handle by default;
+# runs cross process boundaries (--jobs), so teach pickle (and copy.deepcopy) to rebuild them.
+copyreg.pickle(MappingProxyType, lambda m: (_frozen_mapping, (dict(m),)))
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = REPO_ROOT / "scenarios"

@@ -1,0 +1,161 @@
+"""Figures and report of a result directory (``python -m gufic_bench plot DIR``)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from gufic_bench.errors import BenchError
+from gufic_bench.plots import (
+    KINDS,
+    load_manifest,
+    load_runs,
+    main_plot,
+    plot_results,
+    variant_colours,
+    write_report,
+)
+from gufic_bench.scenario import REPO_ROOT
+
+SUITE = REPO_ROOT / "results" / "paper_suite_mujoco"
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory):
+    """A copy of the committed MuJoCo paper-suite result directory, plotted once."""
+    out = tmp_path_factory.mktemp("plots") / "paper_suite_mujoco"
+    shutil.copytree(SUITE, out, ignore=shutil.ignore_patterns("figures", "report.md"))
+    figures = plot_results(out)
+    report = write_report(out, figures)
+    return out, figures, report
+
+
+@pytest.fixture
+def small(tmp_path):
+    """A fast result directory: the suite's first 0.5 s, with a second (fake) backend added."""
+    out = tmp_path / "small"
+    (out / "timeseries").mkdir(parents=True)
+    manifest = json.loads((SUITE / "manifest.json").read_text())
+    runs = []
+    for run in manifest["runs"]:
+        ts = pd.read_parquet(SUITE / run["timeseries"]).iloc[:500]
+        for backend in ("mujoco", "otherengine"):
+            rid = run["run_id"].replace("__mujoco__", f"__{backend}__")
+            ts.to_parquet(out / "timeseries" / f"{rid}.parquet")
+            runs.append(
+                run | {"run_id": rid, "backend": backend, "timeseries": f"timeseries/{rid}.parquet"}
+            )
+    manifest["runs"] = runs
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    summary = pd.read_csv(SUITE / "summary.csv")
+    other = summary.assign(backend="otherengine")
+    pd.concat([summary, other]).to_csv(out / "summary.csv", index=False)
+    return out
+
+
+def _links(report_text: str) -> list[str]:
+    return re.findall(r"\]\(([^)]+)\)", report_text)
+
+
+def test_figures_written(suite):
+    out, figures, _ = suite
+    scenarios = pd.read_csv(out / "summary.csv").scenario.unique()
+    for sc in scenarios:
+        for kind in KINDS:
+            for fmt in ("png", "svg"):
+                f = out / "figures" / f"{sc}_{kind}.{fmt}"
+                assert f in figures and f.is_file() and f.stat().st_size > 0, f
+    for f in figures:
+        if f.suffix == ".png":
+            assert f.stat().st_size < 150_000, f"{f.name}: {f.stat().st_size} bytes"
+
+
+def test_report_links_and_rows(suite):
+    out, figures, report = suite
+    text = report.read_text()
+    links = _links(text)
+    assert links and all((out / link).is_file() for link in links)
+    assert {out / link for link in links} == {f for f in figures if f.suffix == ".png"}
+    for r in pd.read_csv(out / "summary.csv").itertuples():
+        assert (
+            f"| {r.scenario} | {r.controller} | {r.backend} | {r.contact_model} | {r.status} |"
+            in text
+        )
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["created_utc"] in text and " ".join(manifest["command"]) in text
+    assert all(f"{k} {v}" in text for k, v in manifest["versions"].items())
+
+
+def test_several_backends_and_main_plot(small, capsys):
+    assert main_plot([str(small), "--format", "png"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert str(small / "report.md") in printed
+    assert not list((small / "figures").glob("*.svg"))
+    text = (small / "report.md").read_text()
+    assert all((small / link).is_file() for link in _links(text))
+    assert text.count("| otherengine |") == 4
+
+
+@pytest.mark.parametrize("what", ["timeseries", "manifest.json", "summary.csv", "dir"])
+def test_missing_file_is_named(small, what):
+    if what == "timeseries":
+        missing = small / json.loads((small / "manifest.json").read_text())["runs"][1]["timeseries"]
+        missing.unlink()
+        target = small
+    elif what == "dir":
+        missing = target = small / "nope"
+    else:
+        missing = small / what
+        missing.unlink()
+        target = small
+    with pytest.raises(BenchError, match=re.escape(str(missing))):
+        plot_results(target)
+    with pytest.raises(BenchError, match=re.escape(missing.name)):
+        main_plot([str(target)])
+
+
+def test_unknown_format(small):
+    with pytest.raises(BenchError, match="--format"):
+        main_plot([str(small), "--format", "png,bmp"])
+
+
+def test_one_colour_per_backend_and_contact(small):
+    runs = load_runs(small, load_manifest(small))
+    colours = variant_colours(runs)
+    assert set(colours) == {
+        ("mujoco", "published", "published"),
+        ("otherengine", "published", "published"),
+    }
+    assert len(set(colours.values())) == 2
+
+
+@pytest.mark.parametrize("mplbackend", [None, "TkAgg"])
+def test_forces_agg_without_display(small, mplbackend):
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("MPLBACKEND", "DISPLAY", "WAYLAND_DISPLAY")
+    }
+    if mplbackend:
+        env["MPLBACKEND"] = mplbackend
+    code = (
+        "import sys, matplotlib; from pathlib import Path; from gufic_bench.plots import plot_results;"
+        "chosen = matplotlib.rcParams['backend'];"  # right after import, before any figure
+        "files = plot_results(Path(sys.argv[1]), ('png',)); print(chosen, len(files))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(small)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    # without matplotlib.use("Agg") in the module, MPLBACKEND=TkAgg would still be selected here
+    backend, n = proc.stdout.split()
+    assert backend.lower() == "agg" and int(n) == 6

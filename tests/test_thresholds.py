@@ -1,0 +1,59 @@
+"""Regression thresholds: ``check`` passes on the committed limits, and fails with exit 1 naming
+the metric when one limit is set below the measured value."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from gufic_bench.cli import main
+from gufic_bench.errors import ScenarioError
+from gufic_bench.thresholds import DEFAULT_PATH, load_thresholds
+
+pytestmark = pytest.mark.slow
+
+
+def test_committed_thresholds_pass(capsys):
+    assert main(["check", "--jobs", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "BREACH" not in out and "within limits" in out
+
+
+def test_a_limit_below_the_measured_value_fails_naming_it(tmp_path, capsys):
+    text = DEFAULT_PATH.read_text()
+    # the first run's force RMSE limit, lowered to a tenth
+    m = re.search(r"force_rmse_n = ([0-9.e-]+)", text)
+    assert m
+    lowered = text.replace(m.group(0), f"force_rmse_n = {float(m.group(1)) / 10}", 1)
+    path = tmp_path / "thresholds.toml"
+    path.write_text(lowered)
+    assert main(["check", "--thresholds", str(path), "--jobs", "2", "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert "BREACH" in captured.out
+    (breach,) = [l for l in captured.err.splitlines() if l.startswith("breach:")]
+    assert "force_rmse_n" in breach and "plane_circle__gufic__mujoco__published" in breach
+
+
+def test_update_writes_limits_that_then_pass(tmp_path):
+    path = tmp_path / "t.toml"
+    path.write_text(
+        '[[run]]\nscenario = "plane_regulation"\ncontroller = "gic"\nbackend = "mujoco"\n'
+        'contact_model = "published"\nmax = { trans_rmse_m = 1e-9 }\n'
+    )
+    assert main(["check", "--thresholds", str(path), "--quiet"]) == 1
+    assert (
+        main(["check", "--thresholds", str(path), "--update", "--margin", "0.05", "--quiet"]) == 0
+    )
+    _, (lim,) = load_thresholds(path)
+    assert lim.scenario == "plane_regulation" and set(lim.upper) >= {"trans_rmse_m", "force_rmse_n"}
+    assert main(["check", "--thresholds", str(path), "--quiet"]) == 0
+
+
+def test_bad_thresholds_file_names_file_and_key(tmp_path):
+    path = tmp_path / "t.toml"
+    path.write_text('[[run]]\nscenario = "plane_circle"\ncontroller = "gic"\nbackend = "mujoco"\n'
+                    'contact_model = "published"\nmax = { speed = 3 }\n')  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"run\[0\]\.max\.speed"):
+        load_thresholds(path)
+    assert main(["check", "--thresholds", str(path)]) == 2
