@@ -36,7 +36,9 @@ def run_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--controller", default="gufic,gic", help="comma list of: gufic, gic")
     ap.add_argument(
-        "--contact-model", default=None, help="contact model name (default: scenario's)"
+        "--contact-model",
+        default=None,
+        help="contact model name, comma list, or 'all' (default: each scenario's default)",
     )
     ap.add_argument("--preset", default="published", choices=sorted(PRESETS))
     ap.add_argument(
@@ -63,6 +65,19 @@ def _backends(arg: str) -> list[str]:
     return names
 
 
+def _contact_models(scenario, backend: str, arg: str | None) -> list[str | None]:
+    """--contact-model: None (the scenario's default for the engine), 'all' (every model the
+    scenario defines for the engine), or a comma list of names."""
+    if arg is None:
+        return [None]
+    if arg == "all":
+        spec = scenario.contact.get(backend)
+        if spec is None:  # let check_scenario name the missing table
+            return [None]
+        return list(spec.models)
+    return _comma(arg)
+
+
 def build_specs(args: argparse.Namespace) -> list:
     """Every (scenario, controller, backend) run the arguments ask for, validated up front:
     each scenario file, backend, contact model and controller option is checked before the
@@ -76,10 +91,11 @@ def build_specs(args: argparse.Namespace) -> list:
             raise BenchError(f"--controller: unknown '{c}', expected a comma list of {CONTROLLERS}")
     scenarios = [load_scenario(s) for s in (args.scenario or PAPER_SUITE)]
     specs = [
-        RunSpec(sc, c, b, args.contact_model, args.preset)
+        RunSpec(sc, c, b, model, args.preset)
         for sc in scenarios
         for c in controllers
         for b in backends
+        for model in _contact_models(sc, b, args.contact_model)
     ]
     for sp in specs:
         load_backend(sp.backend).check_scenario(sp.scenario, sp.contact_model)
