@@ -1,6 +1,8 @@
 """Command line: ``python -m gufic_bench [options]`` runs a suite; ``... bench`` measures speed.
 
-Exit codes: 0 all good; 1 a run failed (diverged, tank violated); 2 bad input.
+Exit codes: 0 all good; 1 a run failed (diverged, tank violated, a regression limit breached);
+2 bad input (usage, scenario, unknown or missing engine, existing results without --force) or
+an interrupted command.
 """
 
 from __future__ import annotations
@@ -97,9 +99,17 @@ def build_specs(args: argparse.Namespace) -> list:
         for b in backends
         for model in _contact_models(sc, b, args.contact_model)
     ]
+    from gufic_bench.runner import preflight
+
     for sp in specs:
         load_backend(sp.backend).check_scenario(sp.scenario, sp.contact_model)
         make_controller(sp.controller, sp.scenario, sp.preset)
+    seen = set()
+    for sp in specs:  # one start-pose check per scene (the controller does not change it)
+        key = (sp.scenario.file, sp.backend, sp.contact_model)
+        if key not in seen:
+            seen.add(key)
+            preflight(sp)
     return specs
 
 
@@ -174,5 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gufic_bench: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print("gufic_bench: interrupted", file=sys.stderr)
-        return 130
+        # Results are written only once every run is done, each file under a temporary name
+        # and then renamed: an interruption leaves no half-written result file.
+        print("gufic_bench: error: interrupted; no results were written", file=sys.stderr)
+        return 2

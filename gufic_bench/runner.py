@@ -87,6 +87,27 @@ class RunResult:
         return row
 
 
+def preflight(spec: RunSpec) -> None:
+    """Build the scene and solve the start pose, then throw them away: a start pose out of reach
+    (or any scene error) surfaces as a :class:`BenchError` before the first run starts."""
+    backend = load_backend(spec.backend)(spec.scenario, spec.contact_model)
+    try:
+        _start_configuration(spec.scenario, backend)
+    finally:
+        backend.close()
+
+
+def _start_configuration(sc: Scenario, backend) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """(q0, IK residual, p0, R0) of the scenario's start pose on this backend."""
+    lo, hi = backend.joint_limits
+    p0, R0 = start_pose(sc)
+    try:
+        q0, ik_res = solve_ik(backend.kinematics, p0, R0, np.array(sc.start.q_guess), (lo, hi))
+    except BenchError as exc:
+        raise BenchError(f"{sc.file}: key 'start': {exc}") from exc
+    return q0, ik_res, p0, R0
+
+
 def run(spec: RunSpec, progress: Callable[[float], None] | None = None) -> RunResult:
     """Build the backend, solve the start pose, run the closed loop, compute the metrics.
 
@@ -110,11 +131,7 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     contact_name, contact_params = sc.contact_params(spec.backend, spec.contact_model)
     ctrl = make_controller(spec.controller, sc, spec.preset)
     lo, hi = backend.joint_limits
-    p0, R0 = start_pose(sc)
-    try:
-        q0, ik_res = solve_ik(backend.kinematics, p0, R0, np.array(sc.start.q_guess), (lo, hi))
-    except BenchError as exc:
-        raise BenchError(f"{sc.file}: key 'start': {exc}") from exc
+    q0, ik_res, p0, R0 = _start_configuration(sc, backend)
 
     n = sc.steps
     nq = len(q0)
