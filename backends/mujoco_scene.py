@@ -85,7 +85,7 @@ class _Params:
 
     def choice(self, key: str, choices: Mapping[str, Any]) -> str:
         v = self.get(key)
-        if v not in choices:
+        if not isinstance(v, str) or v not in choices:
             raise self.fail(key, f"one of {', '.join(choices)}")
         return v
 
