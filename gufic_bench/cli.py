@@ -8,6 +8,7 @@ an interrupted command.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from datetime import datetime
 from pathlib import Path
@@ -28,7 +29,7 @@ def run_parser() -> argparse.ArgumentParser:
         prog="python -m gufic_bench",
         description="Run GUFIC/GIC scenarios on physics engines; print a Table-1-style table and "
         "write a result directory. Subcommands: 'bench' (speed), 'plot DIR' (figures and "
-        "report.md), 'check' (regression thresholds).",
+        "report.md), 'check' (regression thresholds), 'equivalence' (same robot in every engine).",
     )
     ap.add_argument("--backend", default="mujoco", help="engine name, comma list, or 'all'")
     ap.add_argument(
@@ -171,6 +172,15 @@ def main(argv: list[str] | None = None) -> int:
             from gufic_bench.bench import main_bench
 
             return main_bench(argv[1:])
+        if argv and argv[0] == "equivalence":
+            try:
+                from backends.equivalence import main as main_equivalence
+            except ModuleNotFoundError as exc:
+                raise BenchError(
+                    f"equivalence needs MuJoCo, PyBullet and Pinocchio ('{exc.name}' is missing): "
+                    "pip install -e '.[pybullet]'"
+                ) from exc
+            return main_equivalence(argv[1:])
         if argv and argv[0] == "plot":
             from gufic_bench.plots import main_plot
 
@@ -183,6 +193,10 @@ def main(argv: list[str] | None = None) -> int:
     except BenchError as exc:
         print(f"gufic_bench: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:  # e.g. piped into `head`: stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         # Results are written only once every run is done, each file under a temporary name
         # and then renamed: an interruption leaves no half-written result file.

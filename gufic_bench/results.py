@@ -26,6 +26,7 @@ SUMMARY_COLUMNS = [
     "scenario", "controller", "backend", "contact_model", "status",
     "trans_rmse_m", "rot_rmse", "force_rmse_n", "force_rmse_contact_n", "peak_force_n",
     "tank_f_min_j", "tank_i_min_j", "tank_f_final_j", "tank_i_final_j", "contact_loss_frac",
+    "passivity_residual_j", "energy_created_j",
     "steps", "sim_time_s", "wall_time_s", "steps_per_s",
     "preset", "first_contact_s", "engine_versions", "reason",
 ]  # fmt: skip

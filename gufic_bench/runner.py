@@ -16,6 +16,7 @@ from gufic_bench.controllers import make_controller
 from gufic_bench.errors import BenchError
 from gufic_bench.ik import solve_ik, start_pose
 from gufic_bench.metrics import Metrics, compute_metrics
+from gufic_bench.passivity import audit
 from gufic_bench.scenario import Scenario
 
 #: A joint faster than this (rad/s) counts as a runaway: the run is stopped as diverged.
@@ -57,6 +58,10 @@ class RunResult:
     timeseries: pd.DataFrame = field(repr=False)
     config: dict = field(repr=False)
     contact_model: str = ""
+    #: max_t [S(t) − S(0) − ∫V^bᵀF_e dt] (J), gufic_bench.passivity.
+    passivity_residual_j: float = float("nan")
+    #: max over t1 ≤ t2 of the same gap's increase (J).
+    energy_created_j: float = float("nan")
     #: Engine and helper-package versions of the backend that produced this run.
     engine_versions: dict = field(default_factory=dict)
 
@@ -78,6 +83,8 @@ class RunResult:
         m = dataclasses.asdict(self.metrics)
         row |= {k: v for k, v in m.items() if k != "first_contact_s"}
         row |= {
+            "passivity_residual_j": self.passivity_residual_j,
+            "energy_created_j": self.energy_created_j,
             "first_contact_s": m["first_contact_s"],
             "steps": self.steps,
             "sim_time_s": self.sim_time_s,
@@ -147,6 +154,9 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     log_fraw = np.empty((n, 6))
     log_tank = np.empty((n, 2))
     log_contact = np.zeros(n, dtype=bool)
+    # For the passivity audit (not written to the time series): references, no copies; every
+    # snapshot and every controller step hands out new arrays.
+    log_qd, log_J, log_M, log_Vref, log_Rset = [], [], [], [], []
 
     lo_l, hi_l = lo.tolist(), hi.tolist()
     status, reason = "ok", ""
@@ -172,6 +182,11 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
         log_tank[k, 0] = ctrl.tank_f
         log_tank[k, 1] = ctrl.tank_i
         log_contact[k] = s.in_contact
+        log_qd.append(s.qd)
+        log_J.append(s.J_b)
+        log_M.append(s.M)
+        log_Vref.append(ctrl.V_ref)
+        log_Rset.append(ctrl.R_set)
         s = backend.step(tau)
         # Safe-set checks on Python floats (numpy's reductions cost ~10x more on 6-vectors).
         speed = max(map(abs, s.qd.tolist()))
@@ -206,6 +221,12 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
                 )
                 break
 
+    gains = sc.gufic if spec.controller == "gufic" else sc.gic
+    passivity = audit(
+        sc.dt, np.array(log_J), np.array(log_M), np.array(log_qd), np.array(log_Vref, dtype=float),
+        log_R[sl], log_p[sl], np.array(log_Rset), log_pset[sl], np.array(gains.K_p),
+        np.array(gains.K_R), log_fraw[sl], log_tank[sl] if spec.controller == "gufic" else None,
+    )  # fmt: skip
     rot_err = 3.0 - np.einsum("nij,nij->n", log_Rd[sl], log_R[sl])
     cols: dict[str, np.ndarray] = {"t": log_t[sl]}
     for i, a in enumerate("xyz"):
@@ -218,6 +239,9 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
         cols[f"{a}_raw"] = log_fraw[sl, i]
     cols["tank_f"] = log_tank[sl, 0]
     cols["tank_i"] = log_tank[sl, 1]
+    cols["storage_j"] = passivity.storage
+    cols["port_energy_j"] = passivity.supplied
+    cols["passivity_gap_j"] = passivity.gap
     cols["contact"] = log_contact[sl]
     for i in range(nq):
         cols[f"q{i + 1}"] = log_q[sl, i]
@@ -248,6 +272,8 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
         config=config,
         contact_model=contact_name,
         engine_versions=type(backend).versions(),
+        passivity_residual_j=passivity.residual,
+        energy_created_j=passivity.created,
     )
 
 

@@ -18,7 +18,7 @@ def summary_table(df: pd.DataFrame) -> str:
     head = (
         f"{'scenario':<17}{'ctrl':<6}{'backend':<9}{'contact':<10}{'status':<7}"
         f"{'trans[m]':>9}{'rot':>9}{'force[N]':>9}{'F@cont[N]':>10}{'peak[N]':>9}"
-        f"{'Tf_min':>8}{'Ti_min':>8}{'loss':>6}{'steps/s':>9}"
+        f"{'Tf_min':>8}{'Ti_min':>8}{'loss':>6}{'Pres[J]':>9}{'Emade[J]':>9}{'steps/s':>9}"
     )
     lines = [head, "-" * len(head)]
     for r in df.itertuples():
@@ -28,6 +28,7 @@ def summary_table(df: pd.DataFrame) -> str:
             f"{_fmt(r.force_rmse_n, '.4f'):>9}{_fmt(r.force_rmse_contact_n, '.4f'):>10}"
             f"{_fmt(r.peak_force_n, '.1f'):>9}{_fmt(r.tank_f_min_j, '.2f'):>8}"
             f"{_fmt(r.tank_i_min_j, '.2f'):>8}{_fmt(r.contact_loss_frac, '.2f'):>6}"
+            f"{_fmt(r.passivity_residual_j, '.3f'):>9}{_fmt(r.energy_created_j, '.3f'):>9}"
             f"{_fmt(r.steps_per_s, ',.0f'):>9}"
         )
         if r.status != "ok":

@@ -113,3 +113,25 @@ def test_filter_never_overshoots_and_has_unit_dc_gain():
     ys = np.array(ys)
     assert ys.max() <= 1.0 + 1e-12 and np.all(np.diff(ys) >= -1e-15)
     assert ys[-1] == pytest.approx(1.0, abs=1e-8)
+
+
+def test_passivity_audit_of_a_conservative_and_an_active_system():
+    """The audit on hand-made logs: a spring-mass exchange with no port power has no gap;
+    energy that appears from nowhere shows up as the residual and as energy created."""
+    from gufic_bench.passivity import Audit, audit
+
+    n, dt = 200, 1e-3
+    eye = np.tile(np.eye(6), (n, 1, 1))
+    t = np.arange(n) * dt
+    qd = np.zeros((n, 6))
+    qd[:, 0] = np.cos(t)  # ½v² + ½x² with x = sin t, unit mass and stiffness: constant energy
+    p = np.zeros((n, 3))
+    p[:, 0] = np.sin(t)
+    R = np.tile(np.eye(3), (n, 1, 1))
+    args = (dt, eye, eye, qd, np.zeros((n, 6)), R, p, R, np.zeros((n, 3)))
+    a = audit(*args, np.ones(3), np.ones(3), np.zeros((n, 6)))
+    assert np.allclose(a.storage, 0.5) and abs(a.residual) < 1e-12 and a.created < 1e-12
+    pumped = Audit(np.linspace(0.0, 2.0, n), np.zeros(n), np.linspace(0.0, 2.0, n))
+    assert pumped.residual == 2.0 and pumped.created == 2.0
+    hidden = Audit(np.zeros(3), np.zeros(3), np.array([0.0, -5.0, -4.0]))
+    assert hidden.residual == 0.0 and hidden.created == 1.0

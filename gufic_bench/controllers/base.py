@@ -46,7 +46,8 @@ class Controller(ABC):
     After each call these attributes describe the step just computed (for logging):
     ``des`` (nominal g_d(t) and its twists), ``f_m``/``fdot`` (the filtered wrench and its
     derivative the controller used), ``p_set``/``R_set`` (the set-point the elastic wrench
-    pulls towards), ``tank_f``/``tank_i`` (tank energies in J; NaN without tanks).
+    pulls towards), ``V_ref`` (the twist the damping acts on: V_d' for GUFIC, V_d* for GIC),
+    ``tank_f``/``tank_i`` (tank energies in J; NaN without tanks).
     """
 
     name: ClassVar[str]
@@ -61,6 +62,7 @@ class Controller(ABC):
         self.fdot = self.filter.yd
         self.p_set = np.zeros(3)
         self.R_set = np.eye(3)
+        self.V_ref: np.ndarray | list[float] = np.zeros(6)
         self.tank_f = float("nan")
         self.tank_i = float("nan")
 

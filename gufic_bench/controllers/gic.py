@@ -31,7 +31,7 @@ class GIC(Controller):
         V = s.J_b @ s.qd
         Vs, dVs = translated_twist(s.R, s.p, V, des)
         F = -self.K_d * (V - Vs) - np.array(f_G_diag(s.R, s.p, des.R, des.p, g.K_p, g.K_R))
-        self.p_set, self.R_set = des.p, des.R
+        self.p_set, self.R_set, self.V_ref = des.p, des.R, Vs
         return joint_torque(s.J_b, s.M, dVs, F) + s.bias
 
     def config(self) -> dict:

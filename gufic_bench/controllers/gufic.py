@@ -142,7 +142,7 @@ class GUFIC(Controller):
         power_i = _dot6(Vd, Ff) - _dot6(Vd, f)
         flow_i = impedance_port(self.impedance_tank, power_i, 0.0)
         k = flow_i.scale
-        Vd1 = [k * x for x in Vd]
+        Vd1 = self.V_ref = [k * x for x in Vd]
         eV = [Vl[i] - Vd1[i] for i in range(6)]
         KeV = [self.K_d[i] * eV[i] for i in range(6)]
         diss = _dot6(eV, KeV)

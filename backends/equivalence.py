@@ -1,0 +1,262 @@
+"""Same robot in every engine: MuJoCo, Pinocchio and PyBullet compared quantity by quantity.
+
+``python -m backends.equivalence [--n 200] [--seed 0] [--scenario plane_circle]`` prints a
+table and exits 1 when a tolerance fails. What it checks:
+
+1. **Rigid-body terms** at ``n`` random states (q uniform within the joint limits, q̇ uniform in
+   ±2 rad/s, seeded): TCP position p, orientation R, body Jacobian J_b, M(q) and the bias
+   C(q, q̇)q̇ + g(q). MuJoCo (the backend's own snapshot after setting qpos/qvel and
+   ``mj_forward``) against Pinocchio to 1e-9 relative; PyBullet's own calls
+   (``calculateMassMatrix``, ``calculateInverseDynamics`` with q̈ = 0, ``getLinkState`` with
+   forward kinematics, ``calculateJacobian`` of the TCP link, rotated to the TCP frame) against
+   Pinocchio to 1e-6 relative. PyBullet cannot report armature: its M is compared with
+   Pinocchio's M − A. Relative error = max|a − b| / max|b| per sample, worst sample reported.
+2. **Free-motion rollout**, 1 s from the same state in MuJoCo and in the PyBullet backend (with
+   its armature pre-shaping), torque = bias + a small fixed sinusoid: final TCP position gap (m)
+   and rotation gap ‖log(R_mjᵀR_pb)‖ (rad), tolerance 1e-6.
+3. **Armature residual**: PyBullet's realised joint acceleration (q̇_{k+1} − q̇_k)/dt against
+   the plant the backend emulates, q̈_ref = (M + A_eff)⁻¹(τ − Dq̇ − h + τ_c), with τ_c the
+   generalized contact force PyBullet applied in that very step (zero in free space) and
+   A_eff = A (+ dt·D with implicit damping). Reported as max_k ‖q̈ − q̈_ref‖∞ / max_k ‖q̈_ref‖∞,
+   in free space (tolerance 1e-6) and while pressing 10 N onto the plane for 1 s (reported,
+   no tolerance), for both pre-shaping variants of :mod:`backends.pybullet_backend`. The
+   pressing maximum is set by the first impact (both variants are identical until the first
+   contact force exists); the steady figure is the RMS residual over the second half of the
+   press relative to the RMS of the acceleration the contact force alone gives,
+   (M + A_eff)⁻¹τ_c.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pybullet
+
+from backends.mujoco_backend import MujocoBackend
+from backends.pinocchio_model import PinocchioModel
+from backends.pybullet_backend import PybulletBackend
+from gufic_bench.ik import solve_ik
+from gufic_bench.scenario import Scenario, load_scenario
+from gufic_bench.se3 import log_so3
+
+TOL_MUJOCO = 1e-9
+TOL_PYBULLET = 1e-6
+TOL_ROLLOUT = 1e-6
+TOL_FREE_RESIDUAL = 1e-6
+QUANTITIES = ("p", "R", "J_b", "M", "bias")
+#: Tool pointing down (reference-facts §3, R_d0).
+R_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the report; ``tol`` None means reported only."""
+
+    check: str
+    quantity: str
+    value: float
+    tol: float | None
+
+    @property
+    def ok(self) -> bool:
+        return self.tol is None or self.value <= self.tol
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    scale = float(np.abs(b).max())
+    return float(np.abs(a - b).max()) / (scale if scale > 0 else 1.0)
+
+
+def _mujoco_terms(mb: MujocoBackend, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, ...]:
+    mb.data.qpos[:] = q
+    mb.data.qvel[:] = qd
+    mujoco.mj_forward(mb.model, mb.data)
+    s = mb._snapshot()
+    return s.p, s.R, s.J_b, s.M, s.bias
+
+
+def _pybullet_terms(pb: PybulletBackend, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, ...]:
+    """PyBullet's own rigid-body terms at (q, q̇) (its world is moved there; M without armature)."""
+    c, b, idx = pb.client, pb.body, pb.idx
+    for j, qj, vj in zip(idx.joints, q, qd, strict=True):
+        c.resetJointState(b, j, float(qj), float(vj))
+    ql, vl, zero = q.tolist(), qd.tolist(), [0.0] * len(q)
+    M = np.array(c.calculateMassMatrix(b, ql))
+    bias = np.array(c.calculateInverseDynamics(b, ql, vl, zero))
+    ls = c.getLinkState(b, idx.tcp, computeForwardKinematics=1)
+    p = np.array(ls[4])
+    R = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+    jv, jw = c.calculateJacobian(b, idx.tcp, [0.0, 0.0, 0.0], ql, zero, zero)
+    J_b = np.vstack((R.T @ np.array(jv), R.T @ np.array(jw)))
+    return p, R, J_b, M, bias
+
+
+def rigid_body_rows(sc: Scenario, n: int, seed: int) -> list[Row]:
+    """Check 1: worst relative error per quantity over ``n`` random states."""
+    mb, pb = MujocoBackend(sc), PybulletBackend(sc)
+    try:
+        pm = PinocchioModel(pb.robot, sc.gravity)
+        lo, hi = pb.joint_limits
+        rng = np.random.default_rng(seed)
+        A = np.diag(pm.armature)
+        worst_mj = dict.fromkeys(QUANTITIES, 0.0)
+        worst_pb = dict.fromkeys(QUANTITIES, 0.0)
+        for _ in range(n):
+            q, qd = rng.uniform(lo, hi), rng.uniform(-2.0, 2.0, len(lo))
+            ref = pm.compute(q, qd)
+            ref_pb = (*ref[:3], ref[3] - A, ref[4])
+            for key, a, b, c in zip(
+                QUANTITIES,
+                _mujoco_terms(mb, q, qd),
+                _pybullet_terms(pb, q, qd),
+                ref_pb,
+                strict=True,
+            ):
+                i = QUANTITIES.index(key)
+                worst_mj[key] = max(worst_mj[key], _rel(a, ref[i]))
+                worst_pb[key] = max(worst_pb[key], _rel(b, c))
+    finally:
+        pb.close()
+    rows = [Row("MuJoCo vs Pinocchio", k, v, TOL_MUJOCO) for k, v in worst_mj.items()]
+    rows += [Row("PyBullet vs Pinocchio", k, v, TOL_PYBULLET) for k, v in worst_pb.items()]
+    return rows
+
+
+def _rollout_q0() -> np.ndarray:
+    return np.array([0.1, 0.3, -1.8, 0.2, -1.2, 0.5])
+
+
+def _sinusoid(k: int, dt: float) -> np.ndarray:
+    """The small fixed excitation of the rollouts (N·m)."""
+    t = k * dt
+    return 2.0 * np.sin(2.0 * np.pi * t * np.arange(1, 7) / 3.0)
+
+
+def rollout_rows(sc: Scenario, seconds: float = 1.0) -> list[Row]:
+    """Check 2: MuJoCo vs PyBullet, same torque law, same start, free space."""
+    mb, pb = MujocoBackend(sc), PybulletBackend(sc)
+    try:
+        q0 = _rollout_q0()
+        s_mj, s_pb = mb.reset(q0), pb.reset(q0)
+        for k in range(round(seconds / sc.dt)):
+            s_mj = mb.step(s_mj.bias + _sinusoid(k, sc.dt))
+            s_pb = pb.step(s_pb.bias + _sinusoid(k, sc.dt))
+        dp = float(np.linalg.norm(s_mj.p - s_pb.p))
+        dr = float(np.linalg.norm(log_so3(s_mj.R.T @ s_pb.R)))
+    finally:
+        pb.close()
+    return [
+        Row(f"rollout {seconds:g} s MuJoCo vs PyBullet", "TCP position gap (m)", dp, TOL_ROLLOUT),
+        Row(f"rollout {seconds:g} s MuJoCo vs PyBullet", "TCP rotation gap (rad)", dr, TOL_ROLLOUT),
+    ]
+
+
+def _press_start(pb: PybulletBackend, sc: Scenario, gap: float) -> np.ndarray:
+    """Joint position with the tool down above the surface centre, pads ``gap`` above it."""
+    s = sc.surface
+    top = s.center[2] + (s.half_size[2] if s.kind == "box" else s.radius)
+    p = np.array([s.center[0], s.center[1], top + 0.0035 + gap])  # pads stick out 3.5 mm
+    q, _ = solve_ik(pb.kinematics, p, R_DOWN, np.array(sc.start.q_guess), pb.joint_limits)
+    return q
+
+
+def armature_residual(
+    sc: Scenario, mode: str, press: bool, seconds: float = 1.0, force: float = 10.0
+) -> tuple[float, float]:
+    """Check 3 for one pre-shaping ``mode``, in free space (small torques about gravity
+    compensation) or pressing ``force`` onto the surface from 2 mm above it.
+
+    Returns (max_k ‖e_k‖∞ / max_k ‖q̈_ref,k‖∞ over the whole run, the same ratio of RMS values
+    over its second half — the steady press, where q̈_ref is small and the residual is
+    normalised by the contact's own acceleration (M + A_eff)⁻¹τ_c instead)."""
+    pb = PybulletBackend(sc, armature_preshaping=mode)
+    try:
+        plant = pb._plant  # the armature plant the backend emulates (A_eff)
+        kd = np.array([100.0, 100.0, 100.0, 5.0, 5.0, 5.0])
+        s = pb.reset(_press_start(pb, sc, 0.002) if press else _rollout_q0())
+        n = round(seconds / sc.dt)
+        err, ref_n, contact_n = np.zeros(n), np.zeros(n), np.zeros(n)
+        for k in range(n):
+            if press:
+                w = np.array([0.0, 0.0, force, 0.0, 0.0, 0.0]) - kd * (s.J_b @ s.qd)
+                tau = s.bias + s.J_b.T @ w
+            else:
+                tau = s.bias + _sinusoid(k, sc.dt)
+            q, qd, M_pb, h = s.q, s.qd, s.M - np.diag(pb.A), s.bias
+            s = pb.step(tau)
+            acc = (s.qd - qd) / sc.dt
+            # the generalized contact force PyBullet applied in this step (zero in free space)
+            tau_c = M_pb @ acc - pb.sent_torque + h
+            ref = pin.aba(plant.model, plant.data, q, qd, tau - pb.D * qd + tau_c)
+            err[k] = np.abs(acc - ref).max()
+            ref_n[k] = np.abs(ref).max()
+            contact_n[k] = np.abs(
+                ref - pin.aba(plant.model, plant.data, q, qd, tau - pb.D * qd)
+            ).max()
+        whole = float(err.max() / max(ref_n.max(), 1e-300))
+        late = slice(n // 2, n)
+        scale = contact_n[late] if press else ref_n[late]
+        steady = float(np.sqrt(np.mean(err[late] ** 2)) / max(np.sqrt(np.mean(scale**2)), 1e-300))
+        return whole, steady
+    finally:
+        pb.close()
+
+
+def residual_rows(sc: Scenario) -> list[Row]:
+    """Check 3 for both pre-shaping variants."""
+    rows = []
+    for mode in ("contact", "free"):
+        check = f"armature residual [{mode}]"
+        free, _ = armature_residual(sc, mode, press=False)
+        rows.append(Row(check, "free space, max rel.", free, TOL_FREE_RESIDUAL))
+        whole, steady = armature_residual(sc, mode, press=True)
+        rows.append(Row(check, "pressing: max rel.", whole, None))
+        rows.append(Row(check, "pressing: steady RMS rel.", steady, None))
+    return rows
+
+
+def format_table(rows: Sequence[Row]) -> str:
+    lines = [f"{'check':<38}{'quantity':<28}{'value':>12}{'tolerance':>12}  status"]
+    for r in rows:
+        tol = f"{r.tol:.0e}" if r.tol is not None else "-"
+        status = "info" if r.tol is None else ("ok" if r.ok else "FAIL")
+        lines.append(f"{r.check:<38}{r.quantity:<28}{r.value:>12.3e}{tol:>12}  {status}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run every check, print the table; 0 when all tolerances hold, 1 otherwise."""
+    ap = argparse.ArgumentParser(
+        prog="python -m gufic_bench equivalence", description=__doc__.split("\n")[0]
+    )
+    ap.add_argument("--n", type=int, default=200, help="random joint states (default 200)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenario", default="plane_circle", help="scenario name or path")
+    ap.add_argument("--quick", action="store_true", help="rigid-body terms only (no rollouts)")
+    args = ap.parse_args(argv)
+    sc = load_scenario(args.scenario)
+    rows = rigid_body_rows(sc, args.n, args.seed)
+    if not args.quick:
+        rows += rollout_rows(sc) + residual_rows(sc)
+    print(format_table(rows))
+    versions = {
+        "mujoco": mujoco.__version__,
+        "pybullet": pybullet.getAPIVersion(),
+        "pinocchio": pin.__version__,
+    }
+    print("versions:", ", ".join(f"{k} {v}" for k, v in versions.items()))
+    failed = [r for r in rows if not r.ok]
+    if failed:
+        print(f"{len(failed)} check(s) failed")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,594 @@
+"""PyBullet backend: the scenario's scene in PyBullet, one :class:`RobotState` per control step.
+
+Scene. The robot is the shared URDF (robots/<name>/, via :mod:`backends.robot_model`), loaded
+with a fixed base, inertia from the file (``URDF_USE_INERTIA_FROM_FILE``) and without merging
+fixed links, so the F/T adapter, the TCP and the two fingers stay separate links. What PyBullet
+adds by default and the published setup does not have is switched off: the velocity motors
+(``VELOCITY_CONTROL`` with zero force), link linear/angular damping (0.04 -> 0) and the URDF
+joint damping — PyBullet does apply ``<dynamics damping>`` (explicitly, −D·q̇ in its forward
+dynamics; measured), so it is set to 0 with ``changeDynamics(jointDamping=0)`` and we apply
+−D·q̇ ourselves inside the torque, with D read from the URDF. Timestep and gravity come from
+the scenario. The only collision shapes are the fingertip pads (``tool_collision_links``; the
+arm links have none, and any other link that had one would be filtered out). Floor (plane
+z = 0) and surface (box or sphere) are static bodies. Each backend owns a private DIRECT
+physics client: instances never share a world.
+
+Rotor armature (PyBullet has none; bullet3 #2249). The plant we want is MuJoCo's,
+(M + A)q̈ = τ − Dq̇ − h + τ_c, with A = diag(armature), h = C(q, q̇)q̇ + g(q) and τ_c = Jᵀf the
+generalized contact force. PyBullet integrates M q̈ = τ' − h + τ_c (M, h without armature).
+Each step sends the pre-shaped torque
+
+    τ' = τ − Dq̇ − A q̈*,    q̈* = (M + A)⁻¹ (τ − Dq̇ − h + τ̂_c),
+
+computed with one Pinocchio ABA call (``model.armature`` set), no 6x6 solve. With
+``damping_integration = "implicit"`` (the default) A is replaced by A + dt·D in both places:
+MuJoCo's Euler integrator takes joint damping implicitly, (M + A + dt·D)q̈ = τ − Dq̇_k − h,
+and so does this backend then (1 s free-motion rollout from the same state: joint gap to
+MuJoCo 4e-12 rad, against 1e-4 rad with "explicit", the continuous plant's forward Euler). Two
+variants of τ̂_c (``armature_preshaping``):
+
+* ``"free"``: τ̂_c = 0. Then τ' = h + M(M + A)⁻¹(τ − Dq̇ − h) (same algebra, M = (M + A) − A):
+  exact in free motion, but in contact the constraint reacts to the reduced torque
+  M(M + A)⁻¹(τ − h), so a static press transmits only a fraction of the commanded force
+  (measured: 4.8 N instead of 9.8 N for a 10 N press) and the published gains diverge at the
+  first contact (6 of the 8 paper-suite runs: plane_circle and sphere_line, GUFIC and GIC,
+  rigid and compliant, at t ≈ 1.2-1.3 s; only GIC on the sphere, which barely touches, runs).
+* ``"contact"`` (default): τ̂_c is the generalized contact force of the previous step, recovered
+  exactly from Bullet's semi-implicit Euler update, τ_c = M(q_k)(q̇_{k+1} − q̇_k)/dt − τ' + h(x_k)
+  (zero, bit for bit, in steps without a contact force, so free motion is the same as "free").
+  It is exact in free motion and at any static or steady contact (there τ' = τ: the full
+  commanded force reaches the surface). In a contact transient the armature's share of the
+  contact force arrives with a lag: for a sticking contact τ_c converges geometrically with
+  the eigenvalues of A(M + A)⁻¹ restricted to the constrained directions (0.47-0.96 per step
+  for a normal contact at the plane's centre), and (in the scalar analysis of a rigid sticking
+  contact) the impulse summed over the transient equals the armature plant's. :mod:`backends.equivalence` reports the residual ("armature residual").
+
+Adding the armature as extra link inertia instead would be wrong by ~40% of M (reference-facts
+§8). A rotor body per joint coupled by a ``JOINT_GEAR`` constraint (the bullet3 maintainer's
+advice) was tried: it carries the armature into the contact solve, but Bullet solves the gear
+rows iteratively, leaving a ~1e-3 relative free-motion acceleration error at 100 iterations,
+and it adds six constraint rows to every step.
+
+Snapshot timing, as in the MuJoCo backend: ``stepSimulation`` runs collision detection, the
+constraint solve and the semi-implicit Euler update x_k -> x_{k+1}. The returned snapshot has
+q, q̇ at x_{k+1} (one ``getJointStates`` call), with p, R, J_b, M (armature included) and bias
+computed by Pinocchio at that state, so the core sees the same robot as in MuJoCo; ``wrench``
+and ``in_contact`` come from the solve of the step just taken.
+
+F/T wrench. MuJoCo's force/torque sensor on ``sensor_body`` measures what link6 transmits to
+the tool subtree (contact wrench plus the weight and inertia of the two 0.01 kg fingers). The
+same quantity in PyBullet is the reaction wrench of the fixed joint into ``sensor_body``
+(``enableJointForceTorqueSensor``, read in the same ``getJointStates`` call): Bullet reports the
+wrench the parent exerts on the child, in the child link frame (the adapter: massless, so its
+COM frame is its URDF frame, with the TCP's orientation), about the joint origin. The moment is
+moved to the TCP, m_tcp = m − r × f, r = TCP origin in the adapter frame. Its sign is already
+"the wrench the tool exerts on the environment" (link6 pushes the tool onto the surface: +F
+along tool z), and it includes the fingers' weight and inertia exactly as MuJoCo's does (free
+motion: equal to MuJoCo's reading to ~1e-3 N; at rest, tool down: −0.196 N along tool z;
+pressing with a 10 N contact force: +9.80 N). A sum over ``getContactPoints`` would miss the
+fingers' weight and inertia. At ``reset`` no step has been solved; the wrench is the tool's
+static load at rest (MuJoCo's ``mj_forward`` reading at reset also contains the inertial load
+of the arm starting to fall under zero torque). ``in_contact``: some pad contact point of the
+step just taken has a positive normal force (Bullet also lists speculative points within the
+contact breaking threshold, with zero force).
+
+Contact models ``[contact.pybullet.models.<name>]``; ``kind`` = "rigid" or "compliant" (when
+omitted, the table's name must be one of the two). Keys:
+
+* common: ``lateral_friction``, ``spinning_friction`` (m), ``rolling_friction`` (m) — the
+  pad–surface coefficients, MuJoCo's (sliding, torsional, rolling); ``restitution`` ∈ [0, 1];
+  ``solver_iterations`` (Bullet's PGS iterations, > 0); optional ``armature_preshaping``
+  ("contact" or "free", default "contact") and ``damping_integration`` ("implicit" or
+  "explicit", default "implicit"), see above. Bullet combines two bodies'
+  coefficients as friction μ_a·μ_b, spinning/rolling s_a·μ_b + s_b·μ_a, restitution e_a·e_b;
+  the environment gets lateral friction 1, spinning/rolling 0 and restitution 1 and the pads
+  the scenario's values, so the combined coefficients are exactly the scenario's.
+* rigid: ``contact_erp`` ∈ (0, 1], the Baumgarte fraction of the penetration removed per step
+  (PyBullet's own default is 0.08, tuned for 240 Hz). ERP = dt / 2 ms = 0.5 at dt = 1 ms gives
+  MuJoCo's published contact time constant (solref 0.001 s, raised by MuJoCo to 2·dt).
+* compliant: ``contact_stiffness`` (N/m, > 0) and ``contact_damping`` (N·s/m, ≥ 0) per contact
+  point; Bullet turns them into a per-point ERP = dt·k/(dt·k + d) and CFM = 1/(dt·k + d).
+  Bullet combines two bodies' values in series (stiffness) and as a sum (damping), so pads and
+  environment each get 2k and d/2: the combined per-point values are exactly k and d.
+
+How the compliant numbers were chosen (static 10 N press on the plane's centre, tool down,
+τ = bias + J_bᵀ(0, 0, F, 0, 0, 0) − damping, MuJoCo published vs PyBullet): MuJoCo's published
+contact is nearly rigid in statics — the pads sit 0.1-0.3 µm inside the 4 mm contact margin
+(pad + surface margins add up) — while its dynamics follow its reference acceleration,
+critically damped with ω = 1/(d_max·t_c) = 1/(0.99·0.002 s) ≈ 505 rad/s. A spring-damper cannot
+have both; we match the settling: with the effective mass at the TCP along the surface normal,
+m = (j_z (M + A)⁻¹ j_zᵀ)⁻¹ ≈ 11.7 kg at that pose, K = m·ω² ≈ 3.0e6 N/m and critical damping
+D = 2·m·ω ≈ 1.2e4 N·s/m, shared by the 4 manifold points of a pad face lying flat: k = 7.5e5 N/m
+and d = 3.0e3 N·s/m per point. The static penetration is then ~3-13 µm at 10 N (1-4 points
+carry the load) against MuJoCo's ~0.1 µm, both far below MuJoCo's 4 mm margin stand-off, which
+PyBullet does not have (there the pads rest on the geometric surface, within Bullet's 10 µm
+contact slop).
+
+Speed: per step one ``setJointMotorControlArray``, ``stepSimulation``, ``getJointStates`` (the
+six joints and the sensor joint) and ``getContactPoints``, bound once to this client (the
+``BulletClient`` attribute lookup costs ~2 µs per call), plus two Pinocchio passes (ABA for the
+pre-shaping; crba, nonLinearEffects and the TCP Jacobian for the snapshot). Bullet's own step
+costs ~11-20 µs in free motion but 50-100 µs with the pads in contact, where every contact
+point brings six constraint rows (normal, two friction directions, spinning and two rolling);
+without spinning and rolling friction the contact step costs about half (measured, not used:
+MuJoCo's published friction has both).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import partial
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from backends.pinocchio_model import PinocchioModel
+from backends.robot_model import RobotDescription, load_robot
+from gufic_bench.backend import Backend, RobotState
+from gufic_bench.errors import ScenarioError
+from gufic_bench.scenario import Scenario
+
+#: Contact-model kinds (``contact_models``); a scenario may define further models of a kind.
+KINDS = ("rigid", "compliant")
+#: Armature pre-shaping variants (module docstring): "contact" feeds back the previous step's
+#: generalized contact force, "free" is exact in free motion only.
+PRESHAPING = ("contact", "free")
+_COMMON_KEYS = (
+    "lateral_friction",
+    "spinning_friction",
+    "rolling_friction",
+    "restitution",
+    "solver_iterations",
+)
+#: How −Dq̇ enters a step: "implicit" like MuJoCo's Euler integrator (damping at the end of the
+#: step: (M + A + dt·D)q̈ = τ − Dq̇_k − h), "explicit" the continuous plant's forward Euler.
+DAMPING_INTEGRATION = ("implicit", "explicit")
+_OPTIONAL_KEYS = ("armature_preshaping", "damping_integration")
+_KIND_KEYS = {"rigid": ("contact_erp",), "compliant": ("contact_stiffness", "contact_damping")}
+
+
+@dataclass(frozen=True)
+class PybulletContact:
+    """A validated PyBullet contact model (see the module docstring for every key)."""
+
+    name: str
+    kind: str
+    lateral_friction: float
+    spinning_friction: float
+    rolling_friction: float
+    restitution: float
+    solver_iterations: int
+    contact_erp: float | None = None
+    contact_stiffness: float | None = None
+    contact_damping: float | None = None
+    armature_preshaping: str = "contact"
+    damping_integration: str = "implicit"
+
+
+class _Reader:
+    """Typed reads from one contact-model table; errors name the file and the full key."""
+
+    def __init__(self, file: str, prefix: str, data: Mapping[str, Any]) -> None:
+        self.file, self.prefix, self.data = file, prefix, data
+
+    def fail(self, key: str, expected: str) -> ScenarioError:
+        return ScenarioError(self.file, f"{self.prefix}.{key}", expected, self.data.get(key))
+
+    def get(self, key: str) -> Any:
+        if key not in self.data:
+            raise ScenarioError(self.file, f"{self.prefix}.{key}", "this key (it is required)")
+        return self.data[key]
+
+    def number(
+        self, key: str, lo: float = 0.0, hi: float = math.inf, lo_open: bool = False
+    ) -> float:
+        v = self.get(key)
+        ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        ok = ok and (v > lo if lo_open else v >= lo) and v <= hi
+        if not ok:
+            left = "(" if lo_open else "["
+            right = "]" if math.isfinite(hi) else ")"
+            raise self.fail(key, f"a number in {left}{lo:g}, {hi:g}{right}")
+        return float(v)
+
+    def choice(self, key: str, choices: tuple[str, ...], default: str) -> str:
+        v = self.data.get(key, default)
+        if v not in choices:
+            raise self.fail(key, f"one of {', '.join(choices)}")
+        return v
+
+    def integer(self, key: str) -> int:
+        v = self.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
+            raise self.fail(key, "a positive integer")
+        return v
+
+
+def read_contact_model(scenario: Scenario, model: str | None) -> PybulletContact:
+    """Read and validate the scenario's PyBullet contact model ``model`` (None: the default)."""
+    name, data = scenario.contact_params("pybullet", model)
+    r = _Reader(scenario.file, f"contact.pybullet.models.{name}", data)
+    kind = data.get("kind", name if name in KINDS else None)
+    if kind not in KINDS:
+        raise r.fail("kind", f"one of {', '.join(KINDS)} (required unless the model is named so)")
+    known = ("kind", *_COMMON_KEYS, *_KIND_KEYS[kind], *_OPTIONAL_KEYS)
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ScenarioError(
+            scenario.file, f"{r.prefix}.{unknown[0]}", f"a known key for a {kind} model "
+            f"(known: {', '.join(known)})"
+        )  # fmt: skip
+    common = {
+        "lateral_friction": r.number("lateral_friction"),
+        "spinning_friction": r.number("spinning_friction"),
+        "rolling_friction": r.number("rolling_friction"),
+        "restitution": r.number("restitution", hi=1.0),
+        "solver_iterations": r.integer("solver_iterations"),
+        "armature_preshaping": r.choice("armature_preshaping", PRESHAPING, default="contact"),
+        "damping_integration": r.choice(
+            "damping_integration", DAMPING_INTEGRATION, default="implicit"
+        ),
+    }
+    if kind == "rigid":
+        return PybulletContact(
+            name, kind, **common, contact_erp=r.number("contact_erp", hi=1.0, lo_open=True)
+        )
+    return PybulletContact(
+        name,
+        kind,
+        **common,
+        contact_stiffness=r.number("contact_stiffness", lo_open=True),
+        contact_damping=r.number("contact_damping"),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+@contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence file descriptor 1 (C-level prints) for the duration; no-op if that fails."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+@dataclass(frozen=True)
+class _Indices:
+    """PyBullet joint/link indices of the robot (a link's index is its parent joint's)."""
+
+    joints: list[int]  # actuated joints in q order
+    sensor: int  # fixed joint into sensor_body
+    tcp: int
+    pads: tuple[int, ...]
+    damping: np.ndarray  # URDF joint damping as PyBullet read it
+
+
+def _indices(client: BulletClient, body: int, robot: RobotDescription) -> _Indices:
+    joint_of: dict[str, int] = {}
+    link_of: dict[str, int] = {}
+    damping: dict[str, float] = {}
+    for j in range(client.getNumJoints(body)):
+        info = client.getJointInfo(body, j)
+        joint_of[info[1].decode()] = j
+        link_of[info[12].decode()] = j
+        damping[info[1].decode()] = info[6]
+    missing = [n for n in robot.joints if n not in joint_of]
+    missing += [
+        n
+        for n in (robot.sensor_body, robot.tcp_link, *robot.tool_collision_links)
+        if n not in link_of
+    ]
+    if missing:
+        raise RuntimeError(f"PyBullet model of {robot.urdf_path} lacks {missing}")
+    joints = [joint_of[n] for n in robot.joints]
+    return _Indices(
+        joints=joints,
+        sensor=link_of[robot.sensor_body],
+        tcp=link_of[robot.tcp_link],
+        pads=tuple(link_of[n] for n in robot.tool_collision_links),
+        damping=np.array([damping[n] for n in robot.joints]),
+    )
+
+
+class PybulletBackend(Backend):
+    """A scenario simulated by PyBullet (one private physics world), with Pinocchio for M, bias
+    and the TCP kinematics. Holds no control law."""
+
+    name: ClassVar[str] = "pybullet"
+    contact_models: ClassVar[tuple[str, ...]] = KINDS
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        contact_model: str | None = None,
+        armature_preshaping: str | None = None,
+    ) -> None:
+        """``armature_preshaping`` ("contact" or "free") overrides the contact model's choice."""
+        self.scenario = scenario
+        self.robot: RobotDescription = load_robot(scenario.robot_dir)
+        self.contact: PybulletContact = read_contact_model(scenario, contact_model)
+        mode = armature_preshaping or self.contact.armature_preshaping
+        if mode not in PRESHAPING:
+            raise ValueError(f"armature_preshaping must be one of {PRESHAPING}, got {mode!r}")
+        self.armature_preshaping = mode
+        self.pin = PinocchioModel(self.robot, scenario.gravity)
+        self.dt = scenario.dt
+        # The plant the pre-shaping realises: armature A, plus dt·D with implicit damping.
+        self.implicit_damping = self.contact.damping_integration == "implicit"
+        a_eff = self.pin.armature + (self.dt * self.pin.damping if self.implicit_damping else 0.0)
+        self._plant = PinocchioModel(self.robot, scenario.gravity, armature=a_eff)
+        self._A_eff = a_eff
+        with _quiet_stdout():  # a DIRECT connection prints "argv[0]=" on the C level
+            self.client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
+        self.body = self._load_robot()
+        self.idx = _indices(self.client, self.body, self.robot)
+        if not np.allclose(self.idx.damping, self.pin.damping, rtol=0, atol=1e-12):
+            raise RuntimeError(f"joint damping {self.idx.damping} differs from Pinocchio's")
+        self.D = self.pin.damping.copy()
+        self.A = self.pin.armature.copy()
+        self._configure_robot()
+        self.env = self._build_environment()
+        self._configure_world()
+        self._r_tcp = self._tcp_in_sensor_frame()
+        self._tool_masses = self._subtree_masses(self.idx.sensor)
+        self._bind_calls()
+        n = self.robot.nq
+        self._contact_aware = mode == "contact"
+        self._A_diag = np.diag(self.A)
+        self._zero = np.zeros(n)
+        self._t = 0.0
+        self._q, self._qd = np.zeros(n), np.zeros(n)
+        self._wrench = np.zeros(6)
+        self._in_contact = False
+        self._tau_c = self._zero  # generalized contact force of the last step (τ̂_c)
+        self.sent_torque = self._zero  # the pre-shaped torque of the last step
+        self._M_pb, self._h = np.zeros((n, n)), self._zero  # M (no armature), h at x_k
+
+    @classmethod
+    def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:
+        """The scenario's PyBullet contact model parameters are valid (nothing is built)."""
+        read_contact_model(scenario, contact_model)
+
+    # --- scene -----------------------------------------------------------------------------
+
+    def _load_robot(self) -> int:
+        flags = pybullet.URDF_USE_INERTIA_FROM_FILE  # and no URDF_MERGE_FIXED_LINKS
+        return self.client.loadURDF(
+            str(self.robot.urdf_path), basePosition=[0, 0, 0], useFixedBase=True, flags=flags
+        )
+
+    def _configure_robot(self) -> None:
+        c, b, idx, k = self.client, self.body, self.idx, self.contact
+        off = [0.0] * len(idx.joints)
+        c.setJointMotorControlArray(b, idx.joints, pybullet.VELOCITY_CONTROL, forces=off)
+        for link in range(-1, c.getNumJoints(b)):
+            c.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0)
+            if link >= 0:
+                c.changeDynamics(b, link, jointDamping=0.0)  # −Dq̇ is applied in step()
+            if link in idx.pads:
+                c.changeDynamics(
+                    b, link, lateralFriction=k.lateral_friction, spinningFriction=k.spinning_friction,
+                    rollingFriction=k.rolling_friction, restitution=k.restitution,
+                )  # fmt: skip
+                self._set_compliance(b, link)
+            elif c.getCollisionShapeData(b, link):
+                c.setCollisionFilterGroupMask(b, link, 0, 0)  # only the pads collide
+        c.enableJointForceTorqueSensor(b, idx.sensor, True)
+
+    def _set_compliance(self, body: int, link: int) -> None:
+        """Compliant model: 2k and d/2 on each side of a contact (combined: k and d)."""
+        k = self.contact
+        if k.kind == "compliant":
+            self.client.changeDynamics(
+                body, link, contactStiffness=2.0 * k.contact_stiffness,
+                contactDamping=0.5 * k.contact_damping,
+            )  # fmt: skip
+
+    def _build_environment(self) -> tuple[int, int]:
+        c, s = self.client, self.scenario.surface
+        plane = c.createCollisionShape(pybullet.GEOM_PLANE)
+        floor = c.createMultiBody(0.0, plane, basePosition=[0, 0, 0])
+        if s.kind == "box":
+            shape = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(s.half_size))
+        else:
+            shape = c.createCollisionShape(pybullet.GEOM_SPHERE, radius=s.radius)
+        surface = c.createMultiBody(0.0, shape, basePosition=list(s.center))
+        for env in (floor, surface):
+            # Neutral elements of Bullet's combination rules (module docstring).
+            c.changeDynamics(
+                env, -1, lateralFriction=1.0, spinningFriction=0.0, rollingFriction=0.0,
+                restitution=1.0,
+            )  # fmt: skip
+            self._set_compliance(env, -1)
+        return floor, surface
+
+    def _configure_world(self) -> None:
+        c, k = self.client, self.contact
+        c.setTimeStep(self.dt)
+        c.setGravity(*self.scenario.gravity)
+        params: dict[str, Any] = {"numSolverIterations": k.solver_iterations, "numSubSteps": 0}
+        if k.kind == "rigid":
+            params["contactERP"] = k.contact_erp
+        c.setPhysicsEngineParameter(**params)
+
+    def _tcp_in_sensor_frame(self) -> np.ndarray:
+        """TCP origin in the sensor link frame (a constant; Pinocchio at the neutral q)."""
+        m, d = self.pin.model, self.pin.data
+        pin.framesForwardKinematics(m, d, pin.neutral(m))
+        sensor = m.getFrameId(self.robot.sensor_body)
+        rel = d.oMf[sensor].actInv(d.oMf[self.pin.tcp_frame])
+        if not np.allclose(rel.rotation, np.eye(3), atol=1e-12):
+            raise RuntimeError("the TCP frame must have the sensor body's orientation")
+        return rel.translation.copy()
+
+    def _subtree_masses(self, root: int) -> list[tuple[int, float]]:
+        """(link, mass) of ``root`` and every link below it."""
+        c, b = self.client, self.body
+        parent = {j: c.getJointInfo(b, j)[16] for j in range(c.getNumJoints(b))}
+        links = [root]
+        for j in sorted(parent):  # PyBullet numbers a parent link before its children
+            if parent[j] in links and j not in links:
+                links.append(j)
+        return [(link, c.getDynamicsInfo(b, link)[0]) for link in links]
+
+    def _bind_calls(self) -> None:
+        """The per-step engine calls, bound once to this client and body."""
+        cid, b = self.client._client, self.body
+        self._send = partial(
+            pybullet.setJointMotorControlArray, b, self.idx.joints, pybullet.TORQUE_CONTROL,
+            physicsClientId=cid,
+        )  # fmt: skip
+        self._advance = partial(pybullet.stepSimulation, physicsClientId=cid)
+        state_joints = [*self.idx.joints, self.idx.sensor]
+        self._states = partial(pybullet.getJointStates, b, state_joints, physicsClientId=cid)
+        self._contacts = partial(pybullet.getContactPoints, bodyA=b, physicsClientId=cid)
+        self._pads = frozenset(self.idx.pads)
+
+    # --- stepping --------------------------------------------------------------------------
+
+    def reset(self, q: np.ndarray) -> RobotState:
+        """At rest at ``q``, t = 0 (module docstring: the reset wrench is the tool's static load)."""
+        c, b = self.client, self.body
+        for j, qj in zip(self.idx.joints, q, strict=True):
+            c.resetJointState(b, j, float(qj), 0.0)
+        self._t = 0.0
+        self._q = np.array(q, dtype=float)
+        self._qd = np.zeros(self.robot.nq)
+        self._wrench = self._static_tool_wrench()
+        self._in_contact = False
+        self._tau_c = self._zero
+        return self._snapshot()
+
+    def step(self, tau: np.ndarray) -> RobotState:
+        """Apply ``tau`` (N·m) for one dt through the armature pre-shaping (module docstring)."""
+        q, qd = self._q, self._qd
+        u = tau - self.D * qd
+        # q̈* = (M + A_eff)⁻¹(τ − Dq̇ − h + τ̂_c): Pinocchio's ABA with armature.
+        plant = self._plant
+        qdd = pin.aba(plant.model, plant.data, q, qd, u + self._tau_c)
+        tau_pb = u - self._A_eff * qdd
+        self.sent_torque = tau_pb  # what PyBullet integrates (for diagnostics)
+        self._send(forces=tau_pb.tolist())
+        self._advance()
+        self._t += self.dt
+        self._read_state()
+        if self._contact_aware:
+            self._update_contact_torque(qd, tau_pb)
+        return self._snapshot()
+
+    def _update_contact_torque(self, qd_prev: np.ndarray, tau_pb: np.ndarray) -> None:
+        """τ_c of the step just taken, M(q_k)(q̇_{k+1} − q̇_k)/dt − τ' + h(x_k): exact for
+        Bullet's semi-implicit Euler (M and h of x_k from its snapshot, without armature)."""
+        if self._in_contact:
+            self._tau_c = self._M_pb @ ((self._qd - qd_prev) / self.dt) - tau_pb + self._h
+        else:
+            self._tau_c = self._zero
+
+    def _read_state(self) -> None:
+        """q, q̇ after the step, the sensor joint's reaction and the contact flag."""
+        states = self._states()
+        pos, vel, _, _ = zip(*states[:-1], strict=True)
+        self._q = np.array(pos)
+        self._qd = np.array(vel)
+        fx, fy, fz, mx, my, mz = states[-1][2]
+        rx, ry, rz = self._r_tcp
+        self._wrench = np.array(
+            (
+                fx,
+                fy,
+                fz,
+                mx - (ry * fz - rz * fy),
+                my - (rz * fx - rx * fz),
+                mz - (rx * fy - ry * fx),
+            )
+        )  # moment about the TCP: m − r × f
+        pads = self._pads
+        self._in_contact = any(cp[9] > 0.0 and cp[3] in pads for cp in self._contacts())
+
+    def _static_tool_wrench(self) -> np.ndarray:
+        """What the sensor reads with the robot held at rest in free space at the current q:
+        minus the tool subtree's weight (link6 holds it up), at the TCP, in the TCP frame."""
+        c, b = self.client, self.body
+        tcp = c.getLinkState(b, self.idx.tcp, computeForwardKinematics=1)
+        p_tcp = np.array(tcp[4])
+        R = np.array(c.getMatrixFromQuaternion(tcp[5])).reshape(3, 3)
+        g = np.array(self.scenario.gravity)
+        w = np.zeros(6)
+        for link, mass in self._tool_masses:
+            com = np.array(c.getLinkState(b, link, computeForwardKinematics=1)[0])
+            force = -mass * g
+            w[:3] += R.T @ force
+            w[3:] += R.T @ np.cross(com - p_tcp, force)
+        return w
+
+    def _snapshot(self) -> RobotState:
+        p, R, J_b, M, bias = self.pin.compute(self._q, self._qd)
+        self._M_pb = M - self._A_diag  # PyBullet's M(q_k): no armature
+        self._h = bias
+        # _q, _qd and _wrench are fresh arrays every step (never written in place): the
+        # snapshot may own them without copies.
+        return RobotState(
+            self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench, self._in_contact
+        )
+
+    def bare_step_seconds(self, n: int) -> float:
+        """``n`` plain ``stepSimulation`` calls with zero joint torque (velocity motors stay
+        off; no pre-shaping, no snapshot, no state read)."""
+        self._send(forces=[0.0] * len(self.idx.joints))  # applied torques last one step
+        advance, clock = self._advance, time.perf_counter
+        t0 = clock()
+        for _ in range(n):
+            advance()
+        return clock() - t0
+
+    # --- queries ---------------------------------------------------------------------------
+
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """TCP pose (p, R) and body Jacobian J_b at ``q`` (Pinocchio; the simulation is untouched)."""
+        return self.pin.kinematics(np.asarray(q, dtype=float))
+
+    @staticmethod
+    def versions() -> dict[str, str]:
+        out = {"pybullet_api": str(pybullet.getAPIVersion()), "pinocchio": pin.__version__}
+        for dist in ("pybullet", "pin"):
+            try:
+                out[dist] = version(dist)
+            except PackageNotFoundError:
+                pass
+        return out
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        m = self.pin.model
+        return m.lowerPositionLimit.copy(), m.upperPositionLimit.copy()
+
+    def close(self) -> None:
+        """Disconnect this backend's physics world (idempotent)."""
+        if self.client is not None:
+            try:
+                self.client.disconnect()
+            except pybullet.error:
+                pass
+            self.client = None
