@@ -241,11 +241,13 @@ def build_spec(
     _contact_params(floor, contact.other_solref, contact.other_solimp)
     s = scenario.surface
     if s.kind == "box":
+        half = math.radians(s.yaw_deg) / 2  # rotation about world z: quat (cos, 0, 0, sin)
         surface = world.add_geom(
             name=SURFACE_GEOM,
             type=mujoco.mjtGeom.mjGEOM_BOX,
             pos=list(s.center),
             size=list(s.half_size),
+            quat=[math.cos(half), 0.0, 0.0, math.sin(half)],
         )
     else:
         surface = world.add_geom(

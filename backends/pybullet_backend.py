@@ -414,7 +414,11 @@ class PybulletBackend(Backend):
             shape = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(s.half_size))
         else:
             shape = c.createCollisionShape(pybullet.GEOM_SPHERE, radius=s.radius)
-        surface = c.createMultiBody(0.0, shape, basePosition=list(s.center))
+        half = math.radians(s.yaw_deg) / 2  # box rotation about world z (0 for spheres)
+        orientation = [0.0, 0.0, math.sin(half), math.cos(half)]  # PyBullet: (x, y, z, w)
+        surface = c.createMultiBody(
+            0.0, shape, basePosition=list(s.center), baseOrientation=orientation
+        )
         for env in (floor, surface):
             # Neutral elements of Bullet's combination rules (module docstring).
             c.changeDynamics(

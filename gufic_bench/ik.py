@@ -13,7 +13,7 @@ import numpy as np
 
 from gufic_bench.errors import BenchError
 from gufic_bench.scenario import Scenario
-from gufic_bench.se3 import log_se3, relative, rot_x, rot_y, rot_z
+from gufic_bench.se3 import exp_so3, log_se3, relative, rot_x, rot_y, rot_z
 
 Kinematics = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -23,11 +23,20 @@ class IKError(BenchError):
 
 
 def start_pose(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(p(0), R(0)) = (p_d(0) + R_d(0)·offset, R_d(0)·R_z(a)·R_y(b)·R_x(c)) (reference-facts §3)."""
+    """(p(0), R(0)) = (p_d(0) + R_d(0)·offset, R_d(0)·R_z(a)·R_y(b)·R_x(c)) (reference-facts §3),
+    then the scenario's optional random perturbation (:class:`~gufic_bench.scenario.Start`)."""
+    st = scenario.start
     des = scenario.trajectory(0.0)
-    a, b, c = np.radians(scenario.start.rotation_zyx_deg)
+    a, b, c = np.radians(st.rotation_zyx_deg)
     R = des.R @ rot_z(a) @ rot_y(b) @ rot_x(c)
-    return des.p + des.R @ np.array(scenario.start.offset), R
+    p = des.p + des.R @ np.array(st.offset)
+    if st.perturb_position_m > 0 or st.perturb_rotation_deg > 0:
+        rng = np.random.default_rng(st.seed)
+        u, w = rng.normal(size=3), rng.normal(size=3)
+        p = p + rng.uniform(0.0, st.perturb_position_m) * u / np.linalg.norm(u)
+        angle = np.radians(rng.uniform(0.0, st.perturb_rotation_deg))
+        R = exp_so3(angle * w / np.linalg.norm(w)) @ R
+    return p, R
 
 
 def solve_ik(

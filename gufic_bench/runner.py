@@ -159,6 +159,9 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     log_qd, log_J, log_M, log_Vref, log_Rset = [], [], [], [], []
 
     lo_l, hi_l = lo.tolist(), hi.tolist()
+    sn = sc.sensor
+    noise = np.random.default_rng(sn.seed) if sn.force_std_n > 0 or sn.torque_std_nm > 0 else None
+    noise_std = np.array([sn.force_std_n] * 3 + [sn.torque_std_nm] * 3)
     status, reason = "ok", ""
     wall0 = time.perf_counter()
     s = backend.reset(q0)
@@ -167,6 +170,8 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     for k in range(n):
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k / n)
+        if noise is not None:
+            s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
         tau = ctrl(s)
         des = ctrl.des
         log_t[k] = s.t

@@ -53,6 +53,8 @@ class Surface:
     center: tuple[float, float, float]
     half_size: tuple[float, float, float] | None = None
     radius: float | None = None
+    #: Rotation of a box about the world z axis (degrees); spheres need none.
+    yaw_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,23 @@ class Start:
     offset: tuple[float, float, float]
     rotation_zyx_deg: tuple[float, float, float]
     q_guess: tuple[float, ...]
+    #: Optional random perturbation of that pose (for predictability studies): a position
+    #: offset of uniform random direction and length in [0, perturb_position_m] (world frame)
+    #: and a rotation about a uniform random axis by an angle in [0, perturb_rotation_deg],
+    #: drawn from ``seed``.
+    perturb_position_m: float = 0.0
+    perturb_rotation_deg: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """White Gaussian noise added to the raw F/T reading before the filter, per component and
+    per step (N for forces, N·m for moments), drawn from ``seed``. Zero: no noise."""
+
+    force_std_n: float = 0.0
+    torque_std_nm: float = 0.0
+    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -123,6 +142,7 @@ class Scenario:
     surface: Surface
     trajectory: Trajectory
     start: Start
+    sensor: SensorNoise
     desired_wrench: tuple[float, ...]
     filter_natural_frequency: float
     gic: GICGains
@@ -298,7 +318,12 @@ def _surface(t: _Table) -> Surface:
     kind = t.string("kind", choices=("box", "sphere"))
     center = t.vector("center", 3)
     if kind == "box":
-        s = Surface(kind, center, half_size=t.vector("half_size", 3, positive=True))  # type: ignore[arg-type]
+        s = Surface(
+            kind,
+            center,  # type: ignore[arg-type]
+            half_size=t.vector("half_size", 3, positive=True),  # type: ignore[arg-type]
+            yaw_deg=t.number("yaw_deg", 0.0, lo=-360.0, hi=360.0),
+        )
     else:
         s = Surface(kind, center, radius=t.number("radius", positive=True))  # type: ignore[arg-type]
     t.done()
@@ -337,11 +362,24 @@ def _start(t: _Table, njoints: int = 6) -> Start:
         offset=t.vector("offset", 3),  # type: ignore[arg-type]
         rotation_zyx_deg=t.vector("rotation_zyx_deg", 3),  # type: ignore[arg-type]
         q_guess=t.vector("q_guess", njoints),
+        perturb_position_m=t.number("perturb_position_m", 0.0, nonneg=True, hi=0.1),
+        perturb_rotation_deg=t.number("perturb_rotation_deg", 0.0, nonneg=True, hi=30.0),
+        seed=t.integer("seed", 0),
     )
     if max(abs(x) for x in s.rotation_zyx_deg) > 180:
         raise ScenarioError(t.file, t.key("rotation_zyx_deg"), "angles within ±180 degrees")
     t.done()
     return s
+
+
+def _sensor(t: _Table) -> SensorNoise:
+    n = SensorNoise(
+        force_std_n=t.number("force_noise_std_n", 0.0, nonneg=True),
+        torque_std_nm=t.number("torque_noise_std_nm", 0.0, nonneg=True),
+        seed=t.integer("seed", 0),
+    )
+    t.done()
+    return n
 
 
 def _tank(t: _Table) -> TankSpec:
@@ -438,6 +476,7 @@ def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
         surface=_surface(top.table("surface")),
         trajectory=_trajectory(top.table("trajectory")),
         start=_start(top.table("start")),
+        sensor=_sensor(top.table("sensor", default={})),
         desired_wrench=fd,
         filter_natural_frequency=wn,
         gic=_gic(ctrl.table("gic")),
