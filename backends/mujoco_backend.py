@@ -28,7 +28,12 @@ import numpy as np
 from backends import mujoco_scene as scene
 from backends.robot_model import RobotDescription, load_robot
 from gufic_bench.backend import Backend, RobotState
+from gufic_bench.errors import BackendUnavailable
 from gufic_bench.scenario import Scenario
+from gufic_bench.se3 import cross
+
+_ZERO6 = np.zeros(6)
+_ZERO6.flags.writeable = False
 
 
 class MujocoBackend(Backend):
@@ -68,6 +73,13 @@ class MujocoBackend(Backend):
         self._jac3 = self._jac.reshape(2, 3, m.nv)
         self._wrench = np.zeros(6)
         self._in_contact = False
+        self._coriolis = None  # a PinocchioModel once enable_coriolis() was called
+        self._contact_wrench = _ZERO6
+        self._f6 = np.zeros(6)
+        tool = {int(m.body(name).id) for name in self.robot.tool_collision_links}
+        self._pad_geoms = frozenset(
+            g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in tool and m.geom_contype[g]
+        )
 
     @classmethod
     def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:
@@ -102,13 +114,37 @@ class MujocoBackend(Backend):
         ncon = d.ncon  # every contact involves a pad (collision filtering)
         if ncon == 0:
             self._in_contact = False
+            self._contact_wrench = _ZERO6
             return
+        self._contact_wrench = self._sum_contacts(ncon)
         # Constraint rows are ordered equality, friction, limits, contacts; contact forces are
         # >= 0 on pyramid edges (and friction is 0 without normal force for elliptic cones), so
         # "some contact row pushes" is "the L1 norm of the contact rows is positive".
         first = d.ne + d.nf + d.nl
         forces = d.efc_force if first == 0 else d.efc_force[first:]
         self._in_contact = forces.size > 0 and mujoco.mju_L1(forces) > 0.0
+
+    def _sum_contacts(self, ncon: int) -> np.ndarray:
+        """Σ over contacts of the force and moment the pads exert on the environment, about the
+        TCP, in the TCP frame (state x_k: kinematics not yet advanced by mj_step1)."""
+        m, d = self.model, self.data
+        f6 = self._f6
+        F = np.zeros(3)
+        T = np.zeros(3)
+        p = self._site_xpos
+        for i in range(ncon):
+            c = d.contact[i]
+            mujoco.mj_contactForce(m, d, i, f6)  # in the contact frame: on geom2 from geom1
+            frame = c.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
+            f, t = frame.T @ f6[:3], frame.T @ f6[3:]
+            if c.geom1 in self._pad_geoms:  # pad is geom1: it exerts +f on the environment
+                sign = 1.0
+            else:
+                sign = -1.0
+            F += sign * f
+            T += sign * (cross(c.pos - p, f) + t)
+        Rt = self._site_xmat.reshape(3, 3).T
+        return np.concatenate((Rt @ F, Rt @ T))
 
     def _snapshot(self) -> RobotState:
         """Copies of the engine state after the position/velocity stage (mj_step1/mj_forward)."""
@@ -118,18 +154,25 @@ class MujocoBackend(Backend):
         J_b = (R.T @ self._jac3).reshape(6, nv)  # [Rᵀ jacp; Rᵀ jacr]
         M = np.empty((nv, nv))
         mujoco.mj_fullM(m, d, M)  # dense M(q), armature included
+        q, qd = self._qpos.copy(), self._qvel.copy()
+        C = J_dot = None
+        if self._coriolis is not None:
+            C, J_dot = self._coriolis.coriolis(q, qd)
         return RobotState(
-            d.time,
-            self._qpos.copy(),
-            self._qvel.copy(),
-            self._site_xpos.copy(),
-            R,
-            J_b,
-            M,
-            self._bias.copy(),
-            self._wrench,
-            self._in_contact,
-        )
+            d.time, q, qd, self._site_xpos.copy(), R, J_b, M, self._bias.copy(), self._wrench,
+            self._in_contact, self._contact_wrench, C, J_dot,
+        )  # fmt: skip
+
+    def enable_coriolis(self) -> None:
+        """C(q, q̇) and J̇_b from Pinocchio on the same URDF (MuJoCo offers C q̇ only; the two
+        models agree to 1e-15, tests/test_mujoco_backend.py)."""
+        try:
+            from backends.pinocchio_model import PinocchioModel
+        except ModuleNotFoundError as exc:
+            raise BackendUnavailable(
+                "the exact Coriolis term on MuJoCo needs Pinocchio: pip install -e '.[pybullet]'"
+            ) from exc
+        self._coriolis = PinocchioModel(self.robot, tuple(self.scenario.gravity))
 
     # --- queries ---------------------------------------------------------------------------
 

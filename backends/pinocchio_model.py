@@ -122,3 +122,12 @@ class PinocchioModel:
         """Forward dynamics q̈ of (M + A)q̈ = τ − h (armature included, damping not: put −Dq̇
         into ``tau`` for the damped plant)."""
         return pin.aba(self.model, self.data, q, qd, tau).copy()
+
+    def coriolis(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(C(q, q̇), J̇_b): the Coriolis matrix in Christoffel form (Ṁ − 2C skew-symmetric;
+        the armature adds none) and the time derivative of the TCP body Jacobian."""
+        m, d = self.model, self.data
+        C = pin.computeCoriolisMatrix(m, d, q, qd).copy()
+        pin.computeJointJacobiansTimeVariation(m, d, q, qd)
+        Jdot = pin.getFrameJacobianTimeVariation(m, d, self.tcp_frame, _LOCAL).copy()
+        return C, Jdot

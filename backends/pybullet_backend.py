@@ -137,6 +137,7 @@ from backends.robot_model import RobotDescription, load_robot
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.errors import ScenarioError
 from gufic_bench.scenario import Scenario
+from gufic_bench.se3 import cross
 
 #: Contact-model kinds (``contact_models``); a scenario may define further models of a kind.
 KINDS = ("rigid", "compliant")
@@ -312,6 +313,10 @@ def _indices(client: BulletClient, body: int, robot: RobotDescription) -> _Indic
     )
 
 
+_ZERO6 = np.zeros(6)
+_ZERO6.flags.writeable = False
+
+
 class PybulletBackend(Backend):
     """A scenario simulated by PyBullet (one private physics world), with Pinocchio for M, bias
     and the TCP kinematics. Holds no control law."""
@@ -354,6 +359,7 @@ class PybulletBackend(Backend):
         self._r_tcp = self._tcp_in_sensor_frame()
         self._tool_masses = self._subtree_masses(self.idx.sensor)
         self._bind_calls()
+        self._coriolis = False
         n = self.robot.nq
         self._contact_aware = mode == "contact"
         self._A_diag = np.diag(self.A)
@@ -362,6 +368,7 @@ class PybulletBackend(Backend):
         self._q, self._qd = np.zeros(n), np.zeros(n)
         self._wrench = np.zeros(6)
         self._in_contact = False
+        self._contact_wrench = _ZERO6
         self._tau_c = self._zero  # generalized contact force of the last step (τ̂_c)
         self.sent_torque = self._zero  # the pre-shaped torque of the last step
         self._M_pb, self._h = np.zeros((n, n)), self._zero  # M (no armature), h at x_k
@@ -482,6 +489,7 @@ class PybulletBackend(Backend):
         self._qd = np.zeros(self.robot.nq)
         self._wrench = self._static_tool_wrench()
         self._in_contact = False
+        self._contact_wrench = _ZERO6
         self._tau_c = self._zero
         return self._snapshot()
 
@@ -529,7 +537,29 @@ class PybulletBackend(Backend):
             )
         )  # moment about the TCP: m − r × f
         pads = self._pads
-        self._in_contact = any(cp[9] > 0.0 and cp[3] in pads for cp in self._contacts())
+        points = [cp for cp in self._contacts() if cp[9] > 0.0 and cp[3] in pads]
+        self._in_contact = bool(points)
+        self._contact_wrench = self._sum_contacts(points) if points else _ZERO6
+
+    def _sum_contacts(self, points: list) -> np.ndarray:
+        """Σ over pad contact points of the force the pads exert on the environment (minus the
+        normal force along contactNormalOnB, which points from the environment to the pad, and
+        minus the two lateral friction forces on the pad), about the TCP, in the TCP frame.
+        Bullet does not report its spinning/rolling friction torques: they are left out."""
+        p, R = self._tcp_pose_now()
+        F = np.zeros(3)
+        T = np.zeros(3)
+        for cp in points:
+            n, d1, d2 = np.array(cp[7]), np.array(cp[11]), np.array(cp[13])
+            f = -(cp[9] * n + cp[10] * d1 + cp[12] * d2)  # on the environment
+            F += f
+            T += cross(np.array(cp[5]) - p, f)
+        return np.concatenate((R.T @ F, R.T @ T))
+
+    def _tcp_pose_now(self) -> tuple[np.ndarray, np.ndarray]:
+        """TCP pose at the state just reached (Pinocchio, as in the snapshot)."""
+        p, R, _ = self.pin.kinematics(self._q)
+        return p, R
 
     def _static_tool_wrench(self) -> np.ndarray:
         """What the sensor reads with the robot held at rest in free space at the current q:
@@ -551,11 +581,19 @@ class PybulletBackend(Backend):
         p, R, J_b, M, bias = self.pin.compute(self._q, self._qd)
         self._M_pb = M - self._A_diag  # PyBullet's M(q_k): no armature
         self._h = bias
+        C = J_dot = None
+        if self._coriolis:
+            C, J_dot = self.pin.coriolis(self._q, self._qd)
         # _q, _qd and _wrench are fresh arrays every step (never written in place): the
         # snapshot may own them without copies.
         return RobotState(
-            self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench, self._in_contact
-        )
+            self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench, self._in_contact,
+            self._contact_wrench, C, J_dot,
+        )  # fmt: skip
+
+    def enable_coriolis(self) -> None:
+        """C(q, q̇) and J̇_b from the same Pinocchio model as the rest of the snapshot."""
+        self._coriolis = True
 
     def bare_step_seconds(self, n: int) -> float:
         """``n`` plain ``stepSimulation`` calls with zero joint torque (velocity motors stay

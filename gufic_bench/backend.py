@@ -13,6 +13,8 @@ definition in every engine:
   at the TCP, in the TCP frame. Pressing the tool down onto a surface with 10 N reads
   about +10 N along the tool z axis (which points into the surface).
 * ``in_contact`` — whether any tool geometry touches the environment.
+* ``contact_wrench`` — the same wrench as ``wrench`` from the contacts alone (what the fingers
+  weigh and their inertia left out): the true port wrench, for the passivity audit.
 
 New engines register under the entry point group ``gufic_bench.backends``; the core never
 imports an engine.
@@ -49,6 +51,14 @@ class RobotState:
     bias: np.ndarray
     wrench: np.ndarray
     in_contact: bool
+    #: Ground truth for audits (never read by a controller): the wrench the tool exerts on the
+    #: environment through its contacts alone — no finger weight or inertia, unlike ``wrench``
+    #: — at the TCP, in the TCP frame, from the same solve as ``wrench``.
+    contact_wrench: np.ndarray | None = None
+    #: Only after :meth:`Backend.enable_coriolis`: the Coriolis matrix C(q, q̇) in Christoffel
+    #: form (C q̇ + g = bias, Ṁ − 2C skew-symmetric) and the body Jacobian's rate J̇_b.
+    C: np.ndarray | None = None
+    J_b_dot: np.ndarray | None = None
 
 
 class Backend(ABC):
@@ -91,6 +101,11 @@ class Backend(ABC):
         calls it for every run before the first run starts. The default checks only that the
         contact model exists."""
         scenario.contact_params(cls.name, contact_model)
+
+    def enable_coriolis(self) -> None:
+        """From now on, fill the snapshot's ``C`` and ``J_b_dot`` (costs a few µs per step;
+        needed by the exact operational-space torque, option ``torque_bias = "exact_coriolis"``)."""
+        raise NotImplementedError(f"backend '{self.name}' cannot give the Coriolis matrix")
 
     def bare_step_seconds(self, n: int) -> float:
         """Wall seconds for ``n`` engine steps from the current state with zero applied torque

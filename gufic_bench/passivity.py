@@ -15,8 +15,9 @@ and, because a large initial storage (GIC starts 10 cm and 26° from its set-poi
 keeps that gap negative long after a violation, also the most energy created over any interval,
 max over t1 ≤ t2 of the same gap's increase (``energy_created_j``).
 
-Discrete time: the integral is the sum over steps of V_kᵀF_e,k·dt with the wrench of the step
-that ended in snapshot k, so even an exactly passive law shows a residual of order dt.
+Discrete time: the integral is the sum over steps of ½(V_{k−1} + V_k)ᵀF_e,k·dt with the wrench
+of the step that ended in snapshot k (the mean twist over the step: the rule that books a
+one-step contact impulse correctly), so even an exactly passive law shows a residual of order dt.
 Everything here is vectorised over the logged steps; nothing runs inside the control loop.
 """
 
@@ -85,13 +86,19 @@ def audit(
     """The audit from per-step logs (rows are control steps).
 
     ``V_ref`` is the twist the damping acts on (V_d' for GUFIC, V_d* for GIC), ``R_set, p_set``
-    the pose the elastic wrench pulls towards (g_d' for GUFIC, g_d for GIC), ``wrench`` the raw
-    F/T reading (what the tool exerts; F_e is its negative), ``tanks`` (n, 2) the tank energies.
+    the pose the elastic wrench pulls towards (g_d' for GUFIC, g_d for GIC), ``wrench`` what the
+    tool exerts on the environment (the snapshot's contact_wrench; F_e is its negative),
+    ``tanks`` (n, 2) the tank energies.
     """
     V = np.einsum("nij,nj->ni", J, qd)
     S = kinetic_error_energy(J, M, V - V_ref) + elastic_potential(R, p, R_set, p_set, k_p, k_R)
     if tanks is not None:
         S = S + tanks.sum(axis=1)
-    power = -np.einsum("ni,ni->n", V, wrench)  # V^bᵀF_e
-    supplied = np.concatenate(([0.0], np.cumsum(power[1:]) * dt))
+    # Work of the step k-1 -> k: its wrench (the snapshot-k reading) times the mean body twist
+    # over the step. With the end-of-step twist alone, every contact impulse (MuJoCo's stiff
+    # contact: ~1 kN for one step) would be booked with the rebound velocity, a bias of
+    # ½ F·Δv·dt per impulse that looks like created energy.
+    V_mid = 0.5 * (V[1:] + V[:-1])
+    power = -np.einsum("ni,ni->n", V_mid, wrench[1:])  # V^bᵀF_e, F_e = −wrench
+    supplied = np.concatenate(([0.0], np.cumsum(power) * dt))
     return Audit(S, supplied, S - S[0] - supplied)

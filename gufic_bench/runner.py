@@ -139,6 +139,11 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     ctrl = make_controller(spec.controller, sc, spec.preset)
     lo, hi = backend.joint_limits
     q0, ik_res, p0, R0 = _start_configuration(sc, backend)
+    if ctrl.needs_coriolis:
+        try:
+            backend.enable_coriolis()
+        except NotImplementedError as exc:
+            raise BenchError(f"preset '{spec.preset}': {exc}") from exc
 
     n = sc.steps
     nq = len(q0)
@@ -156,7 +161,7 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     log_contact = np.zeros(n, dtype=bool)
     # For the passivity audit (not written to the time series): references, no copies; every
     # snapshot and every controller step hands out new arrays.
-    log_qd, log_J, log_M, log_Vref, log_Rset = [], [], [], [], []
+    log_qd, log_J, log_M, log_Vref, log_Rset, log_fc = [], [], [], [], [], []
 
     lo_l, hi_l = lo.tolist(), hi.tolist()
     sn = sc.sensor
@@ -192,6 +197,7 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
         log_M.append(s.M)
         log_Vref.append(ctrl.V_ref)
         log_Rset.append(ctrl.R_set)
+        log_fc.append(s.contact_wrench)
         s = backend.step(tau)
         # Safe-set checks on Python floats (numpy's reductions cost ~10x more on 6-vectors).
         speed = max(map(abs, s.qd.tolist()))
@@ -230,7 +236,8 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     passivity = audit(
         sc.dt, np.array(log_J), np.array(log_M), np.array(log_qd), np.array(log_Vref, dtype=float),
         log_R[sl], log_p[sl], np.array(log_Rset), log_pset[sl], np.array(gains.K_p),
-        np.array(gains.K_R), log_fraw[sl], log_tank[sl] if spec.controller == "gufic" else None,
+        np.array(gains.K_R), _port_wrench(log_fc, log_fraw[sl]),
+        log_tank[sl] if spec.controller == "gufic" else None,
     )  # fmt: skip
     rot_err = 3.0 - np.einsum("nij,nij->n", log_Rd[sl], log_R[sl])
     cols: dict[str, np.ndarray] = {"t": log_t[sl]}
@@ -280,6 +287,14 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
         passivity_residual_j=passivity.residual,
         energy_created_j=passivity.created,
     )
+
+
+def _port_wrench(contact: list, sensor: np.ndarray) -> np.ndarray:
+    """The port wrench of the passivity audit: the backend's contact-only wrench when it gives
+    one (the sensor also carries the fingers' weight and inertia, which are not external)."""
+    if contact and all(c is not None for c in contact):
+        return np.array(contact)
+    return sensor
 
 
 def _plain(x):

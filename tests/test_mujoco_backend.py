@@ -86,10 +86,10 @@ def test_body_jacobian_is_the_body_twist(backend):
 
 def hold_and_press(
     scenario_file: Path, force: float, steps: int = 2000
-) -> tuple[np.ndarray, float]:
+) -> tuple[np.ndarray, float, np.ndarray]:
     """Hold the tool 1 mm above the plane with a task-space PD in x, y and rotation, push along
     the tool z axis with ``force`` (N); return the mean raw F/T reading over the last 0.5 s and
-    the share of those steps in contact."""
+    the share of those steps in contact, and the mean contact-only wrench."""
     b = MujocoBackend(load_scenario(scenario_file))
     p0 = np.array([0.5, 0.0, 0.125 + 0.0035 + 0.001])  # fingertips 3.5 mm past the TCP
     q, _ = solve_ik(b.kinematics, p0, R_DOWN, np.array(b.scenario.start.q_guess), b.joint_limits)
@@ -97,13 +97,19 @@ def hold_and_press(
     K = np.array([500.0, 500.0, 0.0, 50.0, 50.0, 50.0])
     D = np.array([50.0, 50.0, 0.0, 5.0, 5.0, 5.0])
     F = np.array([0.0, 0.0, force, 0.0, 0.0, 0.0])
-    readings, contact = [], []
+    readings, contact, truth = [], [], []
     for _ in range(steps):
         W = F - K * e_G(s.R, s.p, R_DOWN, p0) - D * (s.J_b @ s.qd)
         s = b.step(s.bias + s.J_b.T @ W)
         readings.append(s.wrench)
         contact.append(s.in_contact)
-    return np.mean(readings[-500:], axis=0), float(np.mean(contact[-500:]))
+        truth.append(s.contact_wrench)
+    last = slice(-500, None)
+    return (
+        np.mean(readings[last], axis=0),
+        float(np.mean(contact[last])),
+        np.mean(truth[last], axis=0),
+    )
 
 
 def steady_contact_scenario(tmp_path: Path) -> Path:
@@ -120,9 +126,14 @@ def steady_contact_scenario(tmp_path: Path) -> Path:
 def test_sensor_reads_the_pressing_force_with_a_positive_sign(tmp_path, force):
     """Pressing the tool down with F reads +F along the tool z axis (into the surface), less
     the weight of the fingers that hang below the sensor."""
-    mean, contact = hold_and_press(steady_contact_scenario(tmp_path), force)
+    mean, contact, truth = hold_and_press(steady_contact_scenario(tmp_path), force)
     assert contact > 0.95
     assert mean[2] == pytest.approx(force - FINGER_MASS * 9.81, rel=5e-3)
+    # the contact-only wrench is the pressing force itself; the sensor differs by the fingers
+    assert truth[2] == pytest.approx(force, rel=5e-3)
+    assert np.allclose(truth[:2], mean[:2], atol=1e-3) and np.allclose(
+        truth[3:], mean[3:], atol=1e-3
+    )
     assert np.hypot(mean[0], mean[1]) <= 0.3 * mean[2]  # inside the friction cone (μ = 0.3)
 
 

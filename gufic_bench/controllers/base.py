@@ -31,6 +31,14 @@ def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> 
     return J.T @ (np.linalg.solve(J @ X, a) + F)
 
 
+def solve6(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """J⁻¹v for a square J (LAPACK dgesv)."""
+    _, _, x, info = dgesv(J, v)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular body Jacobian (dgesv info={info})")
+    return x
+
+
 def task_inertia_quadratic(J: np.ndarray, M: np.ndarray, e: np.ndarray) -> float:
     """½ eᵀM̃e, the kinetic energy of a body-frame velocity error (paper eq. 5)."""
     if J.shape[0] == J.shape[1]:
@@ -77,6 +85,9 @@ class Controller(ABC):
         tau = self.control(state)
         self.filter.update(state.wrench)
         return tau
+
+    #: Whether the control law needs the snapshot's C and J̇_b (Backend.enable_coriolis).
+    needs_coriolis: bool = False
 
     @abstractmethod
     def control(self, state: RobotState) -> np.ndarray:

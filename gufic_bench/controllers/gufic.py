@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from gufic_bench.backend import RobotState
-from gufic_bench.controllers.base import Controller, joint_torque
+from gufic_bench.controllers.base import Controller, joint_torque, solve6
 from gufic_bench.controllers.options import GUFICOptions
 from gufic_bench.fields import force_field, velocity_field
 from gufic_bench.scenario import Scenario
@@ -72,6 +72,7 @@ class GUFIC(Controller):
         self.K_d = tuple(float(k) for k in g.K_d)
         self._F_d_list = self.F_d.tolist()
         self.sign = 1.0 if self.options.field_sign == "descent" else -1.0
+        self.needs_coriolis = self.options.torque_bias == "exact_coriolis"
         self._tank_specs = (g.force_tank, g.impedance_tank)
         self.reset_state()
 
@@ -154,7 +155,13 @@ class GUFIC(Controller):
         q, d = error_terms(R, p, self.R_set, self.p_set)
         fG = f_G_terms(q, d, g.K_p, g.K_R)
         F = np.array([Ff[i] - KeV[i] - fG[i] for i in range(6)])
-        tau = joint_torque(s.J_b, s.M, k * dVd_a, F) + s.bias
+        if self.needs_coriolis:  # eq. 18 exactly: M J⁻¹(V̇_d' − J̇ J⁻¹V_d') − C J⁻¹e_V' + bias
+            if s.C is None or s.J_b_dot is None:
+                raise RuntimeError("torque_bias = 'exact_coriolis' needs C and J̇_b in the snapshot")
+            a = k * dVd_a - s.J_b_dot @ solve6(s.J_b, np.array(Vd1))
+            tau = joint_torque(s.J_b, s.M, a, F) + s.bias - s.C @ solve6(s.J_b, np.array(eV))
+        else:
+            tau = joint_torque(s.J_b, s.M, k * dVd_a, F) + s.bias
 
         # 7. integrate the set-point g_d' ← g_d' exp(dt (Ad_{g_ed'⁻¹} V_d')^), g_ed' = g⁻¹g_d'
         dR, dp = exp_se3([dt * x for x in Ad_inv_relative_terms(q, d, Vd1)])

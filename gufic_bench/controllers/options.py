@@ -1,8 +1,9 @@
 """Named options for the choices where the published implementation differs from, or adds to,
-the paper's text (reference-facts §5). Two presets:
+the paper's text (reference-facts §5). Three presets:
 
 * ``published`` (default) — reproduces the published setup that produced the paper's Table 1;
-* ``paper`` — the equations as printed, with the velocity field's descent sign.
+* ``paper`` — the equations as printed, with the velocity field's descent sign;
+* ``exact`` — ``published`` with the exact operational-space term C̃V_d' + G̃ (§5.5).
 
 Any field can also be overridden per scenario in ``[controllers.gufic.options]``.
 """
@@ -36,9 +37,11 @@ class GUFICOptions:
     #: ``dissipation_replacement_w`` whenever it exceeds this cap (W); 0 disables.
     dissipation_cap_w: float = 10.0
     dissipation_replacement_w: float = 0.1
-    #: §5.5 — how C̃V_d' + G̃ is realised: "joint_bias" uses C(q, q̇)q̇ + g(q) at the actual
-    #: velocity (no J̇q̇ term). The exact operational-space term needs the Coriolis matrix, which
-    #: the seam does not carry yet; it is the only choice for now.
+    #: §5.5 — how C̃V_d' + G̃ is realised: "joint_bias" (published) uses C(q, q̇)q̇ + g(q) at
+    #: the actual velocity, with no J̇ term; "exact_coriolis" the paper's eq. 18 exactly,
+    #: C̃ = J_b⁻ᵀ(C − M J_b⁻¹J̇_b)J_b⁻¹, G̃ = J_b⁻ᵀg, i.e. τ = M J_b⁻¹(V̇_d' − J̇_b J_b⁻¹V_d')
+    #: − C J_b⁻¹e_V' + bias + J_bᵀ(…): the closed loop is then passive up to discretisation
+    #: (the engine must give C and J̇_b: Backend.enable_coriolis).
     torque_bias: str = "joint_bias"
     #: §5.6 — sign of the ζ term of the velocity field: "descent" (−ζ e_G, published) or
     #: "printed" (+ζ∇₁Ψ, as the paper prints it; an ascent, for comparison only).
@@ -53,7 +56,7 @@ class GUFICOptions:
     transport_desired_wrench: bool = False
 
     _CHOICES = {  # noqa: RUF012 - class-level constant, not a field
-        "torque_bias": ("joint_bias",),
+        "torque_bias": ("joint_bias", "exact_coriolis"),
         "field_sign": ("descent", "printed"),
         "setpoint_init": ("initial_pose", "nominal"),
         "tank_integration": ("state", "energy"),
@@ -83,6 +86,8 @@ class GUFICOptions:
 
 PRESETS: dict[str, GUFICOptions] = {
     "published": GUFICOptions(),
+    #: the published setup with the one term that breaks passivity made exact (issue 6)
+    "exact": GUFICOptions(torque_bias="exact_coriolis"),
     "paper": GUFICOptions(
         p_on_measurement=False,
         integral_gate_width_n=0.0,

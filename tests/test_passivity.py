@@ -1,0 +1,87 @@
+"""The passivity audit and what it needs: the Coriolis matrix and J̇_b of the exact variant, the
+contact-only port wrench, and the audit's verdict on the published and the exact law."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from backends.mujoco_backend import MujocoBackend
+from gufic_bench.cli import main
+from gufic_bench.scenario import SCENARIO_DIR, load_scenario
+
+pin = pytest.importorskip("pinocchio", reason="pin (Pinocchio) is part of the test extra")
+from backends.pinocchio_model import PinocchioModel  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def model():
+    return PinocchioModel.from_dir(SCENARIO_DIR.parent / "robots" / "indy7")
+
+
+def test_coriolis_matrix_is_christoffel_and_gives_the_bias(model):
+    """C q̇ + g = bias, and Ṁ − 2C is skew-symmetric (Ṁ by central differences along q̇)."""
+    rng = np.random.default_rng(0)
+    h = 1e-7
+    for _ in range(10):
+        q, qd = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
+        C, _ = model.coriolis(q, qd)
+        g = model.bias(q, np.zeros(6))
+        assert np.allclose(C @ qd + g, model.bias(q, qd), atol=1e-9)
+        Mdot = (model.mass_matrix(q + h * qd) - model.mass_matrix(q - h * qd)) / (2 * h)
+        N = Mdot - 2 * C
+        assert np.allclose(N, -N.T, atol=1e-5)
+
+
+def test_body_jacobian_rate_matches_finite_differences(model):
+    rng = np.random.default_rng(1)
+    h = 1e-7
+    for _ in range(10):
+        q, qd = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
+        _, Jdot = model.coriolis(q, qd)
+        J1, J0 = model.kinematics(q + h * qd)[2], model.kinematics(q - h * qd)[2]
+        assert np.allclose(Jdot, (J1 - J0) / (2 * h), atol=1e-6)
+
+
+def test_mujoco_snapshot_carries_C_and_Jdot_only_when_asked():
+    b = MujocoBackend(load_scenario("plane_circle"))
+    q = np.array([0.1, -0.4, -1.5, 0.2, -1.4, 1.5])
+    s = b.reset(q)
+    assert s.C is None and s.J_b_dot is None
+    b.enable_coriolis()
+    s = b.step(s.bias)
+    assert s.C.shape == (6, 6) and s.J_b_dot.shape == (6, 6)
+
+
+def _free_space(tmp_path: Path) -> Path:
+    """plane_circle, 3 s, the surface far below and no desired force: free motion only."""
+    text = (SCENARIO_DIR / "plane_circle.toml").read_text()
+    for old, new in [
+        ("duration = 10.0", "duration = 3.0"),
+        ("center = [0.5, 0.0, 0.11]", "center = [0.5, 0.0, -1.0]"),
+        ("value = [0.0, 0.0, 10.0, 0.0, 0.0, 0.0]", "value = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"),
+    ]:
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "free.toml"
+    path.write_text(text)
+    return path
+
+
+def test_exact_variant_creates_less_energy_than_published_in_free_motion(tmp_path):
+    """The published torque (bias at the actual velocity, no J̇ term) creates energy in free
+    motion; the exact eq. 18 creates about half as much (the rest: the law charges its tank
+    with the measured wrench, which also carries the fingers' weight and inertia)."""
+    scenario = _free_space(tmp_path)
+    made = {}
+    for preset in ("published", "exact"):
+        out = tmp_path / preset
+        args = ["--scenario", str(scenario), "--controller", "gufic", "--preset", preset]
+        assert main([*args, "--out", str(out), "--quiet"]) == 0
+        row = pd.read_csv(out / "summary.csv").iloc[0]
+        assert row.passivity_residual_j == 0.0  # S(t) − S(0) never exceeds the port energy
+        made[preset] = row.energy_created_j
+    assert 0 < made["exact"] < 0.7 * made["published"], made
