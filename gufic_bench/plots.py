@@ -61,6 +61,8 @@ REPORT_COLUMNS: dict[str, str | None] = {
     "tank_f_min_j": ".2f",
     "tank_i_min_j": ".2f",
     "contact_loss_frac": ".3f",
+    "passivity_residual_j": ".3f",
+    "energy_created_j": ".3f",
     "steps_per_s": ",.0f",
 }
 _EMPTY = "—"
@@ -266,6 +268,21 @@ def figure_tanks(scenario: str, runs: list[Run], colours: dict) -> Figure:
     return fig
 
 
+def figure_passivity(scenario: str, runs: list[Run], colours: dict) -> Figure:
+    """The passivity gap S(t) − S(0) − ∫V^bᵀF_e dt of every run (gufic_bench.passivity): a
+    passive loop never rises; each rise is energy the closed loop created."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.0), layout="constrained")
+    for r in runs:
+        if "passivity_gap_j" in r.data:
+            gap = r.data["passivity_gap_j"]
+            ax.plot(r.data["t"], gap - gap.cummin(), **_line_style(r, colours))
+    ax.set_ylabel("energy created since the last minimum [J]")
+    _finish(
+        fig, [ax], f"{scenario}: passivity audit (gap above its running minimum)", _duration(runs)
+    )
+    return fig
+
+
 def _save(fig: Figure, base: Path, formats: tuple[str, ...]) -> list[Path]:
     """Write ``fig`` as ``base.<format>`` for every format; close it."""
     paths = []
@@ -307,6 +324,10 @@ def plot_results(result_dir: Path, formats=("png", "svg")) -> list[Path]:
             figure_position(scenario, group, colours), out / f"{scenario}_position", formats
         )
         written += _save(figure_force(scenario, group, colours), out / f"{scenario}_force", formats)
+        if any("passivity_gap_j" in r.data for r in group):
+            written += _save(
+                figure_passivity(scenario, group, colours), out / f"{scenario}_passivity", formats
+            )
         gufic = [r for r in group if r.controller == "gufic"]
         if gufic:
             written += _save(

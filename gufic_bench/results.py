@@ -83,7 +83,8 @@ def write_results(
     ts_dir.mkdir(exist_ok=True)
     for r in results:
         _atomic_write(
-            ts_dir / f"{r.spec.run_id}.parquet", lambda p, r=r: r.timeseries.to_parquet(p)
+            ts_dir / f"{r.spec.run_id}.parquet",
+            lambda p, r=r: r.timeseries.to_parquet(p, compression="zstd"),
         )
     df = summary_frame(results)
     # full precision (shortest round-trip repr): the same run gives the same text, bit for bit

@@ -24,13 +24,13 @@ from gufic_bench.plots import (
 )
 from gufic_bench.scenario import REPO_ROOT
 
-SUITE = REPO_ROOT / "results" / "paper_suite_mujoco"
+SUITE = REPO_ROOT / "results" / "paper_suite"
 
 
 @pytest.fixture(scope="module")
 def suite(tmp_path_factory):
     """A copy of the committed MuJoCo paper-suite result directory, plotted once."""
-    out = tmp_path_factory.mktemp("plots") / "paper_suite_mujoco"
+    out = tmp_path_factory.mktemp("plots") / "paper_suite"
     shutil.copytree(SUITE, out, ignore=shutil.ignore_patterns("figures", "report.md"))
     figures = plot_results(out)
     report = write_report(out, figures)

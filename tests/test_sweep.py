@@ -1,0 +1,254 @@
+"""Parameter sweeps (``python -m gufic_bench sweep FILE``): the product of the axes runs and is
+tabulated, a sweep started again runs only what is missing, a Dask cluster gives the same rows as
+the local pool, and a bad sweep file stops before anything runs with one line naming the sweep
+file, the axis and the value."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from gufic_bench import sweep
+from gufic_bench.errors import ScenarioError
+from gufic_bench.scenario import SCENARIO_DIR
+from gufic_bench.sweep import load_sweep, main_sweep, parse_axis_key
+
+#: Columns a run computes (not its wall time): equal, as written text, however it was run.
+METRICS = [
+    "status", "trans_rmse_m", "rot_rmse", "force_rmse_n", "force_rmse_contact_n", "peak_force_n",
+    "contact_loss_frac", "steps", "first_contact_s", "reason",
+]  # fmt: skip
+AXES = ["desired_wrench.value[2]", "start.seed"]
+
+SMALL = """
+name = "small"
+scenario = "reg_short.toml"
+backends = ["mujoco"]
+controllers = ["gic"]
+metrics = ["force_rmse_n"]
+
+[[axis]]
+key = "desired_wrench.value[2]"
+values = [5.0, 10.0, 15.0]
+
+[[axis]]
+key = "start.seed"
+values = [0, 1]
+
+[[axis]]
+key = "start.perturb_position_m"
+values = [0.002]
+"""
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory) -> Path:
+    """A folder with a 1 s copy of plane_regulation (reg_short.toml) and the SMALL sweep."""
+    d = tmp_path_factory.mktemp("sweep")
+    text = (SCENARIO_DIR / "plane_regulation.toml").read_text()
+    for old, new in (
+        ("duration = 6.0 ", "duration = 1.0 "),
+        ('name = "plane_regulation"', 'name = "reg_short"'),
+    ):
+        assert old in text
+        text = text.replace(old, new, 1)
+    (d / "reg_short.toml").write_text(text)
+    (d / "small.toml").write_text(SMALL)
+    return d
+
+
+def _csv(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "sweep.csv", dtype=str, keep_default_na=False)
+
+
+@pytest.fixture(scope="module")
+def baseline(sweep_dir) -> Path:
+    """The SMALL sweep run once on the local pool (2 jobs)."""
+    out = sweep_dir / "baseline"
+    assert main_sweep([str(sweep_dir / "small.toml"), "--out", str(out), "--jobs", "2"]) == 0
+    return out
+
+
+def test_small_sweep_writes_one_row_per_combination(baseline, capsys):
+    df = _csv(baseline)
+    assert len(df) == 3 * 2
+    assert list(df.columns[:3]) == [*AXES, "start.perturb_position_m"]
+    combos = sorted(zip(df[AXES[0]].astype(float), df[AXES[1]].astype(int), strict=True))
+    assert combos == [(f, s) for f in (5.0, 10.0, 15.0) for s in (0, 1)]
+    assert set(df.scenario) == {"reg_short"} and set(df.backend) == {"mujoco"}
+    assert set(df.controller) == {"gic"} and set(df.contact_model) == {"published"}
+    assert set(df.status) == {"ok"}
+    assert df.run_id.is_unique
+    # GIC does not regulate force: the error grows with the desired force
+    f = df.groupby(AXES[0])["force_rmse_n"].apply(lambda s: s.astype(float).mean())
+    assert f["5.0"] < f["10.0"] < f["15.0"]
+    assert len(list((baseline / "runs").glob("*.json"))) == 6
+    rec = json.loads(next((baseline / "runs").glob("*.json")).read_text())
+    assert rec["axes"].keys() == {*AXES, "start.perturb_position_m"}
+    assert rec["engine_versions"]["mujoco"] and "timeseries" not in json.dumps(rec)
+    manifest = json.loads((baseline / "manifest.json").read_text())
+    assert manifest["counts"] == {
+        "runs": 6, "stored": 6, "ran_now": 6, "from_cache": 0, "failed": 0, "lost": 0
+    }  # fmt: skip
+    assert manifest["sweep_text"] == SMALL and "mujoco" in manifest["versions"]
+    figures = {p.name for p in (baseline / "figures").glob("*.png")}
+    assert figures == {
+        "force_rmse_n_vs_desired_wrench.value_2.png",
+        "force_rmse_n_vs_start.seed.png",
+        "force_rmse_n_vs_start.perturb_position_m.png",
+    }
+
+
+def test_resume_runs_only_the_missing_runs(baseline, sweep_dir, tmp_path, monkeypatch):
+    out = tmp_path / "resume"
+    args = [str(sweep_dir / "small.toml"), "--out", str(out), "--jobs", "1", "--quiet"]
+    (out / "runs").mkdir(parents=True)
+    stored = sorted((baseline / "runs").glob("*.json"))
+    for p in stored[2:]:  # as if a first invocation stopped after 4 of the 6 runs
+        (out / "runs" / p.name).write_bytes(p.read_bytes())
+    calls: list[str] = []
+    real = sweep.execute
+
+    def counting(task):
+        calls.append(task.run_id)
+        return real(task)
+
+    monkeypatch.setattr(sweep, "execute", counting)
+    assert main_sweep(args) == 0
+    assert sorted(calls) == sorted(p.stem for p in stored[:2])
+    pd.testing.assert_frame_equal(_csv(out)[METRICS], _csv(baseline)[METRICS])
+    assert json.loads((out / "manifest.json").read_text())["counts"]["ran_now"] == 2
+    calls.clear()
+    (out / "sweep.csv").unlink()
+    assert main_sweep(args) == 0  # everything stored: nothing runs, the table is rebuilt
+    assert calls == []
+    pd.testing.assert_frame_equal(_csv(out)[METRICS], _csv(baseline)[METRICS])
+
+
+def test_interrupted_sweep_keeps_finished_runs_and_resumes(
+    sweep_dir, tmp_path, monkeypatch, capsys
+):
+    out = tmp_path / "killed"
+    args = [str(sweep_dir / "small.toml"), "--out", str(out), "--jobs", "1", "--quiet"]
+    real = sweep.execute
+    calls: list[str] = []
+
+    def interrupted_after_two(task):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(task.run_id)
+        return real(task)
+
+    monkeypatch.setattr(sweep, "execute", interrupted_after_two)
+    assert main_sweep(args) == 2
+    assert "run the same command again" in capsys.readouterr().err
+    assert len(list((out / "runs").glob("*.json"))) == 2 and not (out / "sweep.csv").exists()
+    assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no temp files
+    first = list(calls)
+    calls.clear()
+    monkeypatch.setattr(sweep, "execute", lambda task: calls.append(task.run_id) or real(task))
+    assert main_sweep(args) == 0
+    assert len(calls) == 4 and not set(calls) & set(first)
+    assert len(_csv(out)) == 6
+
+
+def test_failed_run_is_a_row_not_an_error(sweep_dir, tmp_path):
+    (sweep_dir / "dt.toml").write_text(
+        'name = "dt"\nscenario = "reg_short.toml"\ncontrollers = ["gic"]\n'
+        'metrics = ["force_rmse_n"]\n[[axis]]\nkey = "dt"\nvalues = [0.001, 0.002]\n'
+    )
+    out = tmp_path / "dt"
+    assert main_sweep([str(sweep_dir / "dt.toml"), "--out", str(out), "--quiet"]) == 0
+    df = _csv(out).set_index("dt")
+    assert df.loc["0.001", "status"] == "ok"
+    assert df.loc["0.002", "status"] == "failed"  # published gains at 2 ms diverge on MuJoCo
+    assert "diverged" in df.loc["0.002", "reason"]
+    assert (out / "figures" / "force_rmse_n_vs_dt.png").is_file()
+
+
+def test_dask_cluster_gives_the_same_rows(baseline, sweep_dir, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "dask"
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        code = main_sweep(
+            [str(sweep_dir / "small.toml"), "--out", str(out), "--scheduler",
+             cluster.scheduler_address, "--quiet"]
+        )  # fmt: skip
+    assert code == 0
+    pd.testing.assert_frame_equal(_csv(out)[METRICS], _csv(baseline)[METRICS])
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["execution"]["scheduler"].startswith("tcp://")
+    assert manifest["counts"]["ran_now"] == 6 and "distributed" in manifest["versions"]
+
+
+def test_scheduler_without_dask_names_the_extra(sweep_dir, tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    out = tmp_path / "nodask"
+    args = [str(sweep_dir / "small.toml"), "--out", str(out), "--scheduler", "tcp://x:1"]
+    assert main_sweep(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'pip install "dask[distributed]"' in err[0]
+
+
+BAD = {
+    "unknown sweep key": ("repeats = 3\n", 'key = "dt"\nvalues = [0.001]', "repeats"),
+    "axis key not in the scenario": ("", 'key = "start.bogus"\nvalues = [1]', "axis[0].key"),
+    "axis table not in the scenario": ("", 'key = "surface.nope"\nvalues = [1]', "axis[0].key"),
+    "unknown option": ("", 'key = "options.bogus"\nvalues = [1.0]', "axis[0].key"),
+    "value the loader refuses": ("", 'key = "dt"\nvalues = [0.001, -0.5]', "axis[0] (dt)"),
+    "fixed value refused": (
+        "[set]\nstart.perturb_position_m = 5.0\n",
+        'key = "dt"\nvalues = [0.001]',
+        "set.start.perturb_position_m",
+    ),
+    "option value refused": (
+        "",
+        'key = "options.integral_clamp"\nvalues = [-1.0]',
+        "axis[0] (options.integral_clamp)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_sweep_file_is_refused_before_anything_runs(case, sweep_dir, tmp_path, capsys):
+    top, axis, key = BAD[case]
+    path = sweep_dir / f"bad_{case.replace(' ', '_')}.toml"
+    path.write_text(f'name = "bad"\nscenario = "reg_short.toml"\n{top}[[axis]]\n{axis}\n')
+    with pytest.raises(ScenarioError) as info:
+        load_sweep(path)
+    assert info.value.file == str(path) and info.value.key == key
+    out = tmp_path / "out"
+    assert main_sweep([str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"gufic_bench: error: {path}: key '{key}'")
+    if case == "value the loader refuses":
+        assert err[0].endswith("got -0.5")
+    assert not out.exists()  # nothing ran, nothing written
+
+
+def test_axis_keys_and_zip_groups(sweep_dir):
+    assert parse_axis_key("surface.center[2]") == ("surface", "center", 2)
+    assert parse_axis_key("options.zeta") == ("controllers", "gufic", "options", "zeta")
+    path = sweep_dir / "zip.toml"
+    path.write_text(
+        'name = "zip"\nscenario = "reg_short.toml"\ncontrollers = ["gufic", "gic"]\n'
+        '[[axis]]\nkey = "dt"\nvalues = [0.001, 0.0005]\nzip = true\n'
+        '[[axis]]\nkey = "filter.natural_frequency"\nvalues = [5.0, 10.0]\nzip = true\n'
+        '[[axis]]\nkey = "sensor.force_noise_std_n"\nvalues = [0.0, 0.1, 0.2]\n'
+        '[set]\n"start.perturb_rotation_deg" = 1.0\nstart.seed = 7\n'
+    )
+    s = load_sweep(path)
+    combos = {(t.axes["dt"], t.axes["filter.natural_frequency"]) for t in s.tasks}
+    assert combos == {(0.001, 5.0), (0.0005, 10.0)}  # zipped, not crossed
+    assert len(s.tasks) == 2 * 3 * 2  # (zip group) x noise x controllers
+    assert len({t.run_id for t in s.tasks}) == len(s.tasks)
+    assert all(t.doc["start"]["perturb_rotation_deg"] == 1.0 for t in s.tasks)
+    assert all(t.doc["start"]["seed"] == 7 and "start.seed" not in t.axes for t in s.tasks)
+    again = load_sweep(path)
+    assert [t.run_id for t in again.tasks] == [t.run_id for t in s.tasks]  # stable ids
