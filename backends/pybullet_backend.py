@@ -591,6 +591,19 @@ class PybulletBackend(Backend):
             self._contact_wrench, C, J_dot,
         )  # fmt: skip
 
+    @classmethod
+    def diagnostics(cls, scenario: Scenario) -> dict:
+        """The armature residual of the default pre-shaping (backends/equivalence.py): PyBullet's
+        joint accelerations against Pinocchio's forward dynamics with armature under the same
+        torques, 1 s in free space and 1 s pressing 10 N on the surface (relative)."""
+        from backends.equivalence import armature_residual
+
+        out = {}
+        for label, press in (("free_space", False), ("pressing", True)):
+            whole, steady = armature_residual(scenario, "contact", press)
+            out[label] = {"max_rel": whole, "steady_rms_rel": steady}
+        return {"armature_preshaping": "contact", "armature_residual": out}
+
     def enable_coriolis(self) -> None:
         """C(q, q̇) and J̇_b from the same Pinocchio model as the rest of the snapshot."""
         self._coriolis = True

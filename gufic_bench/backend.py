@@ -102,6 +102,12 @@ class Backend(ABC):
         contact model exists."""
         scenario.contact_params(cls.name, contact_model)
 
+    @classmethod
+    def diagnostics(cls, scenario: Scenario) -> dict:
+        """Engine-specific measurements that belong in the result manifest next to the figures
+        they qualify (e.g. how well an emulated feature is reproduced). Default: none."""
+        return {}
+
     def enable_coriolis(self) -> None:
         """From now on, fill the snapshot's ``C`` and ``J_b_dot`` (costs a few µs per step;
         needed by the exact operational-space torque, option ``torque_bias = "exact_coriolis"``)."""

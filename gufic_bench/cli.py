@@ -141,9 +141,14 @@ def main_run(argv: list[str]) -> int:
     progress = Progress(len(specs), enabled=not args.quiet and sys.stderr.isatty())
     results = run_all(specs, args.jobs or default_jobs(), progress)
     versions: dict[str, str] = {}
+    diagnostics: dict[str, dict] = {}
     for b in sorted({sp.backend for sp in specs}):
-        versions |= load_backend(b).versions()
-    write_results(out, results, versions, argv)
+        cls = load_backend(b)
+        versions |= cls.versions()
+        diag = cls.diagnostics(specs[0].scenario)
+        if diag:
+            diagnostics[b] = diag
+    write_results(out, results, versions, argv, diagnostics)
     df = summary_frame(results)
     print(summary_table(df))
     if args.preset == "published":

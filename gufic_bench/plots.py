@@ -26,6 +26,7 @@ matplotlib.use("Agg")  # before pyplot: no display needed, whatever MPLBACKEND s
 
 import matplotlib.pyplot as plt
 import pandas as pd
+import pyarrow.parquet as pq
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
@@ -47,6 +48,8 @@ DOWNSAMPLE = 5
 CONTROLLER_STYLE = {"gufic": "-", "gic": "-."}
 #: Time-series columns the figures read.
 COLUMNS = ["t", "p_x", "p_y", "p_z", "pd_x", "pd_y", "pd_z", "fz_filt", "tank_f", "tank_i"]
+#: Columns read when present (result directories written before the passivity audit lack them).
+OPTIONAL_COLUMNS = ["passivity_gap_j"]
 #: Summary columns of the report table and their number formats.
 REPORT_COLUMNS: dict[str, str | None] = {
     "scenario": None,
@@ -135,7 +138,12 @@ def load_runs(result_dir: Path, manifest: dict, step: int = DOWNSAMPLE) -> list[
     """Every run of the manifest with every ``step``-th sample of the columns the figures use."""
     runs = []
     for entry in manifest["runs"]:
-        df = pd.read_parquet(Path(result_dir) / entry["timeseries"], columns=COLUMNS)
+        path = Path(result_dir) / entry["timeseries"]
+        optional = [c for c in OPTIONAL_COLUMNS if c in pq.read_schema(path).names]
+        df = pd.read_parquet(path, columns=COLUMNS + optional)
+        if "passivity_gap_j" in df:  # energy created since the last minimum, at full rate
+            gap = df["passivity_gap_j"]
+            df["energy_created_j"] = gap - gap.cummin()
         df = df.iloc[::step].reset_index(drop=True)
         runs.append(Run(entry, df.replace([math.inf, -math.inf], math.nan)))
     return runs
@@ -273,9 +281,8 @@ def figure_passivity(scenario: str, runs: list[Run], colours: dict) -> Figure:
     passive loop never rises; each rise is energy the closed loop created."""
     fig, ax = plt.subplots(figsize=(7.5, 4.0), layout="constrained")
     for r in runs:
-        if "passivity_gap_j" in r.data:
-            gap = r.data["passivity_gap_j"]
-            ax.plot(r.data["t"], gap - gap.cummin(), **_line_style(r, colours))
+        if "energy_created_j" in r.data:
+            ax.plot(r.data["t"], r.data["energy_created_j"], **_line_style(r, colours))
     ax.set_ylabel("energy created since the last minimum [J]")
     _finish(
         fig, [ax], f"{scenario}: passivity audit (gap above its running minimum)", _duration(runs)
@@ -324,7 +331,7 @@ def plot_results(result_dir: Path, formats=("png", "svg")) -> list[Path]:
             figure_position(scenario, group, colours), out / f"{scenario}_position", formats
         )
         written += _save(figure_force(scenario, group, colours), out / f"{scenario}_force", formats)
-        if any("passivity_gap_j" in r.data for r in group):
+        if any("energy_created_j" in r.data for r in group):
             written += _save(
                 figure_passivity(scenario, group, colours), out / f"{scenario}_passivity", formats
             )

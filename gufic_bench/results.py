@@ -75,7 +75,11 @@ def summary_frame(results: list[RunResult]) -> pd.DataFrame:
 
 
 def write_results(
-    out: Path, results: list[RunResult], engine_versions: dict[str, str], argv: list[str]
+    out: Path,
+    results: list[RunResult],
+    engine_versions: dict[str, str],
+    argv: list[str],
+    diagnostics: dict | None = None,
 ) -> Path:
     """Write summary.csv, manifest.json and timeseries/<run_id>.parquet into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -100,6 +104,7 @@ def write_results(
             "cpu_count": os.cpu_count(),
             "python_executable": sys.executable,
         },
+        "diagnostics": diagnostics or {},
         "runs": [
             r.config
             | {

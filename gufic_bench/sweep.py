@@ -933,6 +933,7 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
     for r, s in enumerate(scen):
         for c, ctrl in enumerate(ctrls):
             ax = axs[r][c]
+            failed_x: set[float] = set()
             for slot, v in enumerate(variants):
                 sub = df[
                     (df["scenario"] == s)
@@ -950,6 +951,7 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
                     n_failed = int((at["status"] != "ok").sum())
                     if n_failed:
                         _failed_marker(ax, x, n_failed, colours[v], slot)
+                        failed_x.add(x)
                     if len(ok):
                         mean.append(float(ok.mean()))
                         lo.append(float(ok.min()))
@@ -966,6 +968,11 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
                 )  # fmt: skip
                 if band:
                     ax.fill_between(xs_vals, lo, hi, color=colours[v], alpha=0.18, linewidth=0)
+            for x in failed_x:
+                ax.annotate(
+                    "failed", (x, 0.04 + 0.06 * len(variants)), xycoords=ax.get_xaxis_transform(),
+                    ha="center", fontsize=7, color="0.3",
+                )  # fmt: skip
             ax.grid(True, linewidth=0.4, alpha=0.6)
             _style_x(ax, xs_vals, numeric, labels)
             ax.set_title(f"{s}, {ctrl.upper()}", fontsize=9)
@@ -982,7 +989,7 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
     return fig
 
 
-def _legend(fig, axs, failed: bool) -> None:
+def _legend(fig, axs, failed: bool, extra: Sequence[tuple[Any, str]] = ()) -> None:
     from matplotlib.lines import Line2D
 
     handles, labels = {}, []
@@ -996,15 +1003,25 @@ def _legend(fig, axs, failed: bool) -> None:
     if failed:
         hs.append(Line2D([], [], marker="x", mew=2, color="0.25", linestyle="none"))
         labels.append("failed run(s) at this value (count if > 1)")
+    for h, lab in extra:
+        hs.append(h)
+        labels.append(lab)
     fig.legend(
         hs, labels, loc="outside lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False
     )
 
 
+#: Marker per value of the first axis in the wall-time figures.
+_VALUE_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
 def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
     """``metric`` against each run's wall time (log): rows scenarios, columns controllers, a
-    line per backend/contact model through the values of the first axis (annotated); failed
-    runs as an ``x`` at the bottom at their wall time."""
+    line per backend/contact model through the values of the first axis (one marker shape per
+    value; means over the other axes). Failed runs are listed in the panel, not drawn: their
+    wall time is that of a run stopped early."""
+    from matplotlib.lines import Line2D
+
     from gufic_bench import plots
 
     plt = plots.plt
@@ -1016,44 +1033,48 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
     colours = _colours(variants)
     keys = sorted(axis.values, key=float) if _numeric(axis.values) else list(axis.values)
     keys = [_cell_value(k) for k in keys]
+    names = [f"{k:g}" if isinstance(k, float) else str(k) for k in keys]
+    markers = {k: _VALUE_MARKERS[i % len(_VALUE_MARKERS)] for i, k in enumerate(keys)}
     fig, axs = plt.subplots(
-        len(scen), len(ctrls), figsize=(4.4 * len(ctrls) + 0.6, 3.1 * len(scen) + 1.4),
+        len(scen), len(ctrls), figsize=(4.4 * len(ctrls) + 0.6, 3.1 * len(scen) + 1.6),
         sharex=True, sharey=True, squeeze=False, layout="constrained",
     )  # fmt: skip
     all_vals: list[float] = []
     for r, s in enumerate(scen):
         for c, ctrl in enumerate(ctrls):
             ax = axs[r][c]
-            for slot, v in enumerate(variants):
+            failed: dict[str, int] = {}
+            for v in variants:
                 sub = df[
                     (df["scenario"] == s)
                     & (df["controller"] == ctrl)
                     & (df["backend"] == v[0])
                     & (df["contact_model"] == v[1])
                 ]
-                xs, ys, names = [], [], []
-                for k in keys:
+                xs, ys = [], []
+                for k, name in zip(keys, names, strict=True):
                     at = sub[sub[axis.key] == k]
-                    ok = at[at["status"] == "ok"]
-                    for _, bad in at[at["status"] != "ok"].iterrows():
-                        if math.isfinite(bad["wall_time_s"]):
-                            _failed_marker(ax, bad["wall_time_s"], 1, colours[v], slot)
-                    if len(ok) and ok[metric].notna().any():
-                        xs.append(float(ok["wall_time_s"].mean()))
-                        ys.append(float(ok[metric].mean()))
-                        names.append(f"{k:g}" if isinstance(k, float) else str(k))
+                    n_bad = int((at["status"] != "ok").sum())
+                    if n_bad:
+                        failed[name] = failed.get(name, 0) + n_bad
+                    ok = at[(at["status"] == "ok") & at[metric].notna()]
+                    if len(ok):
+                        x, y = float(ok["wall_time_s"].mean()), float(ok[metric].mean())
+                        xs.append(x)
+                        ys.append(y)
+                        ax.plot([x], [y], marker=markers[k], markersize=6, color=colours[v])
                 if not xs:
                     continue
                 all_vals += ys
-                ax.plot(
-                    xs, ys, marker="o", markersize=4, linewidth=1.2, color=colours[v],
-                    label=f"{v[0]}/{v[1]}",
+                ax.plot(xs, ys, linewidth=1.2, color=colours[v], label=f"{v[0]}/{v[1]}")
+            if failed:
+                text = "failed, not drawn:\n" + "\n".join(
+                    f"{axis.key} = {n}: {count} run{'s' if count > 1 else ''}"
+                    for n, count in failed.items()
+                )
+                ax.text(
+                    0.02, 0.97, text, transform=ax.transAxes, va="top", fontsize=7, color="0.3",
                 )  # fmt: skip
-                for x, y, n in zip(xs, ys, names, strict=True):
-                    ax.annotate(
-                        n, (x, y), xytext=(4, 3), textcoords="offset points", fontsize=7,
-                        color=colours[v],
-                    )  # fmt: skip
             ax.set_xscale("log")
             ax.grid(True, which="both", linewidth=0.4, alpha=0.5)
             ax.set_title(f"{s}, {ctrl.upper()}", fontsize=9)
@@ -1062,11 +1083,12 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
             if c == 0:
                 ax.set_ylabel(METRIC_LABELS.get(metric, metric), fontsize=9)
     _maybe_log_y(axs[0][0], all_vals)
-    fig.suptitle(
-        f"{METRIC_LABELS.get(metric, metric)} vs wall time (points labelled with {axis.key})",
-        fontsize=10,
-    )
-    _legend(fig, axs, failed=bool((df["status"] != "ok").any()))
+    fig.suptitle(f"{METRIC_LABELS.get(metric, metric)} vs wall time, per {axis.key}", fontsize=10)
+    extra = [
+        (Line2D([], [], marker=markers[k], color="0.3", linestyle="none"), f"{axis.key} = {n}")
+        for k, n in zip(keys, names, strict=True)
+    ]
+    _legend(fig, axs, failed=False, extra=extra)
     return fig
 
 
