@@ -37,6 +37,7 @@ KINDS: dict[str, str] = {
     "position": "TCP position, actual vs desired",
     "force": "Force along the tool axis (filtered) vs desired",
     "tanks": "GUFIC tank energies with their bounds",
+    "passivity": "Passivity audit: energy the closed loop created (gap above its running minimum)",
 }
 #: Output formats ``--format`` accepts.
 FORMATS = ("png", "svg", "pdf")

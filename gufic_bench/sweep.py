@@ -1021,6 +1021,7 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
     value; means over the other axes). Failed runs are listed in the panel, not drawn: their
     wall time is that of a run stopped early."""
     from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     from gufic_bench import plots
 
@@ -1067,17 +1068,18 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
                     continue
                 all_vals += ys
                 ax.plot(xs, ys, linewidth=1.2, color=colours[v], label=f"{v[0]}/{v[1]}")
+            title = f"{s}, {ctrl.upper()}"
             if failed:
-                text = "failed, not drawn:\n" + "\n".join(
-                    f"{axis.key} = {n}: {count} run{'s' if count > 1 else ''}"
+                title += "\nfailed, not drawn: " + ", ".join(
+                    f"{axis.key} = {n} ({count} run{'s' if count > 1 else ''})"
                     for n, count in failed.items()
                 )
-                ax.text(
-                    0.02, 0.97, text, transform=ax.transAxes, va="top", fontsize=7, color="0.3",
-                )  # fmt: skip
             ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
             ax.grid(True, which="both", linewidth=0.4, alpha=0.5)
-            ax.set_title(f"{s}, {ctrl.upper()}", fontsize=9)
+            ax.set_title(title, fontsize=9)
             if r == len(scen) - 1:
                 ax.set_xlabel("wall time of the run [s] (log)")
             if c == 0:
@@ -1125,6 +1127,16 @@ def write_figures(out: Path, df, sweep: Sweep) -> list[Path]:
 # --- command line ----------------------------------------------------------------------------
 
 
+def _previous_invocations(out: Path) -> list[dict]:
+    """The invocation history of an earlier manifest in ``out`` (a resumed sweep keeps it)."""
+    try:
+        old = json.loads((out / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return []
+    inv = old.get("invocations") if isinstance(old, dict) else None
+    return [i for i in inv if isinstance(i, dict)] if isinstance(inv, list) else []
+
+
 def sweep_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="python -m gufic_bench sweep",
@@ -1165,6 +1177,7 @@ def _main(argv: list[str]) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise BenchError("--jobs: expected a positive integer")
     t_start = time.perf_counter()
+    started_utc = datetime.now(UTC).isoformat(timespec="seconds")
     sweep = load_sweep(args.file)
     out = args.out or Path("runs") / "sweeps" / sweep.name
     if out.exists() and not out.is_dir():
@@ -1204,6 +1217,7 @@ def _main(argv: list[str]) -> int:
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, on_term)
     extra_versions: dict[str, str] = {}
+    t0 = time.perf_counter()
     try:
         if args.scheduler:
             lost, extra_versions = _run_dask(todo, args.scheduler, on_record)
@@ -1221,6 +1235,7 @@ def _main(argv: list[str]) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+    t_runs = time.perf_counter() - t0
 
     df = sweep_frame(sweep, records)
     _atomic_write(out / "sweep.csv", lambda p: df.to_csv(p, index=False))
@@ -1228,7 +1243,15 @@ def _main(argv: list[str]) -> int:
     for rec in records.values():
         engine_versions |= rec.get("engine_versions") or {}
     failed = df[df["status"] != "ok"]
-    wall = time.perf_counter() - t_start
+    invocation = {
+        "started_utc": started_utc,
+        "ran": len(records) - cached,
+        "from_cache": cached,
+        "lost": len(lost),
+        "scheduler": args.scheduler,
+        "jobs": None if args.scheduler else (args.jobs or default_jobs()),
+        "execution_wall_time_s": round(t_runs, 2),
+    }
     manifest = {
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": ["python", "-m", "gufic_bench", "sweep", *argv],
@@ -1244,8 +1267,9 @@ def _main(argv: list[str]) -> int:
             "scheduler": args.scheduler,
             "jobs": None if args.scheduler else (args.jobs or default_jobs()),
             "hosts": sorted({r.get("host", "?") for r in records.values()}),
-            "wall_time_s": round(wall, 2),
+            "run_wall_time_s_sum": round(float(df["wall_time_s"].fillna(0.0).sum()), 2),
         },
+        "invocations": [*_previous_invocations(out), invocation],
         "platform": {
             "machine": platform.machine(),
             "system": platform.system(),
@@ -1287,9 +1311,9 @@ def _main(argv: list[str]) -> int:
     return 0
 
 
-if (
-    __name__ == "__main__"
-):  # python -m gufic_bench.sweep FILE ... (as 'python -m gufic_bench sweep')
-    from gufic_bench.sweep import main_sweep as _entry  # the importable module, not __main__
+if __name__ == "__main__":
+    # python -m gufic_bench.sweep FILE ... works as 'python -m gufic_bench sweep'; run the
+    # importable module's main (not this __main__ copy), so workers unpickle gufic_bench.sweep.
+    from gufic_bench.sweep import main_sweep as _entry
 
     sys.exit(_entry(sys.argv[1:]))
