@@ -29,7 +29,7 @@ SUITE = REPO_ROOT / "results" / "paper_suite"
 
 @pytest.fixture(scope="module")
 def suite(tmp_path_factory):
-    """A copy of the committed MuJoCo paper-suite result directory, plotted once."""
+    """A copy of the committed paper-suite result directory, plotted once."""
     out = tmp_path_factory.mktemp("plots") / "paper_suite"
     shutil.copytree(SUITE, out, ignore=shutil.ignore_patterns("figures", "report.md"))
     figures = plot_results(out)
@@ -39,12 +39,12 @@ def suite(tmp_path_factory):
 
 @pytest.fixture
 def small(tmp_path):
-    """A fast result directory: the suite's first 0.5 s, with a second (fake) backend added."""
+    """A fast result directory: the suite's MuJoCo runs, first 0.5 s, and a fake second backend."""
     out = tmp_path / "small"
     (out / "timeseries").mkdir(parents=True)
     manifest = json.loads((SUITE / "manifest.json").read_text())
     runs = []
-    for run in manifest["runs"]:
+    for run in [r for r in manifest["runs"] if r["backend"] == "mujoco"]:
         ts = pd.read_parquet(SUITE / run["timeseries"]).iloc[:500]
         for backend in ("mujoco", "otherengine"):
             rid = run["run_id"].replace("__mujoco__", f"__{backend}__")
@@ -55,6 +55,7 @@ def small(tmp_path):
     manifest["runs"] = runs
     (out / "manifest.json").write_text(json.dumps(manifest))
     summary = pd.read_csv(SUITE / "summary.csv")
+    summary = summary[summary.backend == "mujoco"]
     other = summary.assign(backend="otherengine")
     pd.concat([summary, other]).to_csv(out / "summary.csv", index=False)
     return out
@@ -158,4 +159,4 @@ def test_forces_agg_without_display(small, mplbackend):
     assert proc.returncode == 0, proc.stderr
     # without matplotlib.use("Agg") in the module, MPLBACKEND=TkAgg would still be selected here
     backend, n = proc.stdout.split()
-    assert backend.lower() == "agg" and int(n) == 6
+    assert backend.lower() == "agg" and int(n) == 8  # 2 scenarios x position, force, tanks, passivity
