@@ -137,7 +137,6 @@ from backends.robot_model import RobotDescription, load_robot
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.errors import ScenarioError
 from gufic_bench.scenario import Scenario
-from gufic_bench.se3 import cross
 
 #: Contact-model kinds (``contact_models``); a scenario may define further models of a kind.
 KINDS = ("rigid", "compliant")
@@ -368,7 +367,7 @@ class PybulletBackend(Backend):
         self._q, self._qd = np.zeros(n), np.zeros(n)
         self._wrench = np.zeros(6)
         self._in_contact = False
-        self._contact_wrench = _ZERO6
+        self._points = []
         self._tau_c = self._zero  # generalized contact force of the last step (τ̂_c)
         self.sent_torque = self._zero  # the pre-shaped torque of the last step
         self._M_pb, self._h = np.zeros((n, n)), self._zero  # M (no armature), h at x_k
@@ -489,7 +488,7 @@ class PybulletBackend(Backend):
         self._qd = np.zeros(self.robot.nq)
         self._wrench = self._static_tool_wrench()
         self._in_contact = False
-        self._contact_wrench = _ZERO6
+        self._points = []
         self._tau_c = self._zero
         return self._snapshot()
 
@@ -537,29 +536,33 @@ class PybulletBackend(Backend):
             )
         )  # moment about the TCP: m − r × f
         pads = self._pads
-        points = [cp for cp in self._contacts() if cp[9] > 0.0 and cp[3] in pads]
-        self._in_contact = bool(points)
-        self._contact_wrench = self._sum_contacts(points) if points else _ZERO6
+        self._points = [cp for cp in self._contacts() if cp[9] > 0.0 and cp[3] in pads]
+        self._in_contact = bool(self._points)
 
-    def _sum_contacts(self, points: list) -> np.ndarray:
+    @staticmethod
+    def _sum_contacts(points: list, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         """Σ over pad contact points of the force the pads exert on the environment (minus the
         normal force along contactNormalOnB, which points from the environment to the pad, and
-        minus the two lateral friction forces on the pad), about the TCP, in the TCP frame.
-        Bullet does not report its spinning/rolling friction torques: they are left out."""
-        p, R = self._tcp_pose_now()
-        F = np.zeros(3)
-        T = np.zeros(3)
+        minus the two lateral friction forces on the pad), about the TCP ``p``, in the TCP
+        frame ``R``. Bullet does not report its spinning/rolling friction torques: they are
+        left out. Plain floats: a handful of points, each a few 3-vectors."""
+        fx = fy = fz = tx = ty = tz = 0.0
+        px, py, pz = p.tolist()
         for cp in points:
-            n, d1, d2 = np.array(cp[7]), np.array(cp[11]), np.array(cp[13])
-            f = -(cp[9] * n + cp[10] * d1 + cp[12] * d2)  # on the environment
-            F += f
-            T += cross(np.array(cp[5]) - p, f)
-        return np.concatenate((R.T @ F, R.T @ T))
-
-    def _tcp_pose_now(self) -> tuple[np.ndarray, np.ndarray]:
-        """TCP pose at the state just reached (Pinocchio, as in the snapshot)."""
-        p, R, _ = self.pin.kinematics(self._q)
-        return p, R
+            (nx, ny, nz), (ax, ay, az), (bx, by, bz) = cp[7], cp[11], cp[13]
+            fn, f1, f2 = cp[9], cp[10], cp[12]
+            gx = -(fn * nx + f1 * ax + f2 * bx)  # force on the environment
+            gy = -(fn * ny + f1 * ay + f2 * by)
+            gz = -(fn * nz + f1 * az + f2 * bz)
+            rx, ry, rz = cp[5][0] - px, cp[5][1] - py, cp[5][2] - pz
+            fx, fy, fz = fx + gx, fy + gy, fz + gz
+            tx, ty, tz = (
+                tx + (ry * gz - rz * gy),
+                ty + (rz * gx - rx * gz),
+                tz + (rx * gy - ry * gx),
+            )
+        Rt = R.T
+        return np.concatenate((Rt @ (fx, fy, fz), Rt @ (tx, ty, tz)))
 
     def _static_tool_wrench(self) -> np.ndarray:
         """What the sensor reads with the robot held at rest in free space at the current q:
@@ -584,11 +587,13 @@ class PybulletBackend(Backend):
         C = J_dot = None
         if self._coriolis:
             C, J_dot = self.pin.coriolis(self._q, self._qd)
+        # the contact points of the step just taken, about the TCP of the state it reached
+        contact = self._sum_contacts(self._points, p, R) if self._points else _ZERO6
         # _q, _qd and _wrench are fresh arrays every step (never written in place): the
         # snapshot may own them without copies.
         return RobotState(
             self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench, self._in_contact,
-            self._contact_wrench, C, J_dot,
+            contact, C, J_dot,
         )  # fmt: skip
 
     @classmethod
