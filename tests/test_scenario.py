@@ -60,7 +60,7 @@ def test_paper_numbers_live_in_the_files():
         ("zeta = 5.0", "zeta = -5.0", "controllers.gufic.zeta", "non-negative"),
         ("upper = 20.0", "upper = 1.0", "controllers.gufic.force_tank.upper", "upper >= lower"),
         ("natural_frequency = 5.0", "natural_frequency = 5000.0", "filter.natural_frequency", "ω_n"),
-        ('default = "published"', 'default = "soft"', "contact.mujoco.default", "one of published"),
+        ('default = "published"', 'default = "stiff"', "contact.mujoco.default", "one of published"),
         ('robot = "indy7"', 'robot = "ur5"', "robot", "a robot under robots/"),
         ("value = [0.0, 0.0, 10.0, 0.0, 0.0, 0.0]", "value = [0.0, 0.0, true, 0.0, 0.0, 0.0]",
          "desired_wrench.value[2]", "a number"),
@@ -103,7 +103,7 @@ def test_controller_options_are_validated(tmp_path):
         ["--scenario", "no_such_scenario"],
         ["--backend", "no_such_engine"],
         ["--controller", "pid"],
-        ["--contact-model", "soft"],
+        ["--contact-model", "stiff"],
         ["--preset", "fast"],
     ],
 )
