@@ -1,4 +1,5 @@
-"""Command line: ``python -m gufic_bench [options]`` runs a suite; ``... bench`` measures speed.
+"""Command line: ``python -m gufic_bench [options]`` runs a suite; ``... bench`` measures speed;
+``... sweep FILE`` runs a parameter sweep (gufic_bench/sweep.py).
 
 Exit codes: 0 all good; 1 a run failed (diverged, tank violated, a regression limit breached);
 2 bad input (usage, scenario, unknown or missing engine, existing results without --force) or
@@ -29,7 +30,8 @@ def run_parser() -> argparse.ArgumentParser:
         prog="python -m gufic_bench",
         description="Run GUFIC/GIC scenarios on physics engines; print a Table-1-style table and "
         "write a result directory. Subcommands: 'bench' (speed), 'plot DIR' (figures and "
-        "report.md), 'check' (regression thresholds), 'equivalence' (same robot in every engine).",
+        "report.md), 'check' (regression thresholds), 'equivalence' (same robot in every engine), "
+        "'sweep FILE' (parameter sweeps).",
     )
     ap.add_argument("--backend", default="mujoco", help="engine name, comma list, or 'all'")
     ap.add_argument(
@@ -194,6 +196,10 @@ def main(argv: list[str] | None = None) -> int:
             from gufic_bench.thresholds import main_check
 
             return main_check(argv[1:])
+        if argv and argv[0] == "sweep":
+            from gufic_bench.sweep import main_sweep
+
+            return main_sweep(argv[1:])
         return main_run(argv)
     except BenchError as exc:
         print(f"gufic_bench: error: {exc}", file=sys.stderr)

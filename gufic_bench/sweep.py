@@ -500,7 +500,7 @@ def load_sweep(path: str | Path) -> Sweep:
             raise _fail(file, "controllers", f"names among {', '.join(CONTROLLERS)}", c)
     wanted_models = _string_list(file, data, "contact_models", ["default"])
     preset = data.get("preset", "published")
-    if preset not in PRESETS:
+    if not isinstance(preset, str) or preset not in PRESETS:
         raise _fail(file, "preset", f"one of {', '.join(PRESETS)}", preset)
     metrics = _string_list(file, data, "metrics", DEFAULT_FIGURE_METRICS)
     for m in metrics:
@@ -884,15 +884,18 @@ def _failed_marker(ax, x: float, count: int, colour: str, slot: int) -> None:
 
 
 def _style_x(ax, xs: Sequence[float], numeric: bool, labels: Sequence[str]) -> None:
-    from matplotlib.ticker import NullLocator
+    from matplotlib.ticker import MaxNLocator, NullLocator
 
     if numeric:
+        integers = all(float(x).is_integer() for x in xs)
         pos = [x for x in xs if x > 0]
-        if len(pos) == len(xs) and len(xs) > 1 and max(xs) / min(xs) >= 3.9:
+        if not integers and len(pos) == len(xs) > 1 and max(xs) / min(xs) >= 3.9:
             ax.set_xscale("log")
             ax.xaxis.set_minor_locator(NullLocator())
         if len(xs) <= 12:
             ax.set_xticks(list(xs), [f"{x:g}" for x in xs])
+        elif integers:
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     else:
         ax.set_xticks(list(range(len(labels))), labels, rotation=20 if len(labels) > 4 else 0)
 
@@ -901,6 +904,16 @@ def _maybe_log_y(ax, values: Sequence[float]) -> None:
     vals = [v for v in values if math.isfinite(v)]
     if vals and min(vals) > 0 and max(vals) / min(vals) > 100:
         ax.set_yscale("log")
+
+
+#: Line style and marker per backend/contact model (after the colour), so that lines that
+#: coincide still show each other.
+_VARIANT_STYLES = (
+    {"linestyle": "-", "marker": "o", "markersize": 5},
+    {"linestyle": "--", "marker": "s", "markersize": 4},
+    {"linestyle": ":", "marker": "^", "markersize": 4},
+    {"linestyle": "-.", "marker": "D", "markersize": 3},
+)
 
 
 def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
@@ -963,8 +976,8 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
                         hi.append(math.nan)
                 all_vals += lo + hi
                 ax.plot(
-                    xs_vals, mean, marker="o", markersize=4, linewidth=1.4, color=colours[v],
-                    label=f"{v[0]}/{v[1]}",
+                    xs_vals, mean, color=colours[v], label=f"{v[0]}/{v[1]}", linewidth=1.4,
+                    **_VARIANT_STYLES[slot % len(_VARIANT_STYLES)],
                 )  # fmt: skip
                 if band:
                     ax.fill_between(xs_vals, lo, hi, color=colours[v], alpha=0.18, linewidth=0)

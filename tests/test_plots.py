@@ -159,4 +159,6 @@ def test_forces_agg_without_display(small, mplbackend):
     assert proc.returncode == 0, proc.stderr
     # without matplotlib.use("Agg") in the module, MPLBACKEND=TkAgg would still be selected here
     backend, n = proc.stdout.split()
-    assert backend.lower() == "agg" and int(n) == 8  # 2 scenarios x position, force, tanks, passivity
+    assert (
+        backend.lower() == "agg" and int(n) == 8
+    )  # 2 scenarios x position, force, tanks, passivity
