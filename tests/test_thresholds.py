@@ -22,7 +22,9 @@ def test_committed_thresholds_pass(capsys):
 
 def test_a_limit_below_the_measured_value_fails_naming_it(tmp_path, capsys):
     text = DEFAULT_PATH.read_text()
-    # the first run's force RMSE limit, lowered to a tenth
+    # a copy with the committed file's first two runs, the first one's force limit cut to a tenth
+    head, *runs = text.split("[[run]]")
+    text = "[[run]]".join([head, *runs[:2]])
     m = re.search(r"force_rmse_n = ([0-9.e-]+)", text)
     assert m
     lowered = text.replace(m.group(0), f"force_rmse_n = {float(m.group(1)) / 10}", 1)
