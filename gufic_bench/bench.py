@@ -123,6 +123,17 @@ def measure(
     return rows
 
 
+def machine_reference() -> str:
+    """Two fixed micro-benchmarks, printed beside the figures: on a shared machine the host's
+    speed drifts (here by up to 2x within an hour), and these let a reader scale the figures."""
+    import timeit
+
+    A = np.eye(3)
+    matmul = min(timeit.repeat(lambda: A @ A, number=20000, repeat=5)) / 20000 * 1e6
+    loop = min(timeit.repeat(lambda: sum(range(100)), number=20000, repeat=5)) / 20000 * 1e6
+    return f"3x3 numpy matmul {matmul:.2f} µs, Python sum(range(100)) {loop:.2f} µs"
+
+
 def format_rows(rows: list[BenchRow]) -> str:
     head = (
         f"{'backend':<10}{'controller':<11}{'closed loop [steps/s]':>22}{'median':>9}"
@@ -167,6 +178,7 @@ def main_bench(argv: list[str]) -> int:
     rows = measure(scenario, backends, controllers, args.repeat, args.quiet)
     print(f"speed on {scenario.name} ({scenario.steps} control steps, dt = {scenario.dt} s)")
     print(format_rows(rows))
+    print(f"machine speed at the time: {machine_reference()}")
     info = package_versions(versions)
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs; "
