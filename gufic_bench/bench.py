@@ -30,6 +30,7 @@ from gufic_bench.backend import load_backend
 from gufic_bench.controllers import CONTROLLERS, make_controller
 from gufic_bench.errors import BenchError
 from gufic_bench.ik import solve_ik, start_pose
+from gufic_bench.machine import machine_reference
 from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec, run
 from gufic_bench.scenario import Scenario, load_scenario
@@ -121,17 +122,6 @@ def measure(
             best, median = max(speeds), float(np.median(speeds))
             rows.append(BenchRow(b, c, best, median, ctrl_us, step_us, engine))
     return rows
-
-
-def machine_reference() -> str:
-    """Two fixed micro-benchmarks, printed beside the figures: on a shared machine the host's
-    speed drifts (here by up to 2x within an hour), and these let a reader scale the figures."""
-    import timeit
-
-    A = np.eye(3)
-    matmul = min(timeit.repeat(lambda: A @ A, number=20000, repeat=5)) / 20000 * 1e6
-    loop = min(timeit.repeat(lambda: sum(range(100)), number=20000, repeat=5)) / 20000 * 1e6
-    return f"3x3 numpy matmul {matmul:.2f} µs, Python sum(range(100)) {loop:.2f} µs"
 
 
 def format_rows(rows: list[BenchRow]) -> str:

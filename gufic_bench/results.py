@@ -18,6 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from gufic_bench import __version__
+from gufic_bench.machine import machine_reference
 from gufic_bench.runner import RunResult
 from gufic_bench.scenario import REPO_ROOT
 
@@ -102,6 +103,7 @@ def write_results(
             "machine": platform.machine(),
             "system": platform.system(),
             "cpu_count": os.cpu_count(),
+            "speed_reference": machine_reference(),
             "python_executable": sys.executable,
         },
         "diagnostics": diagnostics or {},
