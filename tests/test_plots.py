@@ -12,6 +12,7 @@ import sys
 import pandas as pd
 import pytest
 
+from gufic_bench.cli import main
 from gufic_bench.errors import BenchError
 from gufic_bench.plots import (
     KINDS,
@@ -22,30 +23,36 @@ from gufic_bench.plots import (
     variant_colours,
     write_report,
 )
-from gufic_bench.scenario import REPO_ROOT
 
-SUITE = REPO_ROOT / "results" / "paper_suite"
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    """A real result directory: two short scenarios, both controllers, MuJoCo (committed results
+    carry no time series, so the tests make their own)."""
+    out = tmp_path_factory.mktemp("runs") / "suite"
+    args = ["--scenario", "plane_regulation", "--scenario", "plane_line", "--out", str(out)]
+    assert main([*args, "--quiet", "--jobs", "2"]) == 0
+    return out
 
 
 @pytest.fixture(scope="module")
-def suite(tmp_path_factory):
-    """A copy of the committed paper-suite result directory, plotted once."""
-    out = tmp_path_factory.mktemp("plots") / "paper_suite"
-    shutil.copytree(SUITE, out, ignore=shutil.ignore_patterns("figures", "report.md"))
+def suite(fresh, tmp_path_factory):
+    """A copy of that result directory, plotted once."""
+    out = tmp_path_factory.mktemp("plots") / "suite"
+    shutil.copytree(fresh, out, ignore=shutil.ignore_patterns("figures", "report.md"))
     figures = plot_results(out)
     report = write_report(out, figures)
     return out, figures, report
 
 
 @pytest.fixture
-def small(tmp_path):
+def small(tmp_path, fresh):
     """A fast result directory: the suite's MuJoCo runs, first 0.5 s, and a fake second backend."""
     out = tmp_path / "small"
     (out / "timeseries").mkdir(parents=True)
-    manifest = json.loads((SUITE / "manifest.json").read_text())
+    manifest = json.loads((fresh / "manifest.json").read_text())
     runs = []
     for run in [r for r in manifest["runs"] if r["backend"] == "mujoco"]:
-        ts = pd.read_parquet(SUITE / run["timeseries"]).iloc[:500]
+        ts = pd.read_parquet(fresh / run["timeseries"]).iloc[:500]
         for backend in ("mujoco", "otherengine"):
             rid = run["run_id"].replace("__mujoco__", f"__{backend}__")
             ts.to_parquet(out / "timeseries" / f"{rid}.parquet")
@@ -54,7 +61,7 @@ def small(tmp_path):
             )
     manifest["runs"] = runs
     (out / "manifest.json").write_text(json.dumps(manifest))
-    summary = pd.read_csv(SUITE / "summary.csv")
+    summary = pd.read_csv(fresh / "summary.csv")
     summary = summary[summary.backend == "mujoco"]
     other = summary.assign(backend="otherengine")
     pd.concat([summary, other]).to_csv(out / "summary.csv", index=False)
