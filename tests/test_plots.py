@@ -24,6 +24,7 @@ from gufic_bench.plots import (
     write_report,
 )
 
+
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     """A real result directory: two short scenarios, both controllers, MuJoCo (committed results
