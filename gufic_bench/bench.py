@@ -30,7 +30,7 @@ from gufic_bench.backend import load_backend
 from gufic_bench.controllers import CONTROLLERS, make_controller
 from gufic_bench.errors import BenchError
 from gufic_bench.ik import solve_ik, start_pose
-from gufic_bench.machine import machine_reference
+from gufic_bench.machine import machine_reference, parallel_scaling
 from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec, run
 from gufic_bench.scenario import Scenario, load_scenario
@@ -168,7 +168,10 @@ def main_bench(argv: list[str]) -> int:
     rows = measure(scenario, backends, controllers, args.repeat, args.quiet)
     print(f"speed on {scenario.name} ({scenario.steps} control steps, dt = {scenario.dt} s)")
     print(format_rows(rows))
-    print(f"machine speed at the time: {machine_reference()}")
+    print(
+        f"machine speed at the time: {machine_reference()}; two processes on two cores run "
+        f"{parallel_scaling():.2f}x faster than one (2.00 on free cores)"
+    )
     info = package_versions(versions)
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs; "

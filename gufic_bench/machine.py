@@ -14,3 +14,28 @@ def machine_reference() -> str:
     matmul = min(timeit.repeat(lambda: A @ A, number=5000, repeat=5)) / 5000 * 1e6
     loop = min(timeit.repeat(lambda: sum(range(100)), number=5000, repeat=5)) / 5000 * 1e6
     return f"3x3 numpy matmul {matmul:.2f} µs, Python sum(range(100)) {loop:.2f} µs"
+
+
+def _spin(n: int) -> float:
+    s = 0.0
+    for i in range(n):
+        s += i * 0.5
+    return s
+
+
+def parallel_scaling(n: int = 3_000_000) -> float:
+    """How much faster two processes finish two equal pure-Python jobs than one process does:
+    2.0 on two free cores; less when the host shares them. The ceiling for ``--jobs 2``."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    t0 = time.perf_counter()
+    _spin(n)
+    _spin(n)
+    serial = time.perf_counter() - t0
+    with ProcessPoolExecutor(2) as pool:
+        pool.submit(_spin, 1).result()  # start the workers before timing
+        t0 = time.perf_counter()
+        list(pool.map(_spin, [n, n]))
+        parallel = time.perf_counter() - t0
+    return serial / parallel
