@@ -45,16 +45,24 @@ def package_versions(extra: dict[str, str] | None = None) -> dict[str, str]:
     return out
 
 
-def git_commit() -> dict[str, str | bool]:
-    """The commit of the working tree and whether it had uncommitted changes."""
+def git_commit(exclude: Path | None = None) -> dict[str, str | bool]:
+    """The commit of the working tree and whether it had uncommitted changes, not counting the
+    result directory ``exclude`` being written (results committed to the repository live in it)."""
 
     def _git(*args: str) -> str:
         return subprocess.run(
             ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, check=True, timeout=10
         ).stdout.strip()
 
+    status = ["status", "--porcelain"]
+    if exclude is not None:
+        try:
+            rel = Path(exclude).resolve().relative_to(REPO_ROOT)
+            status += ["--", ".", f":(exclude){rel.as_posix()}"]
+        except ValueError:  # outside the repository: nothing to exclude
+            pass
     try:
-        return {"commit": _git("rev-parse", "HEAD"), "dirty": bool(_git("status", "--porcelain"))}
+        return {"commit": _git("rev-parse", "HEAD"), "dirty": bool(_git(*status))}
     except (OSError, subprocess.SubprocessError):
         return {"commit": "unknown", "dirty": True}
 
@@ -98,7 +106,7 @@ def write_results(
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": ["python", "-m", "gufic_bench", *argv],
         "versions": package_versions(engine_versions),
-        "git": git_commit(),
+        "git": git_commit(exclude=out),
         "platform": {
             "machine": platform.machine(),
             "system": platform.system(),
