@@ -8,13 +8,13 @@ floor and the scenario surface, the simulation options and the contact parameter
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from backends.params import ParamReader
 from backends.robot_model import RobotDescription
 from gufic_bench.errors import ScenarioError
 from gufic_bench.scenario import Scenario
@@ -69,44 +69,8 @@ class MujocoContact:
     other_solimp: tuple[float, ...]
 
 
-class _Params:
-    """Typed reads from one contact-model table; errors name the full key."""
-
-    def __init__(self, file: str, prefix: str, data: Mapping[str, Any]) -> None:
-        self.file, self.prefix, self.data = file, prefix, data
-
-    def fail(self, key: str, expected: str) -> ScenarioError:
-        return ScenarioError(self.file, f"{self.prefix}.{key}", expected, self.data.get(key))
-
-    def get(self, key: str) -> Any:
-        if key not in self.data:
-            raise ScenarioError(self.file, f"{self.prefix}.{key}", "this key (it is required)")
-        return self.data[key]
-
-    def choice(self, key: str, choices: Mapping[str, Any]) -> str:
-        v = self.get(key)
-        if not isinstance(v, str) or v not in choices:
-            raise self.fail(key, f"one of {', '.join(choices)}")
-        return v
-
-    def integer(self, key: str, allowed: tuple[int, ...] | None = None) -> int:
-        v = self.get(key)
-        ok = isinstance(v, int) and not isinstance(v, bool) and v > 0
-        if not ok or (allowed is not None and v not in allowed):
-            raise self.fail(key, f"one of {allowed}" if allowed else "a positive integer")
-        return v
-
-    def number(self, key: str) -> float:
-        v = self.get(key)
-        if not _is_number(v) or v < 0:
-            raise self.fail(key, "a non-negative number")
-        return float(v)
-
-    def vector(self, key: str, sizes: tuple[int, ...], what: str) -> tuple[float, ...]:
-        v = self.get(key)
-        if not (isinstance(v, list) and len(v) in sizes and all(_is_number(x) for x in v)):
-            raise self.fail(key, what)
-        return tuple(float(x) for x in v)
+class _Params(ParamReader):
+    """The shared reader plus MuJoCo's solref/solimp rules."""
 
     def solref(self, key: str) -> tuple[float, float]:
         what = "a list of 2 numbers, both > 0 (time constant, damping ratio) or both < 0"
@@ -121,10 +85,6 @@ class _Params:
         if not (0 < v[0] < 1 and 0 < v[1] < 1 and v[2] > 0):
             raise self.fail(key, what)
         return v
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def contact_model(scenario: Scenario, model: str | None) -> MujocoContact:
@@ -150,11 +110,7 @@ def contact_model(scenario: Scenario, model: str | None) -> MujocoContact:
     )
     if min(c.tool_friction) < 0:
         raise r.fail("tool_friction", "a list of 3 non-negative numbers")
-    unknown = sorted(set(data) - set(MujocoContact.__dataclass_fields__) - {"name"})
-    if unknown or "name" in data:
-        key = unknown[0] if unknown else "name"
-        known = ", ".join(k for k in MujocoContact.__dataclass_fields__ if k != "name")
-        raise ScenarioError(scenario.file, f"{r.prefix}.{key}", f"a known key (known: {known})")
+    r.refuse_unknown(tuple(k for k in MujocoContact.__dataclass_fields__ if k != "name"))
     return c
 
 

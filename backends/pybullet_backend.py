@@ -120,7 +120,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
@@ -132,10 +132,10 @@ import pinocchio as pin
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from backends.params import ParamReader
 from backends.pinocchio_model import PinocchioModel
 from backends.robot_model import RobotDescription, load_robot
 from gufic_bench.backend import Backend, RobotState
-from gufic_bench.errors import ScenarioError
 from gufic_bench.scenario import Scenario
 
 #: Contact-model kinds (``contact_models``); a scenario may define further models of a kind.
@@ -175,59 +175,15 @@ class PybulletContact:
     damping_integration: str = "implicit"
 
 
-class _Reader:
-    """Typed reads from one contact-model table; errors name the file and the full key."""
-
-    def __init__(self, file: str, prefix: str, data: Mapping[str, Any]) -> None:
-        self.file, self.prefix, self.data = file, prefix, data
-
-    def fail(self, key: str, expected: str) -> ScenarioError:
-        return ScenarioError(self.file, f"{self.prefix}.{key}", expected, self.data.get(key))
-
-    def get(self, key: str) -> Any:
-        if key not in self.data:
-            raise ScenarioError(self.file, f"{self.prefix}.{key}", "this key (it is required)")
-        return self.data[key]
-
-    def number(
-        self, key: str, lo: float = 0.0, hi: float = math.inf, lo_open: bool = False
-    ) -> float:
-        v = self.get(key)
-        ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-        ok = ok and (v > lo if lo_open else v >= lo) and v <= hi
-        if not ok:
-            left = "(" if lo_open else "["
-            right = "]" if math.isfinite(hi) else ")"
-            raise self.fail(key, f"a number in {left}{lo:g}, {hi:g}{right}")
-        return float(v)
-
-    def choice(self, key: str, choices: tuple[str, ...], default: str) -> str:
-        v = self.data.get(key, default)
-        if v not in choices:
-            raise self.fail(key, f"one of {', '.join(choices)}")
-        return v
-
-    def integer(self, key: str) -> int:
-        v = self.get(key)
-        if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
-            raise self.fail(key, "a positive integer")
-        return v
-
-
 def read_contact_model(scenario: Scenario, model: str | None) -> PybulletContact:
     """Read and validate the scenario's PyBullet contact model ``model`` (None: the default)."""
     name, data = scenario.contact_params("pybullet", model)
-    r = _Reader(scenario.file, f"contact.pybullet.models.{name}", data)
+    r = ParamReader(scenario.file, f"contact.pybullet.models.{name}", data)
     kind = data.get("kind", name if name in KINDS else None)
     if kind not in KINDS:
         raise r.fail("kind", f"one of {', '.join(KINDS)} (required unless the model is named so)")
     known = ("kind", *_COMMON_KEYS, *_KIND_KEYS[kind], *_OPTIONAL_KEYS)
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise ScenarioError(
-            scenario.file, f"{r.prefix}.{unknown[0]}", f"a known key for a {kind} model "
-            f"(known: {', '.join(known)})"
-        )  # fmt: skip
+    r.refuse_unknown(known, f"a known key for a {kind} model")
     common = {
         "lateral_friction": r.number("lateral_friction"),
         "spinning_friction": r.number("spinning_friction"),
