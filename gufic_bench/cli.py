@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 from datetime import datetime
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from gufic_bench.backend import available_backends, load_backend
@@ -172,6 +173,12 @@ def main_run(argv: list[str]) -> int:
     return 1 if failed else 0
 
 
+def _engine_commands() -> dict:
+    """Subcommands registered by the engine side (entry point group ``gufic_bench.commands``),
+    e.g. ``equivalence``: the core runs them without importing any engine itself."""
+    return {ep.name: ep for ep in entry_points(group="gufic_bench.commands")}
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -179,15 +186,15 @@ def main(argv: list[str] | None = None) -> int:
             from gufic_bench.bench import main_bench
 
             return main_bench(argv[1:])
-        if argv and argv[0] == "equivalence":
+        if argv and argv[0] in (commands := _engine_commands()):
             try:
-                from backends.equivalence import main as main_equivalence
+                command = commands[argv[0]].load()
             except ModuleNotFoundError as exc:
                 raise BenchError(
-                    f"equivalence needs MuJoCo, PyBullet and Pinocchio ('{exc.name}' is missing): "
+                    f"'{argv[0]}' needs the Python package '{exc.name}', which is not installed: "
                     "pip install -e '.[pybullet]'"
                 ) from exc
-            return main_equivalence(argv[1:])
+            return command(argv[1:])
         if argv and argv[0] == "plot":
             from gufic_bench.plots import main_plot
 
