@@ -49,7 +49,22 @@ def velocity_field(
     zeta: float,
     sign: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(V_d, V̇_d, e_G) of the velocity field (paper eq. 14), descent for ``sign = +1``.
+    """(V_d, V̇_d, e_G) of the velocity field (paper eq. 14) as arrays; see
+    :func:`velocity_field_terms`."""
+    Vd, dVd, eG = velocity_field_terms(R, p, V.tolist(), des, zeta, sign)
+    return np.array(Vd), np.array(dVd), np.array(eG)
+
+
+def velocity_field_terms(
+    R: np.ndarray,
+    p: np.ndarray,
+    V: list[float],
+    des: DesiredState,
+    zeta: float,
+    sign: float = 1.0,
+) -> tuple[list[float], list[float], list[float]]:
+    """(V_d, V̇_d, e_G) of the velocity field (paper eq. 14) as lists of floats (the control
+    loop's form; ``V`` too is a list), descent for ``sign = +1``.
 
     ``sign = −1`` gives the field as printed in the paper (+ζ∇₁Ψ, an ascent direction).
     Written on scalars after two small matrix products: this runs every control step, and
@@ -69,7 +84,7 @@ def velocity_field(
     c0, c1, c2 = (q[0] * z0 + q[3] * z1 + q[6] * z2, q[1] * z0 + q[4] * z1 + q[7] * z2,
                   q[2] * z0 + q[5] * z1 + q[8] * z2)  # fmt: skip
     e0, e1, e2 = (R.T @ (p - des.p)).tolist()
-    v0, v1, v2, o0, o1, o2 = V.tolist()
+    v0, v1, v2, o0, o1, o2 = V
     # V_d* = (R_ed v_d − e_p × w_s, w_s), w_s = R_ed ω_d   (p_ed = −e_p)
     s0 = a0 - (e1 * w2 - e2 * w1)
     s1 = a1 - (e2 * w0 - e0 * w2)
@@ -92,11 +107,9 @@ def velocity_field(
     de1 = v1 - (o2 * e0 - o0 * e2) - a1
     de2 = v2 - (o0 * e1 - o1 * e0) - a2
     k = sign * zeta
-    Vd = np.array((s0 - k * e0, s1 - k * e1, s2 - k * e2, w0 - k * r0, w1 - k * r1, w2 - k * r2))
-    dVd = np.array(
-        (dv0 - k * de0, dv1 - k * de1, dv2 - k * de2, dw0 - k * dr0, dw1 - k * dr1, dw2 - k * dr2)
-    )
-    return Vd, dVd, np.array((e0, e1, e2, r0, r1, r2))
+    Vd = [s0 - k * e0, s1 - k * e1, s2 - k * e2, w0 - k * r0, w1 - k * r1, w2 - k * r2]
+    dVd = [dv0 - k * de0, dv1 - k * de1, dv2 - k * de2, dw0 - k * dr0, dw1 - k * dr1, dw2 - k * dr2]
+    return Vd, dVd, [e0, e1, e2, r0, r1, r2]
 
 
 def force_field(

@@ -24,14 +24,14 @@ import numpy as np
 from gufic_bench.backend import RobotState
 from gufic_bench.controllers.base import Controller, joint_torque, solve6
 from gufic_bench.controllers.options import GUFICOptions
-from gufic_bench.fields import force_field, velocity_field
+from gufic_bench.fields import force_field, velocity_field_terms
 from gufic_bench.scenario import Scenario
 from gufic_bench.se3 import Ad_inv_relative_terms, error_terms, exp_se3, f_G_terms
 from gufic_bench.tanks import EnergyTank, force_port, impedance_port
 
 
 def direction_shaping(
-    e_G: np.ndarray, F_d: Sequence[float], width_p: float, width_r: float
+    e_G: np.ndarray | Sequence[float], F_d: Sequence[float], width_p: float, width_r: float
 ) -> list[float]:
     """ρ ∈ [0, 1]⁶ (reference-facts §5.3), from the pose error e_G = (e_p, e_R) against g_d(t).
 
@@ -39,7 +39,7 @@ def direction_shaping(
     per axis, ½(1 + cos(π e_p,i / w)) for |e_p,i| ≤ w and 0 beyond. Rotation, as published:
     ρ_R = 1 while e_R·m_d ≤ 0; else ½(1 + cos(π‖e_R‖/w_R)) for ‖e_R‖ ≥ w_R and 0 below.
     """
-    e = e_G.tolist()
+    e = e_G.tolist() if isinstance(e_G, np.ndarray) else e_G
     fd = list(F_d)
     rho = [1.0] * 6
     if e[0] * fd[0] + e[1] * fd[1] + e[2] * fd[2] > 0.0:
@@ -106,8 +106,8 @@ class GUFIC(Controller):
         V = s.J_b @ s.qd
 
         # 1. velocity field and its derivative (nominal g_d)
-        Vd_a, dVd_a, eG = velocity_field(R, p, V, des, g.zeta, self.sign)
-        Vl, Vd = V.tolist(), Vd_a.tolist()
+        Vl = V.tolist()
+        Vd, dVd, eG = velocity_field_terms(R, p, Vl, des, g.zeta, self.sign)
 
         # 2. force PID on the filtered wrench: F_f = F_d − k_p (f_m or e_f) − k_d ḟ_m − k_i ∫e_f
         f = self.f_m.tolist()
@@ -158,10 +158,10 @@ class GUFIC(Controller):
         if self.needs_coriolis:  # eq. 18 exactly: M J⁻¹(V̇_d' − J̇ J⁻¹V_d') − C J⁻¹e_V' + bias
             if s.C is None or s.J_b_dot is None:
                 raise RuntimeError("torque_bias = 'exact_coriolis' needs C and J̇_b in the snapshot")
-            a = k * dVd_a - s.J_b_dot @ solve6(s.J_b, np.array(Vd1))
+            a = np.array([k * x for x in dVd]) - s.J_b_dot @ solve6(s.J_b, np.array(Vd1))
             tau = joint_torque(s.J_b, s.M, a, F) + s.bias - s.C @ solve6(s.J_b, np.array(eV))
         else:
-            tau = joint_torque(s.J_b, s.M, k * dVd_a, F) + s.bias
+            tau = joint_torque(s.J_b, s.M, np.array([k * x for x in dVd]), F) + s.bias
 
         # 7. integrate the set-point g_d' ← g_d' exp(dt (Ad_{g_ed'⁻¹} V_d')^), g_ed' = g⁻¹g_d'
         dR, dp = exp_se3([dt * x for x in Ad_inv_relative_terms(q, d, Vd1)])
