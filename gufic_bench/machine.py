@@ -23,19 +23,23 @@ def _spin(n: int) -> float:
     return s
 
 
-def parallel_scaling(n: int = 3_000_000) -> float:
-    """How much faster two processes finish two equal pure-Python jobs than one process does:
-    2.0 on two free cores; less when the host shares them. The ceiling for ``--jobs 2``."""
+def parallel_scaling(n: int = 2_000_000, repeat: int = 3) -> float:
+    """How much faster two processes finish two equal pure-Python jobs than one process does
+    (best of ``repeat`` timings each): 2.0 on two free cores, less when the host shares them.
+    The ceiling for ``--jobs 2``."""
     import time
     from concurrent.futures import ProcessPoolExecutor
 
-    t0 = time.perf_counter()
-    _spin(n)
-    _spin(n)
-    serial = time.perf_counter() - t0
+    def best(fn) -> float:
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        return min(times)
+
+    serial = best(lambda: (_spin(n), _spin(n)))
     with ProcessPoolExecutor(2) as pool:
         pool.submit(_spin, 1).result()  # start the workers before timing
-        t0 = time.perf_counter()
-        list(pool.map(_spin, [n, n]))
-        parallel = time.perf_counter() - t0
+        parallel = best(lambda: list(pool.map(_spin, [n, n])))
     return serial / parallel
