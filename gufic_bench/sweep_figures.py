@@ -13,6 +13,14 @@ from gufic_bench.results import _atomic_write
 from gufic_bench.sweep import ACCURACY_METRICS, METRIC_LABELS, Axis, Sweep, _cell_value
 
 
+def _panel_grid(plt, rows: int, cols: int, legend_height: float):
+    """A rows x cols grid of panels sharing both axes, with room below for the legend."""
+    return plt.subplots(
+        rows, cols, figsize=(4.4 * cols + 0.6, 3.1 * rows + legend_height),
+        sharex=True, sharey=True, squeeze=False, layout="constrained",
+    )  # fmt: skip
+
+
 def _numeric(values: Iterable[Any]) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
 
@@ -108,10 +116,7 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
         xs_vals = [float(i) for i in range(len(keys))]
     labels = [str(k) for k in keys]
     others = len(df.drop_duplicates([a.key for a in sweep.axes])) // max(1, len(keys))
-    fig, axs = plt.subplots(
-        len(scen), len(ctrls), figsize=(4.4 * len(ctrls) + 0.6, 3.1 * len(scen) + 1.4),
-        sharex=True, sharey=True, squeeze=False, layout="constrained",
-    )  # fmt: skip
+    fig, axs = _panel_grid(plt, len(scen), len(ctrls), legend_height=1.4)
     all_vals: list[float] = []
     for r, s in enumerate(scen):
         for c, ctrl in enumerate(ctrls):
@@ -219,10 +224,7 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
     keys = [_cell_value(k) for k in keys]
     names = [f"{k:g}" if isinstance(k, float) else str(k) for k in keys]
     markers = {k: _VALUE_MARKERS[i % len(_VALUE_MARKERS)] for i, k in enumerate(keys)}
-    fig, axs = plt.subplots(
-        len(scen), len(ctrls), figsize=(4.4 * len(ctrls) + 0.6, 3.1 * len(scen) + 1.6),
-        sharex=True, sharey=True, squeeze=False, layout="constrained",
-    )  # fmt: skip
+    fig, axs = _panel_grid(plt, len(scen), len(ctrls), legend_height=1.6)
     all_vals: list[float] = []
     for r, s in enumerate(scen):
         for c, ctrl in enumerate(ctrls):
