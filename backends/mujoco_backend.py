@@ -40,7 +40,6 @@ class MujocoBackend(Backend):
     """A scenario simulated by MuJoCo. Holds no control law."""
 
     name: ClassVar[str] = "mujoco"
-    contact_models: ClassVar[tuple[str, ...]] = ("published",)
 
     def __init__(self, scenario: Scenario, contact_model: str | None = None) -> None:
         self.scenario = scenario

@@ -138,7 +138,7 @@ from backends.robot_model import RobotDescription, load_robot
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.scenario import Scenario
 
-#: Contact-model kinds (``contact_models``); a scenario may define further models of a kind.
+#: Contact-model kinds; a scenario may define further models of a kind.
 KINDS = ("rigid", "compliant")
 #: Armature pre-shaping variants (module docstring): "contact" feeds back the previous step's
 #: generalized contact force, "free" is exact in free motion only.
@@ -277,7 +277,6 @@ class PybulletBackend(Backend):
     and the TCP kinematics. Holds no control law."""
 
     name: ClassVar[str] = "pybullet"
-    contact_models: ClassVar[tuple[str, ...]] = KINDS
 
     def __init__(
         self,

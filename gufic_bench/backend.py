@@ -65,8 +65,7 @@ class Backend(ABC):
     """A physics engine running one scenario. Subclasses hold no control law."""
 
     name: ClassVar[str]
-    #: Contact models this engine offers; the scenario file gives their parameters.
-    contact_models: ClassVar[tuple[str, ...]]
+    #: Contact models are data: ``[contact.<name>.models.*]`` in each scenario file.
 
     @abstractmethod
     def __init__(self, scenario: Scenario, contact_model: str | None = None) -> None:

@@ -22,7 +22,3 @@ class ScenarioError(BenchError):
 
 class BackendUnavailable(BenchError):
     """An engine is unknown or its Python package is not installed."""
-
-
-class RunDiverged(Exception):
-    """A run left its safe set (non-finite state, runaway velocity, joint limit). Not a usage error."""

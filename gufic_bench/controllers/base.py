@@ -15,37 +15,25 @@ from gufic_bench.scenario import Scenario
 from gufic_bench.trajectories import DesiredState
 
 
-def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """τ = J_bᵀ(M̃ a + F) with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper eq. 1).
-
-    For a square J_b (6 joints) J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one 6x6 solve and
-    no inverse, through LAPACK's dgesv directly (numpy's wrapper costs five times more on 6x6).
-    For redundant arms the general form uses two solves.
-    """
-    if J.shape[0] == J.shape[1]:
-        _, _, x, info = dgesv(J, a)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"singular body Jacobian (dgesv info={info})")
-        return M @ x + J.T @ F
-    X = np.linalg.solve(M, J.T)  # M⁻¹J_bᵀ
-    return J.T @ (np.linalg.solve(J @ X, a) + F)
-
-
 def solve6(J: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """J⁻¹v for a square J (LAPACK dgesv)."""
+    """J⁻¹v for a square J through LAPACK's dgesv directly (numpy's wrapper costs five times
+    more on 6x6)."""
     _, _, x, info = dgesv(J, v)
     if info != 0:
         raise np.linalg.LinAlgError(f"singular body Jacobian (dgesv info={info})")
     return x
 
 
-def task_inertia_quadratic(J: np.ndarray, M: np.ndarray, e: np.ndarray) -> float:
-    """½ eᵀM̃e, the kinetic energy of a body-frame velocity error (paper eq. 5)."""
+def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """τ = J_bᵀ(M̃ a + F) with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper eq. 1).
+
+    For a square J_b (6 joints) J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one 6x6 solve and
+    no inverse (:func:`solve6`). For redundant arms the general form uses two solves.
+    """
     if J.shape[0] == J.shape[1]:
-        x = np.linalg.solve(J, e)
-        return 0.5 * float(x @ (M @ x))
-    X = np.linalg.solve(M, J.T)
-    return 0.5 * float(e @ np.linalg.solve(J @ X, e))
+        return M @ solve6(J, a) + J.T @ F
+    X = np.linalg.solve(M, J.T)  # M⁻¹J_bᵀ
+    return J.T @ (np.linalg.solve(J @ X, a) + F)
 
 
 class Controller(ABC):
