@@ -82,17 +82,22 @@ def _mujoco_terms(mb: MujocoBackend, q: np.ndarray, qd: np.ndarray) -> tuple[np.
 
 
 def _pybullet_terms(pb: PybulletBackend, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, ...]:
-    """PyBullet's own rigid-body terms at (q, q̇) (its world is moved there; M without armature)."""
-    c, b, idx = pb.client, pb.body, pb.idx
-    for j, qj, vj in zip(idx.joints, q, qd, strict=True):
+    """PyBullet's own rigid-body terms at (q, q̇) (its world is moved there; M without armature).
+    The TCP is the frame ``tcp_placement`` on link ``tcp_link`` (backends/pybullet_robot.py)."""
+    c, b, link, X = pb.client, pb.body, pb.tcp_link, pb.tcp_placement
+    for j, qj, vj in zip(pb.joints, q, qd, strict=True):
         c.resetJointState(b, j, float(qj), float(vj))
     ql, vl, zero = q.tolist(), qd.tolist(), [0.0] * len(q)
     M = np.array(c.calculateMassMatrix(b, ql))
     bias = np.array(c.calculateInverseDynamics(b, ql, vl, zero))
-    ls = c.getLinkState(b, idx.tcp, computeForwardKinematics=1)
-    p = np.array(ls[4])
-    R = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
-    jv, jw = c.calculateJacobian(b, idx.tcp, [0.0, 0.0, 0.0], ql, zero, zero)
+    ls = c.getLinkState(b, link, computeForwardKinematics=1)
+    R_link = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+    p, R = np.array(ls[4]) + R_link @ X.translation, R_link @ X.rotation
+    # calculateJacobian takes the point relative to the link frame's origin, in the axes of
+    # the link's inertial frame (measured; bullet3 #4668)
+    R_com = np.array(c.getMatrixFromQuaternion(c.getDynamicsInfo(b, link)[4])).reshape(3, 3)
+    point = (R_com.T @ X.translation).tolist()
+    jv, jw = c.calculateJacobian(b, link, point, ql, zero, zero)
     J_b = np.vstack((R.T @ np.array(jv), R.T @ np.array(jw)))
     return p, R, J_b, M, bias
 

@@ -98,6 +98,12 @@ class PinocchioModel:
         oMf = pin.updateFramePlacement(m, d, self.tcp_frame)
         return oMf.translation.copy(), oMf.rotation.copy(), J, M, bias
 
+    def bias_acceleration(self, joint: int) -> np.ndarray:
+        """Spatial acceleration (linear, angular; joint frame) of joint ``joint`` at q̈ = 0 minus
+        gravity, J̇q̇ − g, at the state of the last :meth:`compute` (its nonLinearEffects pass
+        leaves it in data.a_gf)."""
+        return self.data.a_gf[joint].vector.copy()
+
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, R, J_b) of the TCP at ``q``."""
         m, d = self.model, self.data

@@ -1,17 +1,17 @@
 """PyBullet backend: the scenario's scene in PyBullet, one :class:`RobotState` per control step.
 
-Scene. The robot is the shared URDF (robots/<name>/, via :mod:`backends.robot_model`), loaded
-with a fixed base, inertia from the file (``URDF_USE_INERTIA_FROM_FILE``) and without merging
-fixed links, so the F/T adapter, the TCP and the two fingers stay separate links. What PyBullet
-adds by default and the published setup does not have is switched off: the velocity motors
-(``VELOCITY_CONTROL`` with zero force), link linear/angular damping (0.04 -> 0) and the URDF
-joint damping — PyBullet does apply ``<dynamics damping>`` (explicitly, −D·q̇ in its forward
-dynamics; measured), so it is set to 0 with ``changeDynamics(jointDamping=0)`` and we apply
-−D·q̇ ourselves inside the torque, with D read from the URDF. Timestep and gravity come from
-the scenario. The only collision shapes are the fingertip pads (``tool_collision_links``; the
-arm links have none, and any other link that had one would be filtered out). Floor (plane
-z = 0) and surface (box or sphere) are static bodies. Each backend owns a private DIRECT
-physics client: instances never share a world.
+Scene. The robot is built from the shared URDF (robots/<name>/, via :mod:`backends.robot_model`)
+by :mod:`backends.pybullet_robot`: one Bullet link per actuated joint, the fixed links (F/T
+adapter, TCP, fingers) lumped into link6 exactly as Pinocchio lumps them, the pads' collision
+boxes on link6, a fixed base. (PyBullet's own importer keeps the fixed links as links, which
+makes every contact row walk ten links instead of six, and its link-merging flag gets the
+merged inertia wrong; see that module.) What PyBullet adds by default and the published setup
+does not have is switched off: the velocity motors (``VELOCITY_CONTROL`` with zero force), link
+linear/angular damping (0.04 -> 0) and Bullet's joint damping; we apply −D·q̇ ourselves
+inside the torque, with D read from the URDF by Pinocchio. Timestep and gravity come from the
+scenario. The only collision shapes are the fingertip pads (``tool_collision_links``). Floor
+(plane z = 0) and surface (box or sphere) are static bodies. Each backend owns a private
+DIRECT physics client: instances never share a world.
 
 Rotor armature (PyBullet has none; bullet3 #2249). The plant we want is MuJoCo's,
 (M + A)q̈ = τ − Dq̇ − h + τ_c, with A = diag(armature), h = C(q, q̇)q̇ + g(q) and τ_c = Jᵀf the
@@ -52,25 +52,41 @@ and it adds six constraint rows to every step.
 Snapshot timing, as in the MuJoCo backend: ``stepSimulation`` runs collision detection, the
 constraint solve and the semi-implicit Euler update x_k -> x_{k+1}. The returned snapshot has
 q, q̇ at x_{k+1} (one ``getJointStates`` call), with p, R, J_b, M (armature included) and bias
-computed by Pinocchio at that state, so the core sees the same robot as in MuJoCo; ``wrench``
-and ``in_contact`` come from the solve of the step just taken.
+computed by Pinocchio at that state, so the core sees the same robot as in MuJoCo; ``wrench``,
+``contact_wrench`` and ``in_contact`` come from the step just taken, at x_k.
+
+Contact force. Bullet's update is q̇_{k+1} = q̇_k + dt·M(q_k)⁻¹(τ' − h(x_k) + τ_c) with
+τ_c = Σ J_iᵀλ_i/dt over every constraint row it solved, and every row is a pad contact (the
+robot has no other constraint, backends/pybullet_robot.py). So each step recovers
+
+    τ_c = M(q_k)(q̇_{k+1} − q̇_k)/dt − τ' + h(x_k)
+
+exactly (M and h agree with Bullet's to 1e-15), and since all pads sit on link6, rigidly with
+the TCP, τ_c = J_b(q_k)ᵀ W_env with W_env the total wrench the environment exerts on the tool,
+at the TCP, in the TCP frame: ``contact_wrench`` = −J_b⁻ᵀτ_c (what the pads exert on the
+environment; J_b is square and far from singular in every scenario). This has what a sum over
+``getContactPoints`` lacks: the torsional and rolling friction torques, which Bullet applies but
+does not report. ``in_contact``: |τ_c|∞ > ``CONTACT_TORQUE_FLOOR`` (1e-8 N·m; free motion leaves
+≤ 1.1e-12 N·m of rounding, the weakest contact step of the paper scenarios 3e-4 N·m), i.e. some
+contact point pushed (Bullet also keeps speculative points with zero force).
 
 F/T wrench. MuJoCo's force/torque sensor on ``sensor_body`` measures what link6 transmits to
-the tool subtree (contact wrench plus the weight and inertia of the two 0.01 kg fingers). The
-same quantity in PyBullet is the reaction wrench of the fixed joint into ``sensor_body``
-(``enableJointForceTorqueSensor``, read in the same ``getJointStates`` call): Bullet reports the
-wrench the parent exerts on the child, in the child link frame (the adapter: massless, so its
-COM frame is its URDF frame, with the TCP's orientation), about the joint origin. The moment is
-moved to the TCP, m_tcp = m − r × f, r = TCP origin in the adapter frame. Its sign is already
-"the wrench the tool exerts on the environment" (link6 pushes the tool onto the surface: +F
-along tool z), and it includes the fingers' weight and inertia exactly as MuJoCo's does (free
-motion: equal to MuJoCo's reading to ~1e-3 N; at rest, tool down: −0.196 N along tool z;
-pressing with a 10 N contact force: +9.80 N). A sum over ``getContactPoints`` would miss the
-fingers' weight and inertia. At ``reset`` no step has been solved; the wrench is the tool's
-static load at rest (MuJoCo's ``mj_forward`` reading at reset also contains the inertial load
-of the arm starting to fall under zero torque). ``in_contact``: some pad contact point of the
-step just taken has a positive normal force (Bullet also lists speculative points within the
-contact breaking threshold, with zero force).
+the tool subtree: the contact wrench plus the weight and inertia of the two 0.01 kg fingers.
+Here the same wrench is Newton-Euler for the tool (spatial inertia I of ``sensor_body`` and
+everything welded below it, in the TCP frame; Pinocchio frames):
+
+    wrench = I (a − g) + V ×* I V + contact_wrench,   V = J_b q̇_k,
+    a − g = (J̇_b q̇ − g)(x_k) + J_b q̈_k,   q̈_k = (q̇_{k+1} − q̇_k)/dt,
+
+the first term from Pinocchio's nonLinearEffects pass of the snapshot of x_k. Sign: "the wrench
+the tool exerts on the environment" (link6 pushes the tool onto the surface: +F along tool z);
+at rest, tool down, −0.196 N along tool z. In free motion it equals MuJoCo's reading to 1e-15
+when both engines take joint damping explicitly; with MuJoCo's implicit damping the two differ
+by ~1e-4 N, because MuJoCo evaluates its sensors with the explicit acceleration
+M⁻¹(τ − Dq̇ − h) while its state moves with the implicit one (tests/test_pybullet_backend.py).
+At ``reset`` no step has been taken: the wrench is the tool's static load at rest (MuJoCo's
+``mj_forward`` reading at reset also contains the inertial load of the arm starting to fall
+under zero torque).
 
 Contact models ``[contact.pybullet.models.<name>]``; ``kind`` = "rigid" or "compliant" (when
 omitted, the table's name must be one of the two). Keys:
@@ -104,14 +120,13 @@ carry the load) against MuJoCo's ~0.1 µm, both far below MuJoCo's 4 mm margin s
 PyBullet does not have (there the pads rest on the geometric surface, within Bullet's 10 µm
 contact slop).
 
-Speed: per step one ``setJointMotorControlArray``, ``stepSimulation``, ``getJointStates`` (the
-six joints and the sensor joint) and ``getContactPoints``, bound once to this client (the
-``BulletClient`` attribute lookup costs ~2 µs per call), plus two Pinocchio passes (ABA for the
-pre-shaping; crba, nonLinearEffects and the TCP Jacobian for the snapshot). Bullet's own step
-costs ~11-20 µs in free motion but 50-100 µs with the pads in contact, where every contact
-point brings six constraint rows (normal, two friction directions, spinning and two rolling);
-without spinning and rolling friction the contact step costs about half (measured, not used:
-MuJoCo's published friction has both).
+Speed: per step one ``setJointMotorControlArray``, ``stepSimulation`` and ``getJointStates``,
+bound once to this client (the ``BulletClient`` attribute lookup costs ~2 µs per call), plus two
+Pinocchio passes (ABA for the pre-shaping; crba, nonLinearEffects and the TCP Jacobian for the
+snapshot) and, in contact, one 6x6 solve. Bullet's own step costs ~10-20 µs in free motion but
+40-100 µs with the pads in contact, where every contact point brings six constraint rows
+(normal, two friction directions, spinning and two rolling) and each row's setup walks the
+chain (``python -m gufic_bench bench`` prints the split).
 """
 
 from __future__ import annotations
@@ -134,8 +149,10 @@ from pybullet_utils.bullet_client import BulletClient
 
 from backends.params import ParamReader
 from backends.pinocchio_model import PinocchioModel
+from backends.pybullet_robot import build_multibody, subtree_inertia, tool_collision_shapes
 from backends.robot_model import RobotDescription, load_robot
 from gufic_bench.backend import Backend, RobotState
+from gufic_bench.controllers.base import solve6
 from gufic_bench.scenario import Scenario
 
 #: Contact-model kinds; a scenario may define further models of a kind.
@@ -230,46 +247,26 @@ def _quiet_stdout() -> Iterator[None]:
         os.close(devnull)
 
 
-@dataclass(frozen=True)
-class _Indices:
-    """PyBullet joint/link indices of the robot (a link's index is its parent joint's)."""
-
-    joints: list[int]  # actuated joints in q order
-    sensor: int  # fixed joint into sensor_body
-    tcp: int
-    pads: tuple[int, ...]
-    damping: np.ndarray  # URDF joint damping as PyBullet read it
-
-
-def _indices(client: BulletClient, body: int, robot: RobotDescription) -> _Indices:
-    joint_of: dict[str, int] = {}
-    link_of: dict[str, int] = {}
-    damping: dict[str, float] = {}
-    for j in range(client.getNumJoints(body)):
-        info = client.getJointInfo(body, j)
-        joint_of[info[1].decode()] = j
-        link_of[info[12].decode()] = j
-        damping[info[1].decode()] = info[6]
-    missing = [n for n in robot.joints if n not in joint_of]
-    missing += [
-        n
-        for n in (robot.sensor_body, robot.tcp_link, *robot.tool_collision_links)
-        if n not in link_of
-    ]
-    if missing:
-        raise RuntimeError(f"PyBullet model of {robot.urdf_path} lacks {missing}")
-    joints = [joint_of[n] for n in robot.joints]
-    return _Indices(
-        joints=joints,
-        sensor=link_of[robot.sensor_body],
-        tcp=link_of[robot.tcp_link],
-        pads=tuple(link_of[n] for n in robot.tool_collision_links),
-        damping=np.array([damping[n] for n in robot.joints]),
-    )
-
-
 _ZERO6 = np.zeros(6)
 _ZERO6.flags.writeable = False
+#: |τ_c| (N·m) above which a step had a contact force. The recovery of τ_c leaves rounding only
+#: in free motion (≤ 1.1e-12 N·m over the paper scenarios) and the weakest contact step of the
+#: paper scenarios gives 3e-4 N·m (measured): four orders of magnitude either side.
+CONTACT_TORQUE_FLOOR = 1e-8
+
+
+def _force_cross(v: list[float], f: list[float]) -> list[float]:
+    """v ×* f for a twist v = (v, ω) and a wrench f = (f, m): (ω × f, v × f + ω × m)."""
+    vx, vy, vz, wx, wy, wz = v
+    fx, fy, fz, mx, my, mz = f
+    return [
+        wy * fz - wz * fy,
+        wz * fx - wx * fz,
+        wx * fy - wy * fx,
+        vy * fz - vz * fy + wy * mz - wz * my,
+        vz * fx - vx * fz + wz * mx - wx * mz,
+        vx * fy - vy * fx + wx * my - wy * mx,
+    ]
 
 
 class PybulletBackend(Backend):
@@ -299,33 +296,44 @@ class PybulletBackend(Backend):
         a_eff = self.pin.armature + (self.dt * self.pin.damping if self.implicit_damping else 0.0)
         self._plant = PinocchioModel(self.robot, scenario.gravity, armature=a_eff)
         self._A_eff = a_eff
+        self.D = self.pin.damping.copy()  # −Dq̇ is applied in step(), Bullet's damping is off
+        self.A = self.pin.armature.copy()
+        self._A_diag = np.diag(self.A)
+        model = self.pin.model
+        # Bullet link i - 1 is Pinocchio joint i; the TCP is rigidly attached to one of them.
+        tcp = model.frames[self.pin.tcp_frame]
+        self.joints = list(range(self.robot.nq))
+        self.tcp_link = tcp.parentJoint - 1
+        self.tcp_placement = tcp.placement.copy()  # TCP in that link's frame
+        # The F/T sensor's load: the tool below the sensor, as a spatial inertia in the TCP frame.
+        self._tool_inertia = subtree_inertia(
+            model, self.robot.sensor_body, self.tcp_placement
+        ).matrix()
+        self._tcp_from_joint = self.tcp_placement.inverse().action  # twists: joint -> TCP frame
         with _quiet_stdout():  # a DIRECT connection prints "argv[0]=" on the C level
             self.client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
-        self.body = self._load_robot()
-        self.idx = _indices(self.client, self.body, self.robot)
-        if not np.allclose(self.idx.damping, self.pin.damping, rtol=0, atol=1e-12):
-            raise RuntimeError(f"joint damping {self.idx.damping} differs from Pinocchio's")
-        self.D = self.pin.damping.copy()
-        self.A = self.pin.armature.copy()
+        self.body = build_multibody(self.client._client, self.robot, model)
+        self.tool_links = sorted({s.joint - 1 for s in tool_collision_shapes(self.robot, model)})
         self._configure_robot()
         self.env = self._build_environment()
         self._configure_world()
-        self._r_tcp = self._tcp_in_sensor_frame()
-        self._tool_masses = self._subtree_masses(self.idx.sensor)
         self._bind_calls()
         self._coriolis = False
-        n = self.robot.nq
         self._contact_aware = mode == "contact"
-        self._A_diag = np.diag(self.A)
+        n = self.robot.nq
         self._zero = np.zeros(n)
         self._t = 0.0
         self._q, self._qd = np.zeros(n), np.zeros(n)
         self._wrench = np.zeros(6)
+        self._contact_wrench = _ZERO6
         self._in_contact = False
-        self._points = []
         self._tau_c = self._zero  # generalized contact force of the last step (τ̂_c)
         self.sent_torque = self._zero  # the pre-shaped torque of the last step
-        self._M_pb, self._h = np.zeros((n, n)), self._zero  # M (no armature), h at x_k
+        # Pinocchio terms of the current state x_k, kept for the step that leaves it.
+        self._M_pb, self._h = np.zeros((n, n)), self._zero  # M without armature, bias
+        self._J_b = np.zeros((6, n))
+        self._qd_k = self._zero
+        self._drift = np.zeros(6)  # TCP spatial acceleration at q̈ = 0, minus gravity
 
     @classmethod
     def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:
@@ -334,29 +342,20 @@ class PybulletBackend(Backend):
 
     # --- scene -----------------------------------------------------------------------------
 
-    def _load_robot(self) -> int:
-        flags = pybullet.URDF_USE_INERTIA_FROM_FILE  # and no URDF_MERGE_FIXED_LINKS
-        return self.client.loadURDF(
-            str(self.robot.urdf_path), basePosition=[0, 0, 0], useFixedBase=True, flags=flags
-        )
-
     def _configure_robot(self) -> None:
-        c, b, idx, k = self.client, self.body, self.idx, self.contact
-        off = [0.0] * len(idx.joints)
-        c.setJointMotorControlArray(b, idx.joints, pybullet.VELOCITY_CONTROL, forces=off)
+        c, b, k = self.client, self.body, self.contact
+        off = [0.0] * len(self.joints)
+        c.setJointMotorControlArray(b, self.joints, pybullet.VELOCITY_CONTROL, forces=off)
         for link in range(-1, c.getNumJoints(b)):
             c.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0)
             if link >= 0:
                 c.changeDynamics(b, link, jointDamping=0.0)  # −Dq̇ is applied in step()
-            if link in idx.pads:
-                c.changeDynamics(
-                    b, link, lateralFriction=k.lateral_friction, spinningFriction=k.spinning_friction,
-                    rollingFriction=k.rolling_friction, restitution=k.restitution,
-                )  # fmt: skip
-                self._set_compliance(b, link)
-            elif c.getCollisionShapeData(b, link):
-                c.setCollisionFilterGroupMask(b, link, 0, 0)  # only the pads collide
-        c.enableJointForceTorqueSensor(b, idx.sensor, True)
+        for link in self.tool_links:
+            c.changeDynamics(
+                b, link, lateralFriction=k.lateral_friction, spinningFriction=k.spinning_friction,
+                rollingFriction=k.rolling_friction, restitution=k.restitution,
+            )  # fmt: skip
+            self._set_compliance(b, link)
 
     def _set_compliance(self, body: int, link: int) -> None:
         """Compliant model: 2k and d/2 on each side of a contact (combined: k and d)."""
@@ -398,54 +397,32 @@ class PybulletBackend(Backend):
             params["contactERP"] = k.contact_erp
         c.setPhysicsEngineParameter(**params)
 
-    def _tcp_in_sensor_frame(self) -> np.ndarray:
-        """TCP origin in the sensor link frame (a constant; Pinocchio at the neutral q)."""
-        m, d = self.pin.model, self.pin.data
-        pin.framesForwardKinematics(m, d, pin.neutral(m))
-        sensor = m.getFrameId(self.robot.sensor_body)
-        rel = d.oMf[sensor].actInv(d.oMf[self.pin.tcp_frame])
-        if not np.allclose(rel.rotation, np.eye(3), atol=1e-12):
-            raise RuntimeError("the TCP frame must have the sensor body's orientation")
-        return rel.translation.copy()
-
-    def _subtree_masses(self, root: int) -> list[tuple[int, float]]:
-        """(link, mass) of ``root`` and every link below it."""
-        c, b = self.client, self.body
-        parent = {j: c.getJointInfo(b, j)[16] for j in range(c.getNumJoints(b))}
-        links = [root]
-        for j in sorted(parent):  # PyBullet numbers a parent link before its children
-            if parent[j] in links and j not in links:
-                links.append(j)
-        return [(link, c.getDynamicsInfo(b, link)[0]) for link in links]
-
     def _bind_calls(self) -> None:
         """The per-step engine calls, bound once to this client and body."""
         cid, b = self.client._client, self.body
         self._send = partial(
-            pybullet.setJointMotorControlArray, b, self.idx.joints, pybullet.TORQUE_CONTROL,
+            pybullet.setJointMotorControlArray, b, self.joints, pybullet.TORQUE_CONTROL,
             physicsClientId=cid,
         )  # fmt: skip
         self._advance = partial(pybullet.stepSimulation, physicsClientId=cid)
-        state_joints = [*self.idx.joints, self.idx.sensor]
-        self._states = partial(pybullet.getJointStates, b, state_joints, physicsClientId=cid)
-        self._contacts = partial(pybullet.getContactPoints, bodyA=b, physicsClientId=cid)
-        self._pads = frozenset(self.idx.pads)
+        self._states = partial(pybullet.getJointStates, b, self.joints, physicsClientId=cid)
 
     # --- stepping --------------------------------------------------------------------------
 
     def reset(self, q: np.ndarray) -> RobotState:
-        """At rest at ``q``, t = 0 (module docstring: the reset wrench is the tool's static load)."""
+        """At rest at ``q``, t = 0: the sensor reads the tool's static load (module docstring)."""
         c, b = self.client, self.body
-        for j, qj in zip(self.idx.joints, q, strict=True):
+        for j, qj in zip(self.joints, q, strict=True):
             c.resetJointState(b, j, float(qj), 0.0)
         self._t = 0.0
         self._q = np.array(q, dtype=float)
         self._qd = np.zeros(self.robot.nq)
-        self._wrench = self._static_tool_wrench()
         self._in_contact = False
-        self._points = []
+        self._contact_wrench = _ZERO6
         self._tau_c = self._zero
-        return self._snapshot()
+        terms = self._pinocchio_terms()
+        self._wrench = self._tool_load(self._zero)  # at rest, q̈ = 0
+        return self._state(terms)
 
     def step(self, tau: np.ndarray) -> RobotState:
         """Apply ``tau`` (N·m) for one dt through the armature pre-shaping (module docstring)."""
@@ -453,102 +430,65 @@ class PybulletBackend(Backend):
         u = tau - self.D * qd
         # q̈* = (M + A_eff)⁻¹(τ − Dq̇ − h + τ̂_c): Pinocchio's ABA with armature.
         plant = self._plant
-        qdd = pin.aba(plant.model, plant.data, q, qd, u + self._tau_c)
-        tau_pb = u - self._A_eff * qdd
+        qdd_star = pin.aba(plant.model, plant.data, q, qd, u + self._tau_c)
+        tau_pb = u - self._A_eff * qdd_star
         self.sent_torque = tau_pb  # what PyBullet integrates (for diagnostics)
         self._send(forces=tau_pb.tolist())
         self._advance()
         self._t += self.dt
-        self._read_state()
-        if self._contact_aware:
-            self._update_contact_torque(qd, tau_pb)
-        return self._snapshot()
+        pos, vel, _, _ = zip(*self._states(), strict=True)
+        self._q, self._qd = np.array(pos), np.array(vel)
+        self._measure(qd, tau_pb)
+        return self._state(self._pinocchio_terms())
 
-    def _update_contact_torque(self, qd_prev: np.ndarray, tau_pb: np.ndarray) -> None:
-        """τ_c of the step just taken, M(q_k)(q̇_{k+1} − q̇_k)/dt − τ' + h(x_k): exact for
-        Bullet's semi-implicit Euler (M and h of x_k from its snapshot, without armature)."""
+    def _measure(self, qd_prev: np.ndarray, tau_pb: np.ndarray) -> None:
+        """Contact force, contact flag and F/T wrench of the step just taken (x_k -> x_{k+1}),
+        from Bullet's semi-implicit Euler update (module docstring): τ_c = M(q_k)q̈_k − τ' + h(x_k),
+        q̈_k = (q̇_{k+1} − q̇_k)/dt, then the wrench on the TCP through J_b(q_k)ᵀ."""
+        qdd = (self._qd - qd_prev) * (1.0 / self.dt)
+        tau_c = self._M_pb @ qdd - tau_pb + self._h
+        self._in_contact = max(map(abs, tau_c.tolist())) > CONTACT_TORQUE_FLOOR
         if self._in_contact:
-            self._tau_c = self._M_pb @ ((self._qd - qd_prev) / self.dt) - tau_pb + self._h
+            # τ_c = J_bᵀ W_env: W_env the wrench the environment exerts on the tool.
+            self._contact_wrench = -solve6(self._J_b.T, tau_c)
+            self._wrench = self._tool_load(qdd) + self._contact_wrench
         else:
-            self._tau_c = self._zero
+            tau_c = self._zero
+            self._contact_wrench = _ZERO6
+            self._wrench = self._tool_load(qdd)
+        if self._contact_aware:
+            self._tau_c = tau_c
 
-    def _read_state(self) -> None:
-        """q, q̇ after the step, the sensor joint's reaction and the contact flag."""
-        states = self._states()
-        pos, vel, _, _ = zip(*states[:-1], strict=True)
-        self._q = np.array(pos)
-        self._qd = np.array(vel)
-        fx, fy, fz, mx, my, mz = states[-1][2]
-        rx, ry, rz = self._r_tcp
-        self._wrench = np.array(
-            (
-                fx,
-                fy,
-                fz,
-                mx - (ry * fz - rz * fy),
-                my - (rz * fx - rx * fz),
-                mz - (rx * fy - ry * fx),
-            )
-        )  # moment about the TCP: m − r × f
-        pads = self._pads
-        self._points = [cp for cp in self._contacts() if cp[9] > 0.0 and cp[3] in pads]
-        self._in_contact = bool(self._points)
+    def _tool_load(self, qdd: np.ndarray) -> np.ndarray:
+        """The wrench link6 exerts on the tool to move it as it moved in the step from x_k
+        (Newton-Euler, TCP frame): I (a − g) + V ×* I V, with V = J_b q̇_k and
+        a − g = (J̇_b q̇ − g)(x_k) + J_b q̈_k. Add the contact wrench for the sensor reading."""
+        J, I = self._J_b, self._tool_inertia
+        V = J @ self._qd_k
+        a = self._drift + J @ qdd
+        return I @ a + np.array(_force_cross(V.tolist(), (I @ V).tolist()))
 
-    @staticmethod
-    def _sum_contacts(points: list, p: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Σ over pad contact points of the force the pads exert on the environment (minus the
-        normal force along contactNormalOnB, which points from the environment to the pad, and
-        minus the two lateral friction forces on the pad), about the TCP ``p``, in the TCP
-        frame ``R``. Bullet does not report its spinning/rolling friction torques: they are
-        left out. Plain floats: a handful of points, each a few 3-vectors."""
-        fx = fy = fz = tx = ty = tz = 0.0
-        px, py, pz = p.tolist()
-        for cp in points:
-            (nx, ny, nz), (ax, ay, az), (bx, by, bz) = cp[7], cp[11], cp[13]
-            fn, f1, f2 = cp[9], cp[10], cp[12]
-            gx = -(fn * nx + f1 * ax + f2 * bx)  # force on the environment
-            gy = -(fn * ny + f1 * ay + f2 * by)
-            gz = -(fn * nz + f1 * az + f2 * bz)
-            rx, ry, rz = cp[5][0] - px, cp[5][1] - py, cp[5][2] - pz
-            fx, fy, fz = fx + gx, fy + gy, fz + gz
-            tx, ty, tz = (
-                tx + (ry * gz - rz * gy),
-                ty + (rz * gx - rx * gz),
-                tz + (rx * gy - ry * gx),
-            )
-        Rt = R.T
-        return np.concatenate((Rt @ (fx, fy, fz), Rt @ (tx, ty, tz)))
-
-    def _static_tool_wrench(self) -> np.ndarray:
-        """What the sensor reads with the robot held at rest in free space at the current q:
-        minus the tool subtree's weight (link6 holds it up), at the TCP, in the TCP frame."""
-        c, b = self.client, self.body
-        tcp = c.getLinkState(b, self.idx.tcp, computeForwardKinematics=1)
-        p_tcp = np.array(tcp[4])
-        R = np.array(c.getMatrixFromQuaternion(tcp[5])).reshape(3, 3)
-        g = np.array(self.scenario.gravity)
-        w = np.zeros(6)
-        for link, mass in self._tool_masses:
-            com = np.array(c.getLinkState(b, link, computeForwardKinematics=1)[0])
-            force = -mass * g
-            w[:3] += R.T @ force
-            w[3:] += R.T @ np.cross(com - p_tcp, force)
-        return w
-
-    def _snapshot(self) -> RobotState:
-        p, R, J_b, M, bias = self.pin.compute(self._q, self._qd)
+    def _pinocchio_terms(self) -> tuple[np.ndarray, ...]:
+        """(p, R, J_b, M, bias) at the current state, remembered for the next step's sensor."""
+        _, _, J_b, M, bias = terms = self.pin.compute(self._q, self._qd)
         self._M_pb = M - self._A_diag  # PyBullet's M(q_k): no armature
         self._h = bias
+        self._J_b = J_b
+        self._qd_k = self._qd
+        # nonLinearEffects (in compute) leaves the joint accelerations at q̈ = 0, minus gravity
+        self._drift = self._tcp_from_joint @ self.pin.bias_acceleration(self.tcp_link + 1)
+        return terms
+
+    def _state(self, terms: tuple[np.ndarray, ...]) -> RobotState:
+        p, R, J_b, M, bias = terms
         C = J_dot = None
         if self._coriolis:
             C, J_dot = self.pin.coriolis(self._q, self._qd)
-        # the contact points of the step just taken, about the TCP of the state it reached
-        contact = self._sum_contacts(self._points, p, R) if self._points else _ZERO6
         # _q, _qd and _wrench are fresh arrays every step (never written in place): the
         # snapshot may own them without copies.
         return RobotState(
             self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench, self._in_contact,
-            contact, C, J_dot,
+            self._contact_wrench, C, J_dot,
         )  # fmt: skip
 
     @classmethod
@@ -571,7 +511,7 @@ class PybulletBackend(Backend):
     def bare_step_seconds(self, n: int) -> float:
         """``n`` plain ``stepSimulation`` calls with zero joint torque (velocity motors stay
         off; no pre-shaping, no snapshot, no state read)."""
-        self._send(forces=[0.0] * len(self.idx.joints))  # applied torques last one step
+        self._send(forces=[0.0] * len(self.joints))  # applied torques last one step
         advance, clock = self._advance, time.perf_counter
         t0 = clock()
         for _ in range(n):

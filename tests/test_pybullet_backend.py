@@ -23,6 +23,8 @@ from gufic_bench.se3 import log_so3
 R_DOWN = equivalence.R_DOWN
 #: Tool subtree mass hanging below the F/T sensor (two 0.01 kg fingers).
 TOOL_MASS = 0.02
+#: Torsional friction coefficient of every contact model of plane_circle (m).
+SPINNING_FRICTION = 0.005
 
 
 @pytest.fixture(scope="module")
@@ -177,7 +179,9 @@ def test_static_press_reads_plus_force(scenario, mujoco_backend, model):
         # the sensor also carries the fingers' weight: F − m·g exactly in statics
         assert w[2] == pytest.approx(F - TOOL_MASS * 9.81, abs=0.01 * F)
         assert np.abs(w[[0, 1]]).max() < 0.02 * F
-        assert np.abs(w[3:]).max() < 0.02 * F * 0.05  # moments: < 2% of F x 5 cm
+        assert np.abs(w[3:5]).max() < 0.02 * F * 0.05  # moments: < 2% of F x 5 cm
+        # about the normal: what torsional friction holds of the PD's twist, at most μ_s·F
+        assert abs(w[5]) <= SPINNING_FRICTION * F
     assert w_pb[2] == pytest.approx(w_mj[2], rel=0.02)
 
 
@@ -207,6 +211,107 @@ def test_free_space_wrench_is_the_tool_weight(pybullet_backend):
     s = pybullet_backend.step(s.bias)  # holding still: the engine's sensor reads the same
     np.testing.assert_allclose(s.wrench[:3], [0.0, 0.0, -TOOL_MASS * 9.81], atol=1e-4)
     assert not s.in_contact
+
+
+def _explicit_damping(scenario):
+    return _with_pybullet_model(scenario, "rigid", {"damping_integration": "explicit"})
+
+
+@pytest.mark.parametrize("integration", ["explicit", "implicit"])
+def test_free_motion_sensor_equals_mujocos(scenario, mujoco_backend, integration):
+    """Same start, same torques, free space: the wrench link6 exerts on the tool (fingers'
+    weight and inertia) reads what MuJoCo's F/T sensor reads. With explicit joint damping in
+    both engines the readings agree to rounding; with MuJoCo's implicit damping its sensor
+    uses the explicit acceleration M⁻¹(τ − Dq̇ − h) while the state moves with the implicit one,
+    an O(dt·D/M) difference (1e-4 N here) that the PyBullet sensor, reading the motion the
+    plant made, does not copy."""
+    import mujoco
+
+    sc = _explicit_damping(scenario) if integration == "explicit" else scenario
+    pb = PybulletBackend(sc)
+    flags = mujoco_backend.model.opt.disableflags
+    if integration == "explicit":
+        mujoco_backend.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    try:
+        q0 = equivalence._rollout_q0()
+        a, b = pb.reset(q0), mujoco_backend.reset(q0)
+        worst = 0.0
+        for k in range(300):
+            tau = equivalence._sinusoid(k, sc.dt) * 5
+            a, b = pb.step(a.bias + tau), mujoco_backend.step(b.bias + tau)
+            worst = max(worst, np.abs(a.wrench - b.wrench).max())
+            assert not a.in_contact
+        assert worst < (1e-12 if integration == "explicit" else 1e-3)
+        assert np.abs(a.wrench).max() > 0.1  # the fingers' weight and inertia were read
+    finally:
+        mujoco_backend.model.opt.disableflags = flags
+        pb.close()
+
+
+def test_contact_wrench_is_the_contact_points_force(scenario):
+    """Pressing on the plane: the contact wrench recovered from the generalized contact force
+    has the force of Bullet's own contact points (normal and sliding friction, summed), and their
+    moments up to the torsional and rolling friction torques that Bullet does not report."""
+    b = PybulletBackend(scenario, "rigid")
+    try:
+        _hold_press(b, 20.0, gap=0.0, seconds=0.5)
+        c = b.client
+        s = b.step(b._h)
+        for _ in range(20):
+            p, R = s.p, s.R  # x_k: where the next step's contact acts
+            s = b.step(s.bias + s.J_b.T @ np.array([0.0, 0.0, 20.0, 0.0, 0.0, 0.0]))
+            pts = [cp for cp in c.getContactPoints(bodyA=b.body) if cp[9] > 0.0]
+            assert pts and s.in_contact
+            F, T = np.zeros(3), np.zeros(3)
+            for cp in pts:
+                # normal force along contactNormalOnB, two friction forces along their directions
+                f = -sum(cp[i] * np.array(cp[j]) for i, j in ((9, 7), (10, 11), (12, 13)))
+                F += f
+                T += np.cross(np.array(cp[5]) - p, f)
+            np.testing.assert_allclose(s.contact_wrench[:3], R.T @ F, rtol=0, atol=1e-9 * 20)
+            normal = sum(cp[9] for cp in pts)
+            assert np.abs(s.contact_wrench[3:] - R.T @ T).max() <= SPINNING_FRICTION * normal
+    finally:
+        b.close()
+
+
+def test_free_motion_has_no_contact_force(scenario):
+    """In free space the recovered generalized contact force is rounding, far below the floor
+    that flags a contact."""
+    from backends.pybullet_backend import CONTACT_TORQUE_FLOOR
+
+    b = PybulletBackend(scenario)
+    try:
+        s = b.reset(equivalence._rollout_q0())
+        for k in range(200):
+            qd, M, h = b._qd, b._M_pb, b._h
+            s = b.step(s.bias + equivalence._sinusoid(k, scenario.dt) * 5)
+            tau_c = M @ ((s.qd - qd) / scenario.dt) - b.sent_torque + h
+            assert np.abs(tau_c).max() < 1e-3 * CONTACT_TORQUE_FLOOR
+            assert not s.in_contact
+            assert not s.contact_wrench.any()
+    finally:
+        b.close()
+
+
+def test_lumped_body_is_pinocchios_robot(pybullet_backend, pinocchio_model):
+    """The multibody built from Pinocchio (backends/pybullet_robot.py) has Pinocchio's M and bias
+    to rounding, and the tool below the sensor is the two 0.01 kg fingers."""
+    from backends.pybullet_robot import subtree_inertia, tool_collision_shapes
+
+    lo, hi = pybullet_backend.joint_limits
+    A = np.diag(pinocchio_model.armature)
+    for q, qd in _random_states(lo, hi, 20, seed=3):
+        _, _, _, M, h = pinocchio_model.compute(q, qd)
+        _, _, _, M_pb, h_pb = equivalence._pybullet_terms(pybullet_backend, q, qd)
+        assert equivalence._rel(M_pb, M - A) < 1e-12
+        assert equivalence._rel(h_pb, h) < 1e-12
+    m = pinocchio_model.model
+    tool = subtree_inertia(m, pinocchio_model.robot.sensor_body, pybullet_backend.tcp_placement)
+    assert tool.mass == pytest.approx(TOOL_MASS, abs=1e-15)
+    shapes = tool_collision_shapes(pinocchio_model.robot, m)
+    assert [s.kind for s in shapes] == ["box", "box"]
+    assert {s.joint for s in shapes} == {m.njoints - 1}
 
 
 # --- contact-model validation ---------------------------------------------------------------
