@@ -93,7 +93,9 @@ omitted, the table's name must be one of the two). Keys:
 
 * common: ``lateral_friction``, ``spinning_friction`` (m), ``rolling_friction`` (m) — the
   pad–surface coefficients, MuJoCo's (sliding, torsional, rolling); ``restitution`` ∈ [0, 1];
-  ``solver_iterations`` (Bullet's PGS iterations, > 0); optional ``armature_preshaping``
+  ``solver_iterations`` (Bullet's PGS iterations, > 0); ``solver_residual_threshold`` (≥ 0: the
+  PGS stops early once the sum over rows of the squared velocity corrections of one iteration,
+  (m/s)², falls below it; PyBullet's default 1e-7, 0 runs every iteration); optional ``armature_preshaping``
   ("contact" or "free", default "contact") and ``damping_integration`` ("implicit" or
   "explicit", default "implicit"), see above. Bullet combines two bodies'
   coefficients as friction μ_a·μ_b, spinning/rolling s_a·μ_b + s_b·μ_a, restitution e_a·e_b;
@@ -166,6 +168,7 @@ _COMMON_KEYS = (
     "rolling_friction",
     "restitution",
     "solver_iterations",
+    "solver_residual_threshold",
 )
 #: How −Dq̇ enters a step: "implicit" like MuJoCo's Euler integrator (damping at the end of the
 #: step: (M + A + dt·D)q̈ = τ − Dq̇_k − h), "explicit" the continuous plant's forward Euler.
@@ -185,6 +188,7 @@ class PybulletContact:
     rolling_friction: float
     restitution: float
     solver_iterations: int
+    solver_residual_threshold: float
     contact_erp: float | None = None
     contact_stiffness: float | None = None
     contact_damping: float | None = None
@@ -207,6 +211,7 @@ def read_contact_model(scenario: Scenario, model: str | None) -> PybulletContact
         "rolling_friction": r.number("rolling_friction"),
         "restitution": r.number("restitution", hi=1.0),
         "solver_iterations": r.integer("solver_iterations"),
+        "solver_residual_threshold": r.number("solver_residual_threshold"),
         "armature_preshaping": r.choice("armature_preshaping", PRESHAPING, default="contact"),
         "damping_integration": r.choice(
             "damping_integration", DAMPING_INTEGRATION, default="implicit"
@@ -392,7 +397,11 @@ class PybulletBackend(Backend):
         c, k = self.client, self.contact
         c.setTimeStep(self.dt)
         c.setGravity(*self.scenario.gravity)
-        params: dict[str, Any] = {"numSolverIterations": k.solver_iterations, "numSubSteps": 0}
+        params: dict[str, Any] = {
+            "numSolverIterations": k.solver_iterations,
+            "solverResidualThreshold": k.solver_residual_threshold,
+            "numSubSteps": 0,
+        }
         if k.kind == "rigid":
             params["contactERP"] = k.contact_erp
         c.setPhysicsEngineParameter(**params)

@@ -147,20 +147,11 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
 
     n = sc.steps
     nq = len(q0)
-    log_t = np.empty(n)
-    log_q = np.empty((n, nq))
-    log_tau = np.empty((n, nq))
-    log_p = np.empty((n, 3))
-    log_R = np.empty((n, 3, 3))
-    log_pd = np.empty((n, 3))
-    log_Rd = np.empty((n, 3, 3))
-    log_pset = np.empty((n, 3))
-    log_fm = np.empty((n, 6))
-    log_fraw = np.empty((n, 6))
-    log_tank = np.empty((n, 2))
-    log_contact = np.zeros(n, dtype=bool)
-    # For the passivity audit (not written to the time series): references, no copies; every
-    # snapshot and every controller step hands out new arrays.
+    # Per-step logs hold references, stacked into arrays after the loop (a list append costs a
+    # tenth of a numpy row write): every snapshot and every controller step hands out new
+    # arrays and nothing mutates them later (tests/test_suite.py holds the logs bit-identical).
+    log_t, log_q, log_tau, log_p, log_R, log_pd, log_Rd = [], [], [], [], [], [], []
+    log_pset, log_fm, log_fraw, log_tank_f, log_tank_i, log_contact = [], [], [], [], [], []
     log_qd, log_J, log_M, log_Vref, log_Rset, log_fc = [], [], [], [], [], []
 
     lo_l, hi_l = lo.tolist(), hi.tolist()
@@ -179,19 +170,19 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
             s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
         tau = ctrl(s)
         des = ctrl.des
-        log_t[k] = s.t
-        log_q[k] = s.q
-        log_tau[k] = tau
-        log_p[k] = s.p
-        log_R[k] = s.R
-        log_pd[k] = des.p
-        log_Rd[k] = des.R
-        log_pset[k] = ctrl.p_set
-        log_fm[k] = ctrl.f_m
-        log_fraw[k] = s.wrench
-        log_tank[k, 0] = ctrl.tank_f
-        log_tank[k, 1] = ctrl.tank_i
-        log_contact[k] = s.in_contact
+        log_t.append(s.t)
+        log_q.append(s.q)
+        log_tau.append(tau)
+        log_p.append(s.p)
+        log_R.append(s.R)
+        log_pd.append(des.p)
+        log_Rd.append(des.R)
+        log_pset.append(ctrl.p_set)
+        log_fm.append(ctrl.f_m)
+        log_fraw.append(s.wrench)
+        log_tank_f.append(ctrl.tank_f)
+        log_tank_i.append(ctrl.tank_i)
+        log_contact.append(s.in_contact)
         log_qd.append(s.qd)
         log_J.append(s.J_b)
         log_M.append(s.M)
@@ -212,12 +203,16 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
         if not all(a < x < b for x, a, b in zip(s.q.tolist(), lo_l, hi_l, strict=True)):
             status, reason = "failed", f"diverged at t={s.t:.3f} s: joint limit reached"
             break
-    wall = time.perf_counter() - wall0
     m = k + 1
-    sl = slice(0, m)
+    log_t, log_q, log_tau = np.array(log_t), np.array(log_q), np.array(log_tau)
+    log_p, log_R, log_pd, log_Rd = (np.array(x) for x in (log_p, log_R, log_pd, log_Rd))
+    log_pset, log_fm, log_fraw = np.array(log_pset), np.array(log_fm), np.array(log_fraw)
+    log_tank = np.array((log_tank_f, log_tank_i), dtype=float).T
+    log_contact = np.array(log_contact, dtype=bool)
+    wall = time.perf_counter() - wall0  # the loop and its logs, stacked
     metrics = compute_metrics(
-        log_t[sl], log_p[sl], log_pd[sl], log_R[sl], log_Rd[sl], log_fm[sl], log_fraw[sl],
-        ctrl.F_d, log_contact[sl], log_tank[sl, 0], log_tank[sl, 1],
+        log_t, log_p, log_pd, log_R, log_Rd, log_fm, log_fraw,
+        ctrl.F_d, log_contact, log_tank[:, 0], log_tank[:, 1],
     )  # fmt: skip
     if status == "ok" and spec.controller == "gufic":
         g = sc.gufic
@@ -235,29 +230,29 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     gains = sc.gufic if spec.controller == "gufic" else sc.gic
     passivity = audit(
         sc.dt, np.array(log_J), np.array(log_M), np.array(log_qd), np.array(log_Vref, dtype=float),
-        log_R[sl], log_p[sl], np.array(log_Rset), log_pset[sl], np.array(gains.K_p),
-        np.array(gains.K_R), _port_wrench(log_fc, log_fraw[sl]),
-        log_tank[sl] if spec.controller == "gufic" else None,
+        log_R, log_p, np.array(log_Rset), log_pset, np.array(gains.K_p),
+        np.array(gains.K_R), _port_wrench(log_fc, log_fraw),
+        log_tank if spec.controller == "gufic" else None,
     )  # fmt: skip
-    rot_err = 3.0 - np.einsum("nij,nij->n", log_Rd[sl], log_R[sl])
-    cols: dict[str, np.ndarray] = {"t": log_t[sl]}
+    rot_err = 3.0 - np.einsum("nij,nij->n", log_Rd, log_R)
+    cols: dict[str, np.ndarray] = {"t": log_t}
     for i, a in enumerate("xyz"):
-        cols[f"p_{a}"] = log_p[sl, i]
-        cols[f"pd_{a}"] = log_pd[sl, i]
-        cols[f"pset_{a}"] = log_pset[sl, i]
+        cols[f"p_{a}"] = log_p[:, i]
+        cols[f"pd_{a}"] = log_pd[:, i]
+        cols[f"pset_{a}"] = log_pset[:, i]
     cols["rot_err"] = rot_err
     for i, a in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
-        cols[f"{a}_filt"] = log_fm[sl, i]
-        cols[f"{a}_raw"] = log_fraw[sl, i]
-    cols["tank_f"] = log_tank[sl, 0]
-    cols["tank_i"] = log_tank[sl, 1]
+        cols[f"{a}_filt"] = log_fm[:, i]
+        cols[f"{a}_raw"] = log_fraw[:, i]
+    cols["tank_f"] = log_tank[:, 0]
+    cols["tank_i"] = log_tank[:, 1]
     cols["storage_j"] = passivity.storage
     cols["port_energy_j"] = passivity.supplied
     cols["passivity_gap_j"] = passivity.gap
-    cols["contact"] = log_contact[sl]
+    cols["contact"] = log_contact
     for i in range(nq):
-        cols[f"q{i + 1}"] = log_q[sl, i]
-        cols[f"tau{i + 1}"] = log_tau[sl, i]
+        cols[f"q{i + 1}"] = log_q[:, i]
+        cols[f"tau{i + 1}"] = log_tau[:, i]
     ts = pd.DataFrame(cols)
 
     config = {
