@@ -260,20 +260,6 @@ _ZERO6.flags.writeable = False
 CONTACT_TORQUE_FLOOR = 1e-8
 
 
-def _force_cross(v: list[float], f: list[float]) -> list[float]:
-    """v ×* f for a twist v = (v, ω) and a wrench f = (f, m): (ω × f, v × f + ω × m)."""
-    vx, vy, vz, wx, wy, wz = v
-    fx, fy, fz, mx, my, mz = f
-    return [
-        wy * fz - wz * fy,
-        wz * fx - wx * fz,
-        wx * fy - wy * fx,
-        vy * fz - vz * fy + wy * mz - wz * my,
-        vz * fx - vx * fz + wz * mx - wx * mz,
-        vx * fy - vy * fx + wx * my - wy * mx,
-    ]
-
-
 class PybulletBackend(Backend):
     """A scenario simulated by PyBullet (one private physics world), with Pinocchio for M, bias
     and the TCP kinematics. Holds no control law."""
@@ -303,18 +289,17 @@ class PybulletBackend(Backend):
         self._A_eff = a_eff
         self.D = self.pin.damping.copy()  # −Dq̇ is applied in step(), Bullet's damping is off
         self.A = self.pin.armature.copy()
-        self._A_diag = np.diag(self.A)
         model = self.pin.model
         # Bullet link i - 1 is Pinocchio joint i; the TCP is rigidly attached to one of them.
         tcp = model.frames[self.pin.tcp_frame]
         self.joints = list(range(self.robot.nq))
         self.tcp_link = tcp.parentJoint - 1
         self.tcp_placement = tcp.placement.copy()  # TCP in that link's frame
-        # The F/T sensor's load: the tool below the sensor, as a spatial inertia in the TCP frame.
-        self._tool_inertia = subtree_inertia(
-            model, self.robot.sensor_body, self.tcp_placement
-        ).matrix()
-        self._tcp_from_joint = self.tcp_placement.inverse().action  # twists: joint -> TCP frame
+        # The F/T sensor's load: the tool below the sensor, a spatial inertia in that joint's
+        # frame, moved by the rigid-body model (no armature: Bullet's own M and h).
+        self._tool = subtree_inertia(model, self.robot.sensor_body, pin.SE3.Identity())
+        self._rigid = PinocchioModel(self.robot, scenario.gravity, armature=np.zeros(self.robot.nq))
+        self._inv_dt = 1.0 / self.dt
         with _quiet_stdout():  # a DIRECT connection prints "argv[0]=" on the C level
             self.client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
         self.body = build_multibody(self.client._client, self.robot, model)
@@ -334,11 +319,7 @@ class PybulletBackend(Backend):
         self._in_contact = False
         self._tau_c = self._zero  # generalized contact force of the last step (τ̂_c)
         self.sent_torque = self._zero  # the pre-shaped torque of the last step
-        # Pinocchio terms of the current state x_k, kept for the step that leaves it.
-        self._M_pb, self._h = np.zeros((n, n)), self._zero  # M without armature, bias
-        self._J_b = np.zeros((6, n))
-        self._qd_k = self._zero
-        self._drift = np.zeros(6)  # TCP spatial acceleration at q̈ = 0, minus gravity
+        self._J_b = np.zeros((6, n))  # J_b(q_k), kept for the step that leaves x_k
 
     @classmethod
     def check_scenario(cls, scenario: Scenario, contact_model: str | None) -> None:
@@ -429,9 +410,8 @@ class PybulletBackend(Backend):
         self._in_contact = False
         self._contact_wrench = _ZERO6
         self._tau_c = self._zero
-        terms = self._pinocchio_terms()
-        self._wrench = self._tool_load(self._zero)  # at rest, q̈ = 0
-        return self._state(terms)
+        _, self._wrench = self._inverse_dynamics(self._q, self._qd, self._zero)  # at rest
+        return self._state()
 
     def step(self, tau: np.ndarray) -> RobotState:
         """Apply ``tau`` (N·m) for one dt through the armature pre-shaping (module docstring)."""
@@ -447,49 +427,46 @@ class PybulletBackend(Backend):
         self._t += self.dt
         pos, vel, _, _ = zip(*self._states(), strict=True)
         self._q, self._qd = np.array(pos), np.array(vel)
-        self._measure(qd, tau_pb)
-        return self._state(self._pinocchio_terms())
+        self._measure(q, qd, tau_pb)
+        return self._state()
 
-    def _measure(self, qd_prev: np.ndarray, tau_pb: np.ndarray) -> None:
-        """Contact force, contact flag and F/T wrench of the step just taken (x_k -> x_{k+1}),
-        from Bullet's semi-implicit Euler update (module docstring): τ_c = M(q_k)q̈_k − τ' + h(x_k),
-        q̈_k = (q̇_{k+1} − q̇_k)/dt, then the wrench on the TCP through J_b(q_k)ᵀ."""
-        qdd = (self._qd - qd_prev) * (1.0 / self.dt)
-        tau_c = self._M_pb @ qdd - tau_pb + self._h
+    def _measure(self, q: np.ndarray, qd: np.ndarray, tau_pb: np.ndarray) -> None:
+        """Contact force, contact flag and F/T wrench of the step just taken from x_k = (q, q̇)
+        (module docstring): τ_c = M(q_k)q̈_k + h(x_k) − τ' with q̈_k = (q̇_{k+1} − q̇_k)/dt,
+        one RNEA pass of the rigid model, then the contact wrench through J_b(q_k)ᵀ."""
+        qdd = (self._qd - qd) * self._inv_dt
+        tau_rigid, load = self._inverse_dynamics(q, qd, qdd)
+        tau_c = tau_rigid - tau_pb
         self._in_contact = max(map(abs, tau_c.tolist())) > CONTACT_TORQUE_FLOOR
         if self._in_contact:
             # τ_c = J_bᵀ W_env: W_env the wrench the environment exerts on the tool.
             self._contact_wrench = -solve6(self._J_b.T, tau_c)
-            self._wrench = self._tool_load(qdd) + self._contact_wrench
+            self._wrench = load + self._contact_wrench
         else:
             tau_c = self._zero
             self._contact_wrench = _ZERO6
-            self._wrench = self._tool_load(qdd)
+            self._wrench = load
         if self._contact_aware:
             self._tau_c = tau_c
 
-    def _tool_load(self, qdd: np.ndarray) -> np.ndarray:
-        """The wrench link6 exerts on the tool to move it as it moved in the step from x_k
-        (Newton-Euler, TCP frame): I (a − g) + V ×* I V, with V = J_b q̇_k and
-        a − g = (J̇_b q̇ − g)(x_k) + J_b q̈_k. Add the contact wrench for the sensor reading."""
-        J, I = self._J_b, self._tool_inertia
-        V = J @ self._qd_k
-        a = self._drift + J @ qdd
-        return I @ a + np.array(_force_cross(V.tolist(), (I @ V).tolist()))
+    def _inverse_dynamics(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(M(q)q̈ + h(q, q̇) of the rigid model, the wrench link6 exerts on the tool to move it
+        so), from one RNEA pass. The wrench is Newton-Euler for the tool, I (a − g) + v ×* I v,
+        with v and a − g the velocity and the acceleration minus gravity of the joint frame
+        that carries it (the pass leaves them in data.v and data.a_gf), moved to the TCP frame."""
+        m, d = self._rigid.model, self._rigid.data
+        tau = pin.rnea(m, d, q, qd, qdd) + 0.0  # a copy: data.tau is overwritten by the next pass
+        Y, j = self._tool, self.tcp_link + 1
+        load = self.tcp_placement.actInv(Y * d.a_gf[j] + Y.vxiv(d.v[j])).vector.copy()
+        return tau, load
 
-    def _pinocchio_terms(self) -> tuple[np.ndarray, ...]:
-        """(p, R, J_b, M, bias) at the current state, remembered for the next step's sensor."""
-        _, _, J_b, M, bias = terms = self.pin.compute(self._q, self._qd)
-        self._M_pb = M - self._A_diag  # PyBullet's M(q_k): no armature
-        self._h = bias
+    def _state(self) -> RobotState:
+        """The snapshot of the current state (Pinocchio terms at x_{k+1}; J_b kept for the next
+        step's contact wrench)."""
+        p, R, J_b, M, bias = self.pin.compute(self._q, self._qd)
         self._J_b = J_b
-        self._qd_k = self._qd
-        # nonLinearEffects (in compute) leaves the joint accelerations at q̈ = 0, minus gravity
-        self._drift = self._tcp_from_joint @ self.pin.bias_acceleration(self.tcp_link + 1)
-        return terms
-
-    def _state(self, terms: tuple[np.ndarray, ...]) -> RobotState:
-        p, R, J_b, M, bias = terms
         C = J_dot = None
         if self._coriolis:
             C, J_dot = self.pin.coriolis(self._q, self._qd)

@@ -256,7 +256,7 @@ def test_contact_wrench_is_the_contact_points_force(scenario):
     try:
         _hold_press(b, 20.0, gap=0.0, seconds=0.5)
         c = b.client
-        s = b.step(b._h)
+        s = b.step(b.pin.bias(b._q, b._qd))
         for _ in range(20):
             p, R = s.p, s.R  # x_k: where the next step's contact acts
             s = b.step(s.bias + s.J_b.T @ np.array([0.0, 0.0, 20.0, 0.0, 0.0, 0.0]))
@@ -284,7 +284,7 @@ def test_free_motion_has_no_contact_force(scenario):
     try:
         s = b.reset(equivalence._rollout_q0())
         for k in range(200):
-            qd, M, h = b._qd, b._M_pb, b._h
+            qd, M, h = s.qd, s.M - np.diag(b.A), s.bias  # Bullet's M (no armature) and h
             s = b.step(s.bias + equivalence._sinusoid(k, scenario.dt) * 5)
             tau_c = M @ ((s.qd - qd) / scenario.dt) - b.sent_torque + h
             assert np.abs(tau_c).max() < 1e-3 * CONTACT_TORQUE_FLOOR
