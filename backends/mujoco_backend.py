@@ -150,7 +150,7 @@ class MujocoBackend(Backend):
         m, d, nv = self.model, self.data, self.nv
         R = self._site_xmat.reshape(3, 3).copy()
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._site)
-        J_b = (R.T @ self._jac3).reshape(6, nv)  # [Rᵀ jacp; Rᵀ jacr]
+        J_b = (R.T @ self._jac3).reshape(6, nv)  # [Rᵀ jacp; Rᵀ jacr] (broadcast over the two)
         M = np.empty((nv, nv))
         mujoco.mj_fullM(m, d, M)  # dense M(q), armature included
         q, qd = self._qpos.copy(), self._qvel.copy()

@@ -71,7 +71,7 @@ def velocity_field_terms(
     numpy's per-call overhead dominates on 3-vectors (:func:`translated_twist` is the plain
     numpy form of the first half, and the tests hold the two equal).
     """
-    q = (des.R.T @ R).ravel().tolist()  # Q = R_dᵀR, row-major; R_ed = Qᵀ
+    q = des.R.T.dot(R).ravel().tolist()  # Q = R_dᵀR, row-major; R_ed = Qᵀ
     x0, x1, x2, d0, d1, d2 = des.V.tolist()  # v_d^b, ω_d^b
     y0, y1, y2, z0, z1, z2 = des.dV.tolist()
     # R_ed x = Qᵀx for x = v_d, ω_d, v̇_d, ω̇_d
@@ -83,7 +83,7 @@ def velocity_field_terms(
                   q[2] * y0 + q[5] * y1 + q[8] * y2)  # fmt: skip
     c0, c1, c2 = (q[0] * z0 + q[3] * z1 + q[6] * z2, q[1] * z0 + q[4] * z1 + q[7] * z2,
                   q[2] * z0 + q[5] * z1 + q[8] * z2)  # fmt: skip
-    e0, e1, e2 = (R.T @ (p - des.p)).tolist()
+    e0, e1, e2 = R.T.dot(p - des.p).tolist()
     v0, v1, v2, o0, o1, o2 = V
     # V_d* = (R_ed v_d − e_p × w_s, w_s), w_s = R_ed ω_d   (p_ed = −e_p)
     s0 = a0 - (e1 * w2 - e2 * w1)

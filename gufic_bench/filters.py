@@ -48,4 +48,4 @@ class WrenchFilter:
     def update(self, u: np.ndarray) -> None:
         """Advance one step with input ``u`` held over the step (a new state array: views
         handed out before stay valid)."""
-        self.state = self.phi @ self.state + self.gamma * u
+        self.state = self.phi.dot(self.state) + self.gamma * u

@@ -213,7 +213,7 @@ def error_terms(
 ) -> tuple[list[float], list[float]]:
     """Q = R_dᵀR (row-major, 9 floats) and d = R_dᵀ(p − p_d) (3 floats): the two products from
     which e_G, f_G and Ad_{(g⁻¹g_d)⁻¹} are all built on scalars in the control loop."""
-    return (R_d.T @ R).ravel().tolist(), (R_d.T @ (p - p_d)).tolist()
+    return R_d.T.dot(R).ravel().tolist(), R_d.T.dot(p - p_d).tolist()
 
 
 def f_G_terms(

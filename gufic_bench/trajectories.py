@@ -99,7 +99,7 @@ class SphereArcTrajectory(Trajectory):
         p = np.array((c0, c1 + r * s, c2 + r * c))
         pd = [0.0, r * thd * c, -r * thd * s]
         pdd = [0.0, -r * thd * thd * s, -r * thd * thd * c]
-        R = self.R0 @ rot_y(-th)
+        R = self.R0.dot(rot_y(-th))
         # R_d = R0 R_y(−θ)  =>  R_dᵀṘ_d = (−θ̇ e_y)^, constant
         V, dV = _body(R.tolist(), pd, pdd, [0.0, -thd, 0.0])
         return DesiredState(p, R, V, dV)

@@ -1,5 +1,10 @@
 """What every controller shares: the F/T filter, the desired trajectory, and the map from a
-task-space command to joint torques."""
+task-space command to joint torques.
+
+Per-step code in the core writes small matrix products as ``A.dot(x)``, not ``A @ x``: on 3x3 and
+6x6 arrays numpy's ``@`` goes through the generalized-ufunc machinery and costs about twice as
+much per call (0.84 against 0.44 µs for 6x6 by 6 on the benchmark machine); the result is the
+same. Tests and one-off code keep ``@``."""
 
 from __future__ import annotations
 
@@ -31,7 +36,7 @@ def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> 
     no inverse (:func:`solve6`). For redundant arms the general form uses two solves.
     """
     if J.shape[0] == J.shape[1]:
-        return M @ solve6(J, a) + J.T @ F
+        return M.dot(solve6(J, a)) + J.T.dot(F)
     X = np.linalg.solve(M, J.T)  # M⁻¹J_bᵀ
     return J.T @ (np.linalg.solve(J @ X, a) + F)
 

@@ -28,7 +28,7 @@ class GIC(Controller):
     def control(self, s: RobotState) -> np.ndarray:
         g = self.gains
         des = self.des = self.trajectory(s.t)
-        V = s.J_b @ s.qd
+        V = s.J_b.dot(s.qd)
         Vs, dVs = translated_twist(s.R, s.p, V, des)
         F = -self.K_d * (V - Vs) - np.array(f_G_diag(s.R, s.p, des.R, des.p, g.K_p, g.K_R))
         self.p_set, self.R_set, self.V_ref = des.p, des.R, Vs

@@ -103,7 +103,7 @@ class GUFIC(Controller):
         o, g, dt = self.options, self.gains, self.dt
         R, p = s.R, s.p
         des = self.des = self.trajectory(s.t)
-        V = s.J_b @ s.qd
+        V = s.J_b.dot(s.qd)
 
         # 1. velocity field and its derivative (nominal g_d)
         Vl = V.tolist()
@@ -158,15 +158,15 @@ class GUFIC(Controller):
         if self.needs_coriolis:  # eq. 18 exactly: M J⁻¹(V̇_d' − J̇ J⁻¹V_d') − C J⁻¹e_V' + bias
             if s.C is None or s.J_b_dot is None:
                 raise RuntimeError("torque_bias = 'exact_coriolis' needs C and J̇_b in the snapshot")
-            a = np.array([k * x for x in dVd]) - s.J_b_dot @ solve6(s.J_b, np.array(Vd1))
-            tau = joint_torque(s.J_b, s.M, a, F) + s.bias - s.C @ solve6(s.J_b, np.array(eV))
+            a = np.array([k * x for x in dVd]) - s.J_b_dot.dot(solve6(s.J_b, np.array(Vd1)))
+            tau = joint_torque(s.J_b, s.M, a, F) + s.bias - s.C.dot(solve6(s.J_b, np.array(eV)))
         else:
             tau = joint_torque(s.J_b, s.M, np.array([k * x for x in dVd]), F) + s.bias
 
         # 7. integrate the set-point g_d' ← g_d' exp(dt (Ad_{g_ed'⁻¹} V_d')^), g_ed' = g⁻¹g_d'
         dR, dp = exp_se3([dt * x for x in Ad_inv_relative_terms(q, d, Vd1)])
-        self.p_set = self.R_set @ dp + self.p_set
-        self.R_set = self.R_set @ dR
+        self.p_set = self.R_set.dot(dp) + self.p_set
+        self.R_set = self.R_set.dot(dR)
 
         # 8. tanks
         self.force_tank.integrate(flow_f.energy_rate, dt)
