@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import time
 from collections.abc import Callable
@@ -160,49 +161,57 @@ def _run(spec: RunSpec, backend, progress: Callable[[float], None] | None = None
     noise_std = np.array([sn.force_std_n] * 3 + [sn.torque_std_nm] * 3)
     status, reason = "ok", ""
     wall0 = time.perf_counter()
-    s = backend.reset(q0)
-    ctrl.reset(s)
-    k = 0
-    for k in range(n):
-        if progress is not None and k % PROGRESS_EVERY == 0:
-            progress(k / n)
-        if noise is not None:
-            s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
-        tau = ctrl(s)
-        des = ctrl.des
-        log_t.append(s.t)
-        log_q.append(s.q)
-        log_tau.append(tau)
-        log_p.append(s.p)
-        log_R.append(s.R)
-        log_pd.append(des.p)
-        log_Rd.append(des.R)
-        log_pset.append(ctrl.p_set)
-        log_fm.append(ctrl.f_m)
-        log_fraw.append(s.wrench)
-        log_tank_f.append(ctrl.tank_f)
-        log_tank_i.append(ctrl.tank_i)
-        log_contact.append(s.in_contact)
-        log_qd.append(s.qd)
-        log_J.append(s.J_b)
-        log_M.append(s.M)
-        log_Vref.append(ctrl.V_ref)
-        log_Rset.append(ctrl.R_set)
-        log_fc.append(s.contact_wrench)
-        s = backend.step(tau)
-        # Safe-set checks on Python floats (numpy's reductions cost ~10x more on 6-vectors).
-        speed = max(map(abs, s.qd.tolist()))
-        if not speed < MAX_JOINT_SPEED:  # also catches NaN
-            status = "failed"
-            reason = (
-                f"diverged at t={s.t:.3f} s: non-finite state"
-                if not math.isfinite(speed)
-                else f"diverged at t={s.t:.3f} s: joint speed {speed:.1f} rad/s > {MAX_JOINT_SPEED}"
-            )
-            break
-        if not all(a < x < b for x, a, b in zip(s.q.tolist(), lo_l, hi_l, strict=True)):
-            status, reason = "failed", f"diverged at t={s.t:.3f} s: joint limit reached"
-            break
+    # The loop creates no reference cycles: the cyclic collector would only walk the growing
+    # logs (about 1.5% of a PyBullet step, perf), so it is off while the loop runs.
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        s = backend.reset(q0)
+        ctrl.reset(s)
+        k = 0
+        for k in range(n):
+            if progress is not None and k % PROGRESS_EVERY == 0:
+                progress(k / n)
+            if noise is not None:
+                s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
+            tau = ctrl(s)
+            des = ctrl.des
+            log_t.append(s.t)
+            log_q.append(s.q)
+            log_tau.append(tau)
+            log_p.append(s.p)
+            log_R.append(s.R)
+            log_pd.append(des.p)
+            log_Rd.append(des.R)
+            log_pset.append(ctrl.p_set)
+            log_fm.append(ctrl.f_m)
+            log_fraw.append(s.wrench)
+            log_tank_f.append(ctrl.tank_f)
+            log_tank_i.append(ctrl.tank_i)
+            log_contact.append(s.in_contact)
+            log_qd.append(s.qd)
+            log_J.append(s.J_b)
+            log_M.append(s.M)
+            log_Vref.append(ctrl.V_ref)
+            log_Rset.append(ctrl.R_set)
+            log_fc.append(s.contact_wrench)
+            s = backend.step(tau)
+            # Safe-set checks on Python floats (numpy's reductions cost ~10x more on 6-vectors).
+            speed = max(map(abs, s.qd.tolist()))
+            if not speed < MAX_JOINT_SPEED:  # also catches NaN
+                status = "failed"
+                reason = (
+                    f"diverged at t={s.t:.3f} s: non-finite state"
+                    if not math.isfinite(speed)
+                    else f"diverged at t={s.t:.3f} s: joint speed {speed:.1f} rad/s > {MAX_JOINT_SPEED}"
+                )
+                break
+            if not all(a < x < b for x, a, b in zip(s.q.tolist(), lo_l, hi_l, strict=True)):
+                status, reason = "failed", f"diverged at t={s.t:.3f} s: joint limit reached"
+                break
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     m = k + 1
     log_t, log_q, log_tau = np.array(log_t), np.array(log_q), np.array(log_tau)
     log_p, log_R, log_pd, log_Rd = (np.array(x) for x in (log_p, log_R, log_pd, log_Rd))
