@@ -59,12 +59,13 @@ Contact force. Bullet's update is q̇_{k+1} = q̇_k + dt·M(q_k)⁻¹(τ' − h(
 τ_c = Σ J_iᵀλ_i/dt over every constraint row it solved, and every row is a pad contact (the
 robot has no other constraint, backends/pybullet_robot.py). So each step recovers
 
-    τ_c = M(q_k)(q̇_{k+1} − q̇_k)/dt − τ' + h(x_k)
+    τ_c = M(q_k)q̈_k + h(x_k) − τ',   q̈_k = (q̇_{k+1} − q̇_k)/dt,
 
-exactly (M and h agree with Bullet's to 1e-15), and since all pads sit on link6, rigidly with
-the TCP, τ_c = J_b(q_k)ᵀ W_env with W_env the total wrench the environment exerts on the tool,
-at the TCP, in the TCP frame: ``contact_wrench`` = −J_b⁻ᵀτ_c (what the pads exert on the
-environment; J_b is square and far from singular in every scenario). This has what a sum over
+exactly (M and h agree with Bullet's to 1e-15), with one RNEA pass of the rigid model (no
+armature) at (q_k, q̇_k, q̈_k). Since all pads sit on link6, rigidly with the TCP,
+τ_c = J_b(q_k)ᵀ W_env with W_env the total wrench the environment exerts on the tool, at the
+TCP, in the TCP frame: ``contact_wrench`` = −J_b⁻ᵀτ_c (what the pads exert on the environment;
+J_b is square and far from singular in every scenario). This has what a sum over
 ``getContactPoints`` lacks: the torsional and rolling friction torques, which Bullet applies but
 does not report. ``in_contact``: |τ_c|∞ > ``CONTACT_TORQUE_FLOOR`` (1e-8 N·m; free motion leaves
 ≤ 1.1e-12 N·m of rounding, the weakest contact step of the paper scenarios 3e-4 N·m), i.e. some
@@ -73,20 +74,20 @@ contact point pushed (Bullet also keeps speculative points with zero force).
 F/T wrench. MuJoCo's force/torque sensor on ``sensor_body`` measures what link6 transmits to
 the tool subtree: the contact wrench plus the weight and inertia of the two 0.01 kg fingers.
 Here the same wrench is Newton-Euler for the tool (spatial inertia I of ``sensor_body`` and
-everything welded below it, in the TCP frame; Pinocchio frames):
+everything welded below it; Pinocchio frames):
 
-    wrench = I (a − g) + V ×* I V + contact_wrench,   V = J_b q̇_k,
-    a − g = (J̇_b q̇ − g)(x_k) + J_b q̈_k,   q̈_k = (q̇_{k+1} − q̇_k)/dt,
+    wrench = I (a − g) + v ×* I v + contact_wrench,
 
-the first term from Pinocchio's nonLinearEffects pass of the snapshot of x_k. Sign: "the wrench
-the tool exerts on the environment" (link6 pushes the tool onto the surface: +F along tool z);
-at rest, tool down, −0.196 N along tool z. In free motion it equals MuJoCo's reading to 1e-15
-when both engines take joint damping explicitly; with MuJoCo's implicit damping the two differ
-by ~1e-4 N, because MuJoCo evaluates its sensors with the explicit acceleration
-M⁻¹(τ − Dq̇ − h) while its state moves with the implicit one (tests/test_pybullet_backend.py).
-At ``reset`` no step has been taken: the wrench is the tool's static load at rest (MuJoCo's
-``mj_forward`` reading at reset also contains the inertial load of the arm starting to fall
-under zero torque).
+with v and a − g the velocity and the acceleration minus gravity of link6's frame in the step
+from x_k, which the same RNEA pass leaves behind (data.v, data.a_gf), moved to the TCP frame.
+Sign: "the wrench the tool exerts on the environment" (link6 pushes the tool onto the surface:
++F along tool z); at rest, tool down, −0.196 N along tool z. In free motion it equals MuJoCo's
+reading to 1e-15 when both engines take joint damping explicitly; with MuJoCo's implicit
+damping the two differ by ~1e-4 N, because MuJoCo evaluates its sensors with the explicit
+acceleration M⁻¹(τ − Dq̇ − h) while its state moves with the implicit one
+(tests/test_pybullet_backend.py). At ``reset`` no step has been taken: the wrench is the tool's
+static load at rest (MuJoCo's ``mj_forward`` reading at reset also contains the inertial load
+of the arm starting to fall under zero torque).
 
 Contact models ``[contact.pybullet.models.<name>]``; ``kind`` = "rigid" or "compliant" (when
 omitted, the table's name must be one of the two). Keys:
