@@ -75,6 +75,7 @@ class MujocoBackend(Backend):
         self._coriolis = None  # a PinocchioModel once enable_coriolis() was called
         self._contact_wrench = _ZERO6
         self._f6 = np.zeros(6)
+        self._step1, self._step2 = mujoco.mj_step1, mujoco.mj_step2  # wrapped by the engine clock
         tool = {int(m.body(name).id) for name in self.robot.tool_collision_links}
         self._pad_geoms = frozenset(
             g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in tool and m.geom_contype[g]
@@ -100,10 +101,25 @@ class MujocoBackend(Backend):
         """Apply ``tau`` (N·m) for one dt; see the module docstring for the timing."""
         m, d = self.model, self.data
         self._qfrc[:] = tau
-        mujoco.mj_step2(m, d)
+        self._step2(m, d)
         self._read_constraint_stage()
-        mujoco.mj_step1(m, d)
+        self._step1(m, d)
         return self._snapshot()
+
+    def enable_engine_clock(self) -> None:
+        """Time mj_step2 and mj_step1 inside :meth:`step` (Backend.enable_engine_clock)."""
+        self.engine_seconds = 0.0
+        clock = time.perf_counter
+
+        def timed(call):
+            def run(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+                t0 = clock()
+                call(m, d)
+                self.engine_seconds += clock() - t0
+
+            return run
+
+        self._step1, self._step2 = timed(mujoco.mj_step1), timed(mujoco.mj_step2)
 
     def _read_constraint_stage(self) -> None:
         """F/T wrench and contact flag from the constraint solve just done (before mj_step1

@@ -394,7 +394,9 @@ class PybulletBackend(Backend):
             pybullet.setJointMotorControlArray, b, self.joints, pybullet.TORQUE_CONTROL,
             physicsClientId=cid,
         )  # fmt: skip
-        self._advance = partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._advance = self._advance_untimed = partial(
+            pybullet.stepSimulation, physicsClientId=cid
+        )
         self._states = partial(pybullet.getJointStates, b, self.joints, physicsClientId=cid)
 
     # --- stepping --------------------------------------------------------------------------
@@ -494,11 +496,23 @@ class PybulletBackend(Backend):
         """C(q, q̇) and J̇_b from the same Pinocchio model as the rest of the snapshot."""
         self._coriolis = True
 
+    def enable_engine_clock(self) -> None:
+        """Time ``stepSimulation`` inside :meth:`step` (Backend.enable_engine_clock)."""
+        self.engine_seconds = 0.0
+        advance, clock = self._advance_untimed, time.perf_counter
+
+        def timed() -> None:
+            t0 = clock()
+            advance()
+            self.engine_seconds += clock() - t0
+
+        self._advance = timed
+
     def bare_step_seconds(self, n: int) -> float:
         """``n`` plain ``stepSimulation`` calls with zero joint torque (velocity motors stay
         off; no pre-shaping, no snapshot, no state read)."""
         self._send(forces=[0.0] * len(self.joints))  # applied torques last one step
-        advance, clock = self._advance, time.perf_counter
+        advance, clock = self._advance_untimed, time.perf_counter
         t0 = clock()
         for _ in range(n):
             advance()

@@ -117,6 +117,16 @@ class Backend(ABC):
         and no snapshot: the engine alone, for the speed benchmark's ratio. Optional."""
         raise NotImplementedError(f"backend '{self.name}' does not time bare stepping")
 
+    #: Wall seconds spent inside the engine's own stepping calls since
+    #: :meth:`enable_engine_clock` (NaN while the clock is off).
+    engine_seconds: float = float("nan")
+
+    def enable_engine_clock(self) -> None:
+        """From now on, add the wall time of the engine's own stepping calls in :meth:`step` to
+        ``engine_seconds``, so that the speed benchmark can split an adapter step into engine
+        and adapter work. Off by default (it costs two clock reads per step). Optional."""
+        raise NotImplementedError(f"backend '{self.name}' has no engine clock")
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release engine resources."""
 

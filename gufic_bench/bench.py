@@ -7,7 +7,9 @@ For each backend and controller, on one scenario (plane_circle by default):
   ``--repeat`` runs (the machine's noise only ever slows a run down) and their median;
 * controller — the control law's own cost per step (µs), timed call by call in a second
   closed loop that does no logging;
-* adapter — the backend's ``step`` (torque in, engine step, snapshot out) per step (µs);
+* adapter — the backend's ``step`` (torque in, engine step, snapshot out) per step (µs), and the
+  part of it spent inside the engine's own stepping calls (the backend's engine clock; the rest
+  is the adapter's own work);
 * engine — bare engine stepping of the same scene with zero torque (µs per step), and the ratio
   of closed-loop to bare-engine speed.
 
@@ -50,6 +52,7 @@ class BenchRow:
     closed_loop_median: float
     controller_us: float
     adapter_us: float
+    engine_in_loop_us: float  # the engine's share of adapter_us (NaN: the backend cannot say)
     engine_us: float
 
     @property
@@ -60,10 +63,15 @@ class BenchRow:
 
 def split_timing(
     scenario: Scenario, backend_name: str, controller: str, steps: int
-) -> tuple[float, float]:
-    """(controller µs/step, adapter µs/step) over ``steps`` closed-loop steps without logging."""
+) -> tuple[float, float, float]:
+    """(controller, adapter, engine within the adapter) in µs per step, over ``steps``
+    closed-loop steps without logging (engine NaN if the backend has no engine clock)."""
     backend = load_backend(backend_name)(scenario, None)
     try:
+        try:
+            backend.enable_engine_clock()
+        except NotImplementedError:
+            pass
         ctrl = make_controller(controller, scenario, "published")
         p0, R0 = start_pose(scenario)
         q0, _ = solve_ik(
@@ -80,7 +88,7 @@ def split_timing(
             s = backend.step(tau)
             t_step += clock() - t1
             t_ctrl += t1 - t0
-        return 1e6 * t_ctrl / steps, 1e6 * t_step / steps
+        return 1e6 * t_ctrl / steps, 1e6 * t_step / steps, 1e6 * backend.engine_seconds / steps
     finally:
         backend.close()
 
@@ -118,9 +126,9 @@ def measure(
                 if r.status != "ok":
                     raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
                 speeds.append(r.steps_per_s)
-            ctrl_us, step_us = split_timing(scenario, b, c, SPLIT_STEPS)
+            ctrl_us, step_us, engine_in_loop = split_timing(scenario, b, c, SPLIT_STEPS)
             best, median = max(speeds), float(np.median(speeds))
-            rows.append(BenchRow(b, c, best, median, ctrl_us, step_us, engine))
+            rows.append(BenchRow(b, c, best, median, ctrl_us, step_us, engine_in_loop, engine))
     return rows
 
 
@@ -128,14 +136,16 @@ def format_rows(rows: list[BenchRow]) -> str:
     head = (
         f"{'backend':<10}{'controller':<11}{'closed loop [steps/s]':>22}{'median':>9}"
         f"{'controller [µs]':>16}"
-        f"{'adapter step [µs]':>19}{'bare engine [µs]':>18}{'bare/closed':>12}"
+        f"{'adapter step [µs]':>19}{'of it engine':>14}{'bare engine [µs]':>18}"
+        f"{'bare/closed':>12}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
             f"{r.backend:<10}{r.controller:<11}{r.closed_loop_steps_per_s:>22,.0f}"
             f"{r.closed_loop_median:>9,.0f}"
-            f"{r.controller_us:>16.1f}{r.adapter_us:>19.1f}{r.engine_us:>18.1f}{r.ratio:>12.1f}"
+            f"{r.controller_us:>16.1f}{r.adapter_us:>19.1f}{r.engine_in_loop_us:>14.1f}"
+            f"{r.engine_us:>18.1f}{r.ratio:>12.1f}"
         )
     return "\n".join(lines)
 

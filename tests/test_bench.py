@@ -4,10 +4,13 @@ figures come from ``python -m gufic_bench bench``."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from backends.mujoco_backend import MujocoBackend
+from gufic_bench.backend import load_backend
 from gufic_bench.bench import format_rows, measure
 from gufic_bench.controllers import make_controller
 from gufic_bench.ik import solve_ik, start_pose
@@ -48,4 +51,26 @@ def test_bench_command_measures_every_figure():
     rows = measure(load_scenario("plane_line"), ["mujoco"], ["gufic"], repeat=1, quiet=True)
     (r,) = rows
     assert r.closed_loop_steps_per_s > 0 and r.controller_us > 0 and r.engine_us > 0
+    assert 0 < r.engine_in_loop_us < r.adapter_us  # the engine's share of the adapter step
     assert "closed loop" in format_rows(rows)
+
+
+@pytest.mark.parametrize("name", ["mujoco", "pybullet"])
+def test_engine_clock_times_only_the_engine(name):
+    """Off by default; once on it accumulates the engine's stepping time, and the steps are the
+    same as without it."""
+    sc = load_scenario("plane_circle")
+    cls = load_backend(name)
+    a, b = cls(sc), cls(sc)
+    try:
+        assert math.isnan(a.engine_seconds)
+        b.enable_engine_clock()
+        q0 = np.array([0.1, 0.3, -1.8, 0.2, -1.2, 0.5])
+        sa, sb = a.reset(q0), b.reset(q0)
+        for _ in range(20):
+            sa, sb = a.step(sa.bias), b.step(sb.bias)
+        np.testing.assert_array_equal(sa.q, sb.q)
+        assert 0.0 < b.engine_seconds < 1.0
+    finally:
+        a.close()
+        b.close()
