@@ -385,3 +385,26 @@ def test_equivalence_main_passes(capsys):
     out = capsys.readouterr().out
     assert "FAIL" not in out
     assert "armature residual" in out
+
+
+def test_tool_geometry_pybullet_cannot_build_is_refused(tmp_path):
+    """A tool collision shape the multibody builder does not know names the URDF and the link."""
+    import shutil
+
+    from backends.pybullet_robot import tool_collision_shapes
+    from backends.robot_model import load_robot
+    from gufic_bench.scenario import ROBOT_DIR
+
+    d = tmp_path / "indy7"
+    shutil.copytree(ROBOT_DIR / "indy7", d)
+    urdf = d / "indy7.urdf"
+    text = urdf.read_text()
+    pad = '<geometry><box size="0.019000000000000003 0.0335 0.0853"/></geometry>\n    </collision>'
+    assert pad in text
+    urdf.write_text(
+        text.replace(pad, '<geometry><mesh filename="pad.stl"/></geometry>\n    </collision>', 1)
+    )
+    robot = load_robot(d)
+    model = PinocchioModel(robot, (0.0, 0.0, -9.81)).model
+    with pytest.raises(ValueError, match=r"indy7\.urdf.*finger_left.*<mesh>"):
+        tool_collision_shapes(robot, model)
