@@ -94,9 +94,10 @@ omitted, the table's name must be one of the two). Keys:
 
 * common: ``lateral_friction``, ``spinning_friction`` (m), ``rolling_friction`` (m) — the
   pad–surface coefficients, MuJoCo's (sliding, torsional, rolling); ``restitution`` ∈ [0, 1];
-  ``solver_iterations`` (Bullet's PGS iterations, > 0); ``solver_residual_threshold`` (≥ 0: the
-  PGS stops early once the sum over rows of the squared velocity corrections of one iteration,
-  (m/s)², falls below it; PyBullet's default 1e-7, 0 runs every iteration); optional ``armature_preshaping``
+  ``solver_iterations`` (Bullet's PGS iterations, > 0); ``solver_residual_threshold`` (≥ 0:
+  the PGS stops early once the sum over rows of the squared velocity corrections of one
+  iteration, (m/s)², falls below it; PyBullet's default 1e-7, 0 runs every iteration; README,
+  "Same robot in every engine", shows what looser values cost); optional ``armature_preshaping``
   ("contact" or "free", default "contact") and ``damping_integration`` ("implicit" or
   "explicit", default "implicit"), see above. Bullet combines two bodies'
   coefficients as friction μ_a·μ_b, spinning/rolling s_a·μ_b + s_b·μ_a, restitution e_a·e_b;
@@ -124,12 +125,13 @@ PyBullet does not have (there the pads rest on the geometric surface, within Bul
 contact slop).
 
 Speed: per step one ``setJointMotorControlArray``, ``stepSimulation`` and ``getJointStates``,
-bound once to this client (the ``BulletClient`` attribute lookup costs ~2 µs per call), plus two
-Pinocchio passes (ABA for the pre-shaping; crba, nonLinearEffects and the TCP Jacobian for the
-snapshot) and, in contact, one 6x6 solve. Bullet's own step costs ~10-20 µs in free motion but
-40-100 µs with the pads in contact, where every contact point brings six constraint rows
-(normal, two friction directions, spinning and two rolling) and each row's setup walks the
-chain (``python -m gufic_bench bench`` prints the split).
+bound once to this client (the ``BulletClient`` attribute lookup costs ~2 µs per call), three
+Pinocchio passes (ABA for the pre-shaping; RNEA for the contact force and the sensor; crba,
+nonLinearEffects and the TCP Jacobian for the snapshot) and, in contact, one 6x6 solve.
+Bullet's own step costs ~7 µs in free motion but 30-100 µs with the pads in contact, where
+every contact point brings six constraint rows (normal, two friction directions, spinning and
+two rolling), each row's setup walks the chain, and the PGS takes 12 iterations on average
+(``python -m gufic_bench bench`` prints the split).
 """
 
 from __future__ import annotations
