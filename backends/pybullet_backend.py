@@ -95,8 +95,8 @@ omitted, the table's name must be one of the two). Keys:
 * common: ``lateral_friction``, ``spinning_friction`` (m), ``rolling_friction`` (m) — the
   pad–surface coefficients, MuJoCo's (sliding, torsional, rolling); ``restitution`` ∈ [0, 1];
   ``solver_iterations`` (Bullet's PGS iterations, > 0); ``solver_residual_threshold`` (≥ 0:
-  the PGS stops early once the sum over rows of the squared velocity corrections of one
-  iteration, (m/s)², falls below it; PyBullet's default 1e-7, 0 runs every iteration; README,
+  the PGS stops early once the largest squared velocity correction of one iteration over its
+  rows, (m/s)², falls below it; PyBullet's default 1e-7, 0 runs every iteration; README,
   "Same robot in every engine", shows what looser values cost); optional ``armature_preshaping``
   ("contact" or "free", default "contact") and ``damping_integration`` ("implicit" or
   "explicit", default "implicit"), see above. Bullet combines two bodies'
