@@ -305,8 +305,9 @@ class PybulletBackend(Backend):
         self._inv_dt = 1.0 / self.dt
         with _quiet_stdout():  # a DIRECT connection prints "argv[0]=" on the C level
             self.client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
-        self.body = build_multibody(self.client._client, self.robot, model)
-        self.tool_links = sorted({s.joint - 1 for s in tool_collision_shapes(self.robot, model)})
+        shapes = tool_collision_shapes(self.robot, model)
+        self.body = build_multibody(self.client._client, self.robot, model, shapes)
+        self.tool_links = sorted({s.joint - 1 for s in shapes})
         self._configure_robot()
         self.env = self._build_environment()
         self._configure_world()

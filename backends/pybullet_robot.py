@@ -124,11 +124,13 @@ def _collision_shape(client: int, shapes: list[CollisionShape]) -> int:
     )
 
 
-def build_multibody(client: int, robot: RobotDescription, model: pin.Model) -> int:
-    """Create the robot in PyBullet world ``client`` (fixed base at the world origin); returns
-    the body id. Bullet link i - 1 is Pinocchio joint i (q order)."""
+def build_multibody(
+    client: int, robot: RobotDescription, model: pin.Model, shapes: list[CollisionShape]
+) -> int:
+    """Create the robot in PyBullet world ``client`` (fixed base at the world origin) with the
+    tool collision ``shapes`` (:func:`tool_collision_shapes`); returns the body id. Bullet link
+    i - 1 is Pinocchio joint i (q order)."""
     n = model.njoints - 1
-    shapes = tool_collision_shapes(robot, model)
     masses, positions, orientations, com, com_orientations, axes, principal = ([] for _ in range(7))
     for i in range(1, model.njoints):
         kind = model.joints[i].shortname()
