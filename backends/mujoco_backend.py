@@ -40,12 +40,33 @@ from gufic_bench.backends.mujoco_snapshot import (
 from gufic_bench.backends.robot_model import RobotDescription, load_robot
 
 from gufic_bench.backend import Backend, RobotState
-from gufic_bench.errors import BackendUnavailable
+from gufic_bench.errors import BackendUnavailable, EngineFailure
 from gufic_bench.scene import Scene
 from gufic_bench.se3 import cross
 
 _ZERO6 = np.zeros(6)
 _ZERO6.flags.writeable = False
+
+#: MuJoCo's warnings in this process not yet taken by an adapter. MuJoCo's own handler would
+#: print them and append them to MUJOCO_LOG.TXT in the working directory; this one keeps them
+#: for the run's record, so that nothing is written outside the result directory.
+WARNINGS: list[str] = []
+#: The warning after which MuJoCo resets the simulation to the model's defaults.
+RESET_WARNING = "Nan, Inf or huge value in QACC"
+
+
+def _collect(text: str) -> None:
+    WARNINGS.append(" ".join(str(text).split()))
+
+
+mujoco.set_mju_user_warning(_collect)
+
+
+def take_warnings() -> list[str]:
+    """The warnings MuJoCo gave since the last call (and forget them)."""
+    out = WARNINGS[:]
+    WARNINGS.clear()
+    return out
 
 
 class MujocoBackend(Backend):
@@ -92,6 +113,8 @@ class MujocoBackend(Backend):
         self._contact_wrench = _ZERO6
         self._f6 = np.zeros(6)
         self._step1, self._step2 = mujoco.mj_step1, mujoco.mj_step2  # wrapped by the engine clock
+        self._log: list[str] = []
+        take_warnings()  # those of building the model belong to no run
         tool = {int(m.body(name).id) for name in self.robot.tool_collision_links}
         self._pad_geoms = frozenset(
             g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in tool and m.geom_contype[g]
@@ -122,7 +145,24 @@ class MujocoBackend(Backend):
         self._step2(m, d)
         self._read_constraint_stage()
         self._step1(m, d)
+        if WARNINGS:
+            self._warned()
         return self._snapshot()
+
+    def _warned(self) -> None:
+        """Keep MuJoCo's warnings of this step in the run's log; a reset of the simulation
+        (MuJoCo's answer to an unstable state) ends the run."""
+        new = take_warnings()
+        self._log += new
+        reset = [w for w in new if RESET_WARNING in w]
+        if reset:
+            raise EngineFailure(f"MuJoCo: {reset[0]} (MuJoCo reset the simulation)")
+
+    def engine_log(self) -> list[str]:
+        """MuJoCo's warnings during this run (Backend.engine_log)."""
+        if WARNINGS:
+            self._log += take_warnings()
+        return list(self._log)
 
     def enable_engine_clock(self) -> None:
         """Time mj_step2 and mj_step1 inside :meth:`step` (Backend.enable_engine_clock)."""

@@ -17,7 +17,14 @@ import mujoco
 import mujoco.batch
 import numpy as np
 from gufic_bench.backends import mujoco_scene as scene
-from gufic_bench.backends.mujoco_backend import MujocoBackend, tcp_chain, tcp_root
+from gufic_bench.backends.mujoco_backend import (
+    RESET_WARNING,
+    WARNINGS,
+    MujocoBackend,
+    take_warnings,
+    tcp_chain,
+    tcp_root,
+)
 from gufic_bench.backends.mujoco_snapshot import (
     body_jacobian,
     contact_wrench_from_constraint,
@@ -49,6 +56,9 @@ class MujocoWorlds(Worlds):
         )  # fmt: skip
         self._limits = one.joint_limits
         self._J_prev: np.ndarray | None = None
+        self._failures: dict[int, str] = {}
+        self._log: list[str] = []
+        self.dt = float(m.opt.timestep)
         one.close()
 
     @property
@@ -66,8 +76,26 @@ class MujocoWorlds(Worlds):
 
     def step(self, tau: np.ndarray, active: np.ndarray) -> BatchState:
         self._qfrc[active] = tau[active]
+        before = self._last  # the snapshot arrays are fresh each step: this one stays as it is
         self.batch.step(ids=active, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        return self._snapshot(active)
+        st = self._snapshot(active)
+        if WARNINGS:  # a world MuJoCo reset restarted its clock: it ends as a failed run
+            text = take_warnings()
+            reset = [w for w in text if RESET_WARNING in w]
+            self._log += text
+            gone = active[st.t[active] < before.t[active] + 0.5 * self.dt]
+            self._failures = {int(i): f"MuJoCo: {reset[0] if reset else text[0]} (MuJoCo reset "
+                              "this world)" for i in gone}  # fmt: skip
+        return st
+
+    def engine_log(self) -> list[str]:
+        """MuJoCo's warnings while the batch ran (Worlds.engine_log)."""
+        return list(self._log)
+
+    def failures(self) -> dict[int, str]:
+        """The worlds MuJoCo reset in the last step (Worlds.failures)."""
+        out, self._failures = self._failures, {}
+        return out
 
     def _snapshot(self, active: np.ndarray | None) -> BatchState:
         J_prev = self._J_prev

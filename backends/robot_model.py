@@ -7,13 +7,12 @@ carry the tool's collision pads). Backends share this loader; the engine-free co
 
 from __future__ import annotations
 
-import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 from gufic_bench.errors import ScenarioError
-from gufic_bench.schema import Reader
+from gufic_bench.schema import Reader, read_toml
 
 ROBOT_FILE = "robot.toml"
 
@@ -83,12 +82,7 @@ def load_robot(robot_dir: str | Path) -> RobotDescription:
     file = str(path)
     if not path.is_file():
         raise ScenarioError(file, "<file>", "an existing robot description file")
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(file, "<syntax>", f"valid TOML ({exc})") from exc
-    r = Reader(file, data)
+    r = Reader(file, read_toml(path, "robot description file"))
     joints = _names(r, "joints")
     urdf = path.parent / _string(r, "urdf")
     if not urdf.is_file():

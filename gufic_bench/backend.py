@@ -134,6 +134,11 @@ class Backend(ABC):
         serial one. Optional: see :attr:`batched`."""
         raise NotImplementedError(f"backend '{cls.name}' does not step worlds in lockstep")
 
+    def engine_log(self) -> list[str]:
+        """What the engine reported during the run (its warnings), for the run's record, instead
+        of a log file of the engine's own in the working directory. Optional; default none."""
+        return []
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release engine resources."""
 
@@ -146,3 +151,23 @@ def available_backends() -> dict[str, str]:
 def load_backend(name: str) -> type[Backend]:
     """Import the backend class registered as ``name``; explain what to do when it cannot."""
     return BACKENDS.load(name)
+
+
+def installed_backends(option: str) -> list[str]:
+    """Every registered engine whose package imports ('all'), each one skipped named in a
+    notice with what installs it; none at all is an error."""
+    from gufic_bench.errors import BenchError, EntryUnavailable
+    from gufic_bench.notes import note
+
+    names = []
+    for n in sorted(available_backends()):
+        try:
+            load_backend(n)
+        except EntryUnavailable as exc:
+            hint = BACKENDS.install_hint(n)
+            note(f"{option}: skipped {n}, " + (f"not installed ({hint})" if hint else str(exc)))
+            continue
+        names.append(n)
+    if not names:
+        raise BenchError(f"{option}: no registered engine can be imported")
+    return names

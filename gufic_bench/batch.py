@@ -64,6 +64,16 @@ class Worlds(ABC):
     def versions() -> dict[str, str]:
         """Engine versions, as the backend's."""
 
+    def engine_log(self) -> list[str]:
+        """What the engine reported while the worlds ran (recorded with each world's run, as
+        Backend.engine_log). Default: none."""
+        return []
+
+    def failures(self) -> dict[int, str]:
+        """The worlds the last :meth:`step` could not advance as asked (world -> why, e.g. the
+        engine reset it): they end there as failed runs, the others go on. Default: none."""
+        return {}
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release engine resources."""
 

@@ -15,11 +15,12 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from gufic_bench import __version__
-from gufic_bench.backend import available_backends, load_backend
+from gufic_bench.backend import installed_backends, load_backend
 from gufic_bench.contact import select
 from gufic_bench.controllers import make_controller
 from gufic_bench.errors import BenchError
-from gufic_bench.registry import CONTROLLERS
+from gufic_bench.identity import identity
+from gufic_bench.registry import CONTROLLERS, one_line
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
 from gufic_bench.schema import words
 from gufic_bench.suite import DEFAULT_BATCH, default_jobs
@@ -27,6 +28,12 @@ from gufic_bench.suite import DEFAULT_BATCH, default_jobs
 
 def _comma(value: str) -> list[str]:
     return [v.strip() for v in value.split(",") if v.strip()]
+
+
+def _out_path(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError('expected a directory, got ""')
+    return Path(text)
 
 
 def run_parser() -> argparse.ArgumentParser:
@@ -62,7 +69,7 @@ def run_parser() -> argparse.ArgumentParser:
         "published,paper (default: each controller's first preset)",
     )
     ap.add_argument(
-        "--out", type=Path, default=None, help="result directory (default: runs/<time>)"
+        "--out", type=_out_path, default=None, help="result directory (default: runs/<time>)"
     )
     ap.add_argument(
         "--jobs", type=int, default=None, help="parallel runs (default: the number of cores)"
@@ -82,13 +89,43 @@ def run_parser() -> argparse.ArgumentParser:
 
 
 def _backends(arg: str) -> list[str]:
-    known = available_backends()
-    names = sorted(known) if arg == "all" else _comma(arg)
+    if arg == "all":
+        return installed_backends("--backend all")
+    names = _comma(arg)
     if not names:
         raise BenchError("--backend: expected a backend name, a comma list, or 'all'")
     for n in names:
         load_backend(n)  # fails early with an explanation when unknown or not installed
     return names
+
+
+def check_run_ids(specs: list, where: str = "--out") -> None:
+    """Refuse runs whose ids collide (one result would replace the other), naming both
+    sources, and ids too long to be file names."""
+    from gufic_bench.outdir import MAX_RUN_ID
+
+    seen: dict[str, object] = {}
+    for sp in specs:
+        if len(sp.run_id.encode()) > MAX_RUN_ID:
+            raise BenchError(
+                f"{sp.scenario.file}: run id {sp.run_id[:60]}... is {len(sp.run_id.encode())} "
+                f"bytes; expected at most {MAX_RUN_ID} (it names the run's files): shorten the "
+                "scenario, contact model or controller name"
+            )
+        other = seen.get(sp.run_id)
+        if other is not None:
+            raise BenchError(
+                f"run id '{sp.run_id}' comes from two different runs, {_source(other)} and "
+                f"{_source(sp)}: one result would replace the other; give the scenarios "
+                "different names (key 'name'), or rename the contact model"
+            )
+        seen[sp.run_id] = sp
+
+
+def _source(sp) -> str:
+    model = sp.contact_model or "its default contact model"
+    return (f"({sp.scenario.file}, controller {sp.controller}, {sp.backend}, contact model "
+            f"{model}, preset {sp.preset or 'default'})")  # fmt: skip
 
 
 def _contact_models(scenario, backends: list[str], arg: str | None) -> dict[str, list]:
@@ -141,12 +178,19 @@ def build_specs(args: argparse.Namespace) -> list:
                 f"(its presets: {words(cls.presets)})"
             )
         make_controller(sp.controller, sp.scenario, sp.preset)
+    check_run_ids(specs)
     seen = set()
     for sp in specs:  # one start-pose check per scene (the controller does not change it)
         key = (sp.scenario.file, sp.backend, sp.contact_model)
         if key not in seen:
             seen.add(key)
-            preflight(sp)
+            try:
+                preflight(sp)
+            except BenchError:
+                raise
+            except Exception as exc:  # the engine refuses to build the scene
+                raise BenchError(f"{sp.scenario.file}: the {sp.backend} engine cannot build this "
+                                 f"scene: {type(exc).__name__}: {one_line(exc)}") from exc  # fmt: skip
     return specs
 
 
@@ -162,40 +206,32 @@ def main_run(argv: list[str]) -> int:
     if args.batch < 1:
         raise BenchError("--batch: expected a positive integer")
     specs = build_specs(args)
-    rd = ResultDir.open(args.out, args.force, wanted=[sp.run_id for sp in specs])
+    wanted = {sp.run_id: identity(sp) for sp in specs}
+    rd = ResultDir.open(args.out, args.force, wanted=wanted)
     records: dict[str, dict] = dict(rd.resumed)
     todo = [sp for sp in specs if sp.run_id not in records]
 
     def keep(_: int, r) -> None:
-        records[r.spec.run_id] = run_record(r, f"timeseries/{r.spec.run_id}.parquet")
+        ts = f"timeseries/{r.spec.run_id}.parquet" if r.timeseries else None
+        records[r.spec.run_id] = run_record(r, ts)
 
     progress = Progress(len(todo), enabled=not args.quiet)
     try:
         with interruptible():
             run_all(todo, args.jobs or default_jobs(), progress, rd.timeseries, keep, args.batch)
-    except KeyboardInterrupt:
-        missing = [sp.run_id for sp in specs if sp.run_id not in records]
-        if not records:
-            rd.discard()
-            raise BenchError("interrupted before any run finished; nothing was written") from None
-        _write(rd, specs, records, argv, missing)
-        out = rd.commit()
-        again = "the same command" + ("" if args.out is not None else f" with --out {out}")
-        raise BenchError(
-            f"interrupted: {len(specs) - len(missing)} of {len(specs)} runs finished and are kept "
-            f"in {out}/ (its manifest is marked partial); run {again} to run the other "
-            f"{len(missing)}"
-        ) from None
-    except BaseException:
-        rd.discard()
-        raise
-    versions = _write(rd, specs, records, argv, [])
-    if args.plot:
-        from gufic_bench.plots import plot_results
-        from gufic_bench.report import write_report
+            versions = _write(rd, specs, records, argv, [])
+            if args.plot:
+                from gufic_bench.plots import plot_results
+                from gufic_bench.report import write_report
 
-        write_report(rd.work, plot_results(rd.work))
-    out = rd.commit()
+                write_report(rd.work, plot_results(rd.work))
+            out = rd.commit()
+    except BaseException as exc:
+        why = _stopped(exc)
+        if why is None:
+            rd.discard()
+            raise
+        _keep_partial(rd, specs, records, argv, args, why)
     df = summary_frame([records[sp.run_id]["summary"] for sp in specs])
     print(summary_table(df))
     cmp = paper_comparison(df)
@@ -211,6 +247,61 @@ def main_run(argv: list[str]) -> int:
     for r in bad:
         print(f"{r['status']}: {_run_id(r)}: {r['reason']}", file=sys.stderr)
     return 1 if bad else 0
+
+
+def _stopped(exc: BaseException) -> str | None:
+    """Why the command stopped, when what it finished must be kept: an interruption or a full
+    disk; None for anything else."""
+    from gufic_bench.errors import StorageFull, is_storage_full
+    from gufic_bench.suite import interrupted
+
+    if isinstance(exc, KeyboardInterrupt) or interrupted():
+        return "interrupted"
+    if isinstance(exc, StorageFull):
+        return f"the disk is full ({exc})"
+    if is_storage_full(exc):
+        return f"the disk is full (no room to write {exc.filename}: {exc.strerror})"
+    return None
+
+
+def _keep_partial(rd, specs: list, records: dict, argv: list[str], args, why: str) -> None:
+    """Keep the finished runs (those received, and those a worker finished and journaled before
+    it was stopped) in the result directory marked partial, and raise the one line that says
+    so; if even that cannot be written, the work directory stays for the next command."""
+    from gufic_bench.errors import is_storage_full
+
+    ids = {sp.run_id for sp in specs}
+    for rid, rec in rd.journaled().items():
+        if rid in ids and rid not in records:
+            records[rid] = rec
+    missing = [sp.run_id for sp in specs if sp.run_id not in records]
+    if not records:
+        rd.discard()
+        raise BenchError(f"{why} before any run finished; nothing was written") from None
+    done = f"{len(specs) - len(missing)} of {len(specs)} runs finished"
+    again = "the same command" + ("" if args.out is not None else f" with --out {rd.final}")
+    try:
+        import shutil
+
+        shutil.rmtree(rd.work / "figures", ignore_errors=True)
+        (rd.work / "report.md").unlink(missing_ok=True)
+        _write(rd, specs, records, argv, missing)
+        out = rd.commit()
+    except OSError as exc:
+        if not is_storage_full(exc):
+            raise
+        rd.release()
+        raise BenchError(
+            f"{why}: {done}; there is no room to write their summary, so they stay in {rd.work}/: "
+            f"free some space and run {again}, which keeps them and runs the rest"
+        ) from None
+    if not missing:  # every run finished; what was lost is the figures
+        raise BenchError(f"{why}: all {len(specs)} runs finished and are kept in {out}/, "
+                         f"without figures (python -m gufic_bench plot {out} draws them)") from None  # fmt: skip
+    raise BenchError(
+        f"{why}: {done} and are kept in {out}/ (its manifest is marked partial); "
+        f"run {again} to run the other {len(missing)}"
+    ) from None
 
 
 def _run_id(row: dict) -> str:

@@ -18,8 +18,6 @@ key came from.
 
 from __future__ import annotations
 
-import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
@@ -28,8 +26,9 @@ from types import MappingProxyType
 from typing import Any
 
 from gufic_bench.errors import ScenarioError
+from gufic_bench.notes import note
 from gufic_bench.paths import CONTACT_LIBRARY
-from gufic_bench.schema import Reader, words
+from gufic_bench.schema import SAFE_NAME, SAFE_NAME_TEXT, Reader, read_toml, words
 
 
 @dataclass(frozen=True)
@@ -50,8 +49,8 @@ class ContactModels:
 def _model_name(r: Reader, name: str) -> None:
     """Contact-model names become part of file names: letters, digits, '_', '.', '-'; "default"
     and "all" are words of a selection (each scenario's default, every model)."""
-    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
-        raise r.fail(name, "a model name of letters, digits, '_', '.', '-'", None)
+    if not SAFE_NAME.fullmatch(name):
+        raise r.fail(name, f"a model name: {SAFE_NAME_TEXT}", None)
     if name in (ALL, DEFAULT):
         hint = (
             f" (MuJoCo's own defaults are the model '{RENAMED[name]}')" if name in RENAMED else ""
@@ -62,10 +61,7 @@ def _model_name(r: Reader, name: str) -> None:
 @lru_cache(maxsize=8)
 def _library(path: str, mtime: float) -> dict[str, Any]:
     del mtime  # part of the cache key only: an edited library is read again
-    try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "<syntax>", f"valid TOML ({exc})") from exc
+    return read_toml(path, "contact-model library")
 
 
 def load_library(path: Path = CONTACT_LIBRARY) -> dict[str, ContactModels]:
@@ -97,15 +93,23 @@ def merge_contact(
     library's models with the scenario's overrides and additions, and the default the scenario
     names (else the library's)."""
     out = dict(library)
+    from gufic_bench.registry import BACKENDS
+
+    engines = sorted(set(library) | set(BACKENDS.names()))
     for engine in list(table.data):
+        if engine not in engines:
+            raise table.fail(engine, f"a table of an engine ({words(engines)})", None)
         e = table.table(engine)
         base = library.get(engine)
         models = dict(base.models) if base else {}
         sources = dict(base.sources) if base else {}
         own = e.table("models", {})
         for name in list(own.data):
-            _model_name(own, name)
             t = own.table(name)
+            if engine == RENAMED_ENGINE and name in RENAMED and RENAMED[name] not in own.data:
+                name = _renamed(file, t.path, name)
+            else:
+                _model_name(own, name)
             models[name] = MappingProxyType({**models.get(name, {}), **t.data})
             sources[name] = (file, t.path)
         if not models:
@@ -113,14 +117,14 @@ def merge_contact(
                 "models", f"a contact model for engine '{engine}' (none in the library)", {}
             )
         named = e.data.get("default")
-        if isinstance(named, str) and named in RENAMED and RENAMED[named] in models:
-            raise e.fail("default", f"'{RENAMED[named]}' (the model of MuJoCo's own defaults "
-                         "is now called so)")  # fmt: skip
+        if engine == RENAMED_ENGINE and isinstance(named, str) and named in RENAMED:
+            named = _renamed(file, e.key("default"), named)
         default = (
-            e.string("default", base.default if base else None, choices=tuple(models))
-            if (e.has("default") or base)
-            else next(iter(models))
+            _choice(e, named, models)
+            if named is not None
+            else (base.default if base else next(iter(models)))
         )
+        e.used.add("default")
         e.done()
         out[engine] = ContactModels(default, MappingProxyType(models), MappingProxyType(sources))
     return out
@@ -129,8 +133,25 @@ def merge_contact(
 #: Words of a contact-model selection that are not model names.
 ALL, DEFAULT = "all", "default"
 #: The MuJoCo model of MuJoCo's own defaults was called "default" before "default" came to mean
-#: each scenario's default model everywhere; it is "stock" now.
+#: each scenario's default model everywhere; it is "stock" now. Files written before read the
+#: old name as the new one, with a notice.
 RENAMED = {"default": "stock"}
+#: The engine whose model was renamed.
+RENAMED_ENGINE = "mujoco"
+
+
+def _renamed(file: str, key: str, old: str) -> str:
+    """The new name of a renamed MuJoCo model, said once per file and key."""
+    new = RENAMED[old]
+    note(f"{file}: key '{key}': the MuJoCo model '{old}' is now called '{new}'; read as '{new}'")
+    return new
+
+
+def _choice(e: Reader, named: object, models: dict) -> str:
+    """The ``default`` key of an engine table: one of its models."""
+    if not isinstance(named, str) or named not in models:
+        raise e.fail("default", f"one of {words(models)}", named)
+    return named
 
 
 def select(scene, backends, wanted) -> dict[str, list[str]]:

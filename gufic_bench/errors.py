@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+
 
 class BenchError(Exception):
     """Base class: an error the benchmark explains to its user (exit code 2)."""
@@ -28,6 +30,10 @@ class EntryUnavailable(BenchError):
     """A registered plug-in whose code cannot be imported: a Python package it needs is missing."""
 
 
+class DuplicateEntry(BenchError):
+    """Two installed distributions register the same name in one registry."""
+
+
 #: The name earlier versions used for an engine that is unknown or not installed.
 BackendUnavailable = EntryUnavailable
 
@@ -35,3 +41,17 @@ BackendUnavailable = EntryUnavailable
 class EngineFailure(Exception):
     """The engine could not take a step (e.g. its contact solver did not converge): the run
     stops there and is a failed result, like a run that diverged; not an error of the user's."""
+
+
+class StorageFull(BenchError):
+    """The disk (or a file-size limit, or a quota) refused a write of the result directory:
+    the command stops and keeps what was finished."""
+
+
+#: errno values that mean "no room to write": ENOSPC, EFBIG (file-size limit), EDQUOT.
+FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
+
+
+def is_storage_full(exc: BaseException) -> bool:
+    """Whether ``exc`` is an OSError that means the storage has no room (FULL_ERRNOS)."""
+    return isinstance(exc, OSError) and exc.errno in FULL_ERRNOS

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -27,6 +28,70 @@ except ModuleNotFoundError:  # the package works without it, uncompiled
 #: Whether the laws run compiled (numba importable and not disabled).
 COMPILED = _numba is not None and os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")
 _warned = False
+#: What the first compile of a command says (once: the flag lives in memory shared with the
+#: processes the command forks, so its workers do not say it again).
+COMPILE_NOTICE = (
+    "gufic_bench: note: compiling the control laws for this machine, once after an install or "
+    "an upgrade (about 20 s on two idle cores, a minute or more on a loaded machine); numba "
+    "caches them for every later command, and the time is kept out of steps/s (column compile_s)"
+)
+
+
+class _JitClock:
+    """Seconds this process spent in numba's compiler, compiling or loading from its cache (a
+    listener of numba's ``numba:compiler_lock`` event, nested calls counted once), and the
+    notice of the first real compile (event ``numba:compile``, a cache miss)."""
+
+    def __init__(self) -> None:
+        self.total = 0.0
+        self._depth = 0
+        self._t0 = 0.0
+        import multiprocessing
+
+        self.said = multiprocessing.RawValue("b", 0)
+
+    def install(self) -> None:
+        from numba.core import event
+
+        clock = self
+
+        class Lock(event.Listener):
+            def on_start(self, ev) -> None:
+                if clock._depth == 0:
+                    clock._t0 = time.perf_counter()
+                clock._depth += 1
+
+            def on_end(self, ev) -> None:
+                clock._depth -= 1
+                if clock._depth == 0:
+                    clock.total += time.perf_counter() - clock._t0
+
+        class Compile(event.Listener):
+            def on_start(self, ev) -> None:
+                if not clock.said.value:
+                    clock.said.value = 1
+                    print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+
+            def on_end(self, ev) -> None:
+                pass
+
+        event.register("numba:compiler_lock", Lock())
+        event.register("numba:compile", Compile())
+
+
+_clock: _JitClock | None = None
+if COMPILED:
+    try:
+        _clock = _JitClock()
+        _clock.install()
+    except (ImportError, AttributeError, OSError):  # another numba: no clock, no notice
+        _clock = None
+
+
+def jit_seconds() -> float:
+    """Seconds this process has spent in numba's compiler so far (0 when uncompiled): a run
+    leaves this out of its wall time and reports it as ``compile_s``."""
+    return _clock.total if _clock is not None else 0.0
 
 
 def jit(fn: F) -> F:

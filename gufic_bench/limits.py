@@ -10,16 +10,16 @@ is refused, naming the file and the key.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from gufic_bench.contact import ALL, DEFAULT, RENAMED
+from gufic_bench.contact import ALL, DEFAULT, RENAMED, RENAMED_ENGINE
 from gufic_bench.errors import BenchError, ScenarioError
 from gufic_bench.metrics import all_metrics
-from gufic_bench.schema import Reader, words
+from gufic_bench.notes import note
+from gufic_bench.schema import Reader, read_toml, words
 
 KEYS = ("scenario", "controller", "backend", "contact_model")
 
@@ -66,12 +66,8 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
         raise ScenarioError(
             file, "<file>", "an existing thresholds file (create one: check --update)"
         )
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(file, "<syntax>", f"valid TOML ({exc})") from exc
-    top = Reader(file, data)
-    meta = top.get("meta", {})
+    top = Reader(file, read_toml(path, "thresholds file"))
+    meta = _meta(top.table("meta", {}))
     runs = top.get("run", None)
     if not isinstance(runs, list) or not runs:
         raise top.fail("run", "one or more [[run]] tables", None)
@@ -81,7 +77,7 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
     for i, raw in enumerate(runs):
         r = Reader(file, raw, f"run[{i}]")
         ident = [r.string(k) for k in KEYS]
-        _model_name(r, ident[3])
+        ident[3] = _model_name(r, ident[2], ident[3])
         preset = r.string("preset", "published")
         upper = _limits(r.table("max", {}), allowed_max)
         lower = _limits(r.table("min", {}), allowed_min)
@@ -90,13 +86,32 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
     return meta, out
 
 
-def _model_name(r: Reader, name: str) -> None:
-    """A limit names one model; "default" and "all" are selection words, not names."""
-    if name in RENAMED:
-        raise r.fail("contact_model", f"a model name ('{name}' was renamed: write "
-                     f"'{RENAMED[name]}' for MuJoCo's own defaults)", name)  # fmt: skip
+def _meta(r: Reader) -> dict:
+    """``[meta]``: the margin, when the limits were written and the versions they were set on."""
+    meta = {}
+    if r.has("margin"):
+        meta["margin"] = r.number("margin", nonneg=True)
+    if r.has("created_utc"):
+        meta["created_utc"] = r.string("created_utc")
+    versions = r.table("versions", {})
+    for k in list(versions.data):
+        versions.string(k)
+    meta["versions"] = dict(versions.data)
+    r.done()
+    return meta
+
+
+def _model_name(r: Reader, backend: str, name: str) -> str:
+    """A limit names one model; "default" and "all" are selection words, not names (a MuJoCo
+    limit written before the rename reads "default" as "stock", with a notice)."""
+    if name in RENAMED and backend == RENAMED_ENGINE:
+        new = RENAMED[name]
+        note(f"{r.file}: key '{r.key('contact_model')}': the MuJoCo model '{name}' is now "
+             f"called '{new}'; read as '{new}'")  # fmt: skip
+        return new
     if name in (ALL, DEFAULT):
         raise r.fail("contact_model", "a model name, not 'default' or 'all'", name)
+    return name
 
 
 def _limits(r: Reader, allowed: tuple[str, ...]) -> dict[str, float]:

@@ -20,7 +20,8 @@ import numpy as np
 
 from gufic_bench.backend import load_backend
 from gufic_bench.filters import zoh_batch
-from gufic_bench.jit import jit
+from gufic_bench.jit import jit, jit_seconds
+from gufic_bench.metrics.base import exc_text
 from gufic_bench.recorder import CHUNK, Recorder, stacked_arrays
 from gufic_bench.runner import (
     MAX_JOINT_SPEED,
@@ -29,8 +30,10 @@ from gufic_bench.runner import (
     World,
     diverged,
     finish,
+    finite,
     prepare,
     safe_set,
+    torque_problem,
 )
 from gufic_bench.trajectories.base import Trajectory
 
@@ -122,6 +125,7 @@ def run_lockstep(
     """Run ``specs`` (one :func:`batch_key`) as the worlds of one batch, the engine on
     ``threads`` threads (0: every CPU)."""
     first = specs[0]
+    jit0 = jit_seconds()
     cls = load_backend(first.backend)
     sc = first.scenario
     n = len(specs)
@@ -141,12 +145,17 @@ def run_lockstep(
                 w.rec = Recorder(w.spec.scenario.steps, nq, w.spec.scenario.dt, w.ctrl, A, i)
         else:
             A = None
+        jit1 = jit_seconds()
         if A is None:
             loop_s, steps = _loop(worlds, ws)
         else:
             loop_s, steps = _compiled_loop(worlds, ws, A)
+        loop_s -= jit_seconds() - jit1  # the compile is reported beside, not in steps/s
         versions = worlds.versions()
-    results = [finish(w, m, loop_s / n, versions, path)
+        for w in ws:
+            w.engine_log = worlds.engine_log()
+    compile_s = (jit_seconds() - jit0) / n
+    results = [finish(w, m, loop_s / n, versions, path, compile_s)
                for w, m, path in zip(ws, steps, paths, strict=True)]  # fmt: skip
     for r in results:  # recorded in the manifest beside the run's configuration
         r.config["lockstep"] = {"worlds": n, "compiled_batch_law": A is not None,
@@ -178,24 +187,35 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
         for w, s in zip(ws, states, strict=True):
             w.ctrl.reset(s)
         active = list(range(n))
+        shape = ws[0].q0.shape
         k = 0
         while active:
+            stopped = []
             for i in active:
                 w, s = ws[i], states[i]
                 if w.noise is not None:
                     s = dataclasses.replace(s, wrench=s.wrench + w.noise.normal(0.0, w.noise_std))
-                ctrl = w.ctrl
-                tau = ctrl(s)
-                w.rec.record(k, s, tau, ctrl.des, ctrl.f_m, ctrl.values())
-                taus[i] = tau
+                why = _control(w, s, k, shape, taus[i])
+                if why:
+                    w.status, w.reason = "failed", why
+                    stopped.append(i)
+            if stopped:  # these worlds end here: no engine steps a torque it cannot take
+                for i in stopped:
+                    ws[i].rec.close_chunk(steps[i])
+                active = [i for i in active if i not in stopped]
+                if not active:
+                    break
             ids = np.array(active)
             st = worlds.step(taus, ids)
+            broken = worlds.failures()
             still = []
             for i in active:
                 s = states[i] = st.world(i)
                 steps[i] = k + 1
                 verdict, speed = safe_set(s.q, s.qd, lo, hi, MAX_JOINT_SPEED)
-                if verdict:
+                if i in broken:
+                    ws[i].status, ws[i].reason = "failed", f"engine failed at t={s.t:.3f} s: {broken[i]}"
+                elif verdict:
                     ws[i].status, ws[i].reason = "failed", diverged(verdict, speed, s.t)
                 elif k + 1 < lengths[i]:
                     still.append(i)
@@ -207,6 +227,31 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
         if gc_was_enabled:
             gc.enable()
     return time.perf_counter() - wall0, steps
+
+
+def _control(w: World, s, k: int, shape: tuple, out: np.ndarray) -> str:
+    """World ``w``'s control step ``k`` on snapshot ``s``: its torque into ``out`` and its row
+    recorded, as the serial runner does; why the world stops instead (its controller raised or
+    returned a torque no engine may step), or empty."""
+    ctrl = w.ctrl
+    who = f"controller '{w.spec.controller}'"
+    try:
+        tau = ctrl(s)
+    except Exception as exc:
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+    try:
+        ok = tau.shape == shape and finite(tau)
+    except Exception:
+        ok = False
+    try:
+        if ok or (isinstance(tau, np.ndarray) and tau.shape == shape):
+            w.rec.record(k, s, tau, ctrl.des, ctrl.f_m, ctrl.values())
+    except Exception as exc:
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+    if not ok:
+        return torque_problem(tau, shape, s.t, who)
+    out[:] = tau
+    return ""
 
 
 def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
@@ -258,19 +303,39 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
                         wrench[i] = wrench[i] + w.noise.normal(0.0, w.noise_std)
             kernel(st.R, st.p, st.J_b, st.qd, st.M, st.bias, Rd, pd, Vd, dVd, f_m, fdot,
                    P, S, O, active, taus)  # fmt: skip
+            bad = nonfinite_rows(taus, active)
+            if bad.any():  # these worlds end here, their torque recorded: no engine steps it
+                _record(A, channels, values(S, O), active[bad], k, st, wrench, taus, Rd, pd, f_m)
+                for i in active[bad].tolist():
+                    w = ws[i]
+                    w.status = "failed"
+                    w.reason = torque_problem(taus[i], taus[i].shape, float(st.t[i]),
+                                              f"controller '{w.spec.controller}'")  # fmt: skip
+                    steps[i] = k + 1
+                    w.rec.close_chunk(k + 1)
+                active = active[~bad]
+                if not len(active):
+                    break
+                rows = active
             zoh_batch(phi, gamma, Y, YD, wrench, active)
             _record(A, channels, values(S, O), rows, k, st, wrench, taus, Rd, pd, f_m)
             if (k + 1) % CHUNK == 0:
                 for i in active.tolist():
                     ws[i].rec.close_chunk(k + 1)
             st = worlds.step(taus, active)
+            broken = worlds.failures()
             verdict, speed = safe_set_batch(st.q, st.qd, lo, hi, MAX_JOINT_SPEED, active)
             steps[active] = k + 1
             stop = (verdict != 0) | (lengths[active] <= k + 1)
+            if broken:
+                stop |= np.isin(active, list(broken))
             if stop.any():
                 for j in np.flatnonzero(stop).tolist():
                     w = ws[active[j]]
-                    if verdict[j]:
+                    if active[j] in broken:
+                        t = float(st.t[active[j]])
+                        w.status, w.reason = "failed", f"engine failed at t={t:.3f} s: {broken[active[j]]}"
+                    elif verdict[j]:
                         w.status, w.reason = (
                             "failed",
                             diverged(verdict[j], speed[j], float(st.t[active[j]])),
@@ -309,6 +374,15 @@ def _record(A, channels, values, rows, k, st, wrench, taus, Rd, pd, f_m) -> None
     A["M"][j, rows] = st.M[rows]
     for name, x in zip(channels, values, strict=True):
         A[name][k, rows] = x[rows]
+
+
+@jit
+def nonfinite_rows(taus, ids):
+    """For each world in ``ids``, whether its torque row has an entry that is not finite."""
+    out = np.zeros(len(ids), dtype=np.bool_)
+    for j in range(len(ids)):
+        out[j] = not finite(taus[ids[j]])
+    return out
 
 
 @jit

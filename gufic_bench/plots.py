@@ -110,6 +110,8 @@ def load_manifest(result_dir: Path) -> dict:
     if not isinstance(runs, list) or not runs:
         raise BenchError(f"{result_dir / 'manifest.json'}: key 'runs': expected a non-empty list")
     for run in runs:
+        if run.get("timeseries") is None and run.get("status") == "failed":
+            continue  # a run that raised before it had a record: nothing to draw
         ts = result_dir / run.get("timeseries", "")
         if not ts.is_file():
             raise BenchError(
@@ -122,6 +124,8 @@ def load_runs(result_dir: Path, manifest: dict, step: int = DOWNSAMPLE) -> list[
     """Every run of the manifest with every ``step``-th sample of the columns the figures use."""
     runs = []
     for entry in manifest["runs"]:
+        if entry.get("timeseries") is None:
+            continue
         path = Path(result_dir) / entry["timeseries"]
         tanks = [n for n, c in entry.get("channels", {}).items() if c.get("kind") == "tank"]
         names = pq.read_schema(path).names

@@ -204,7 +204,7 @@ def write_timeseries(path, log: RunLog, ctrl) -> None:
     def write(tmp) -> None:
         writer = None
         try:
-            for k0 in range(0, len(log), CHUNK):
+            for k0 in range(0, max(len(log), 1), CHUNK):  # a run of no step: an empty table
                 table = timeseries_table(log, ctrl, k0, min(len(log), k0 + CHUNK))
                 if writer is None:
                     writer = pq.ParquetWriter(tmp, table.schema, compression="zstd")

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
-from gufic_bench.errors import EntryUnavailable, UnknownEntry
+from gufic_bench.errors import DuplicateEntry, EntryUnavailable, UnknownEntry
 
 
 @dataclass(frozen=True)
@@ -51,8 +51,9 @@ class Registry:
         if name not in eps:
             known = ", ".join(eps) or "none (is gufic_bench installed? pip install gufic_bench)"
             raise UnknownEntry(f"unknown {self.what} '{name}'; registered {self.what}s: {known}")
+        ep = eps[name]
         try:
-            return eps[name].load()
+            return ep.load()
         except ModuleNotFoundError as exc:
             hint = dict(self.install_hints).get(
                 name, f"install the package that provides '{exc.name}'"
@@ -61,6 +62,15 @@ class Registry:
                 f"{self.what} '{name}' needs the Python package '{exc.name}', which is not "
                 f"installed: {hint}"
             ) from exc
+        except Exception as exc:  # the plug-in's own code fails on import: its author's bug
+            raise EntryUnavailable(
+                f"{self.what} '{name}' ({ep.value}, from {distribution(ep)}) cannot be "
+                f"imported: {type(exc).__name__}: {one_line(exc)}"
+            ) from exc
+
+    def install_hint(self, name: str) -> str:
+        """How to install what entry ``name`` needs (empty: nothing known)."""
+        return dict(self.install_hints).get(name, "")
 
 
 _cache: dict[str, tuple[tuple, dict[str, EntryPoint]]] = {}
@@ -84,9 +94,30 @@ def _installed(group: str) -> dict[str, EntryPoint]:
     key = _path_state()
     hit = _cache.get(group)
     if hit is None or hit[0] != key:
-        eps = {ep.name: ep for ep in entry_points(group=group)}
+        eps: dict[str, EntryPoint] = {}
+        for ep in entry_points(group=group):
+            other = eps.get(ep.name)
+            if other is not None and other.value != ep.value:
+                raise DuplicateEntry(
+                    f"{group}: '{ep.name}' is registered by two distributions, "
+                    f"{distribution(other)} ({other.value}) and {distribution(ep)} ({ep.value}); "
+                    "a plug-in cannot replace another's entry: rename it, or uninstall one"
+                )
+            eps[ep.name] = ep
         hit = _cache[group] = (key, dict(sorted(eps.items())))
     return dict(hit[1])
+
+
+def distribution(ep: EntryPoint) -> str:
+    """The name of the distribution that registers ``ep`` ('an unknown distribution' if none)."""
+    dist = getattr(ep, "dist", None)
+    return f"'{dist.name}'" if dist is not None else "an unknown distribution"
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (at most 300 characters)."""
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 BACKENDS = Registry(
@@ -95,6 +126,7 @@ BACKENDS = Registry(
     (
         ("mujoco", "pip install mujoco"),
         ("pybullet", "pip install 'gufic_bench[pybullet]'  (pybullet and pin)"),
+        ("drake", "pip install 'gufic_bench[drake]'"),
     ),
 )
 CONTROLLERS = Registry("gufic_bench.controllers", "controller")

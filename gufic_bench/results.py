@@ -7,6 +7,7 @@ half-written file behind.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -24,6 +25,7 @@ from gufic_bench import __version__
 from gufic_bench.atomic import atomic_write
 from gufic_bench.machine import machine_reference
 from gufic_bench.metrics import all_metrics
+from gufic_bench.metrics.base import unavailable_metrics
 from gufic_bench.paths import REPO_ROOT
 
 if TYPE_CHECKING:
@@ -37,6 +39,7 @@ RUN_COLUMNS = {
     "sim_time_s": "simulated time [s]",
     "wall_time_s": "wall time of the run [s]",
     "steps_per_s": "control steps per wall second",
+    "compile_s": "numba compiling (or loading) the laws during the run [s], not in the wall time",
 }
 #: The provenance columns at the end of a row.
 TRAILING_COLUMNS = ["preset", "engine_versions", "reason"]
@@ -133,12 +136,17 @@ def write_results(
     ``final``: the directory ``out`` will replace (left out of the git dirty check, as ``out``)."""
     df = summary_frame([r["summary"] for r in records])
     # full precision (shortest round-trip repr): the same run gives the same text, bit for bit
-    atomic_write(out / "summary.csv", lambda p: df.to_csv(p, index=False))
+    text = df.to_csv(index=False)
+    atomic_write(out / "summary.csv", lambda p: p.write_text(text))
     manifest = {
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": ["python", "-m", "gufic_bench", *argv],
         "partial": bool(missing),
         "missing": missing or [],
+        # what `check DIR` verifies the directory by: a summary.csv cut short or edited is refused
+        "summary": {"rows": len(df), "sha256": hashlib.sha256(text.encode()).hexdigest()},
+        "compile_s": round(sum(r["summary"].get("compile_s") or 0.0 for r in records), 3),
+        "unavailable_metrics": unavailable_metrics(),
         "versions": package_versions(engine_versions),
         "git": git_commit(exclude=[out] + ([final] if final is not None else [])),
         "platform": {

@@ -24,8 +24,9 @@ from gufic_bench.controllers import make_controller
 from gufic_bench.controllers.base import plain
 from gufic_bench.errors import BenchError, EngineFailure
 from gufic_bench.ik import solve_ik, start_pose
-from gufic_bench.jit import jit
+from gufic_bench.jit import jit, jit_seconds
 from gufic_bench.metrics import compute
+from gufic_bench.metrics.base import exc_text
 from gufic_bench.plausibility import suspicion
 from gufic_bench.recorder import Recorder, write_timeseries
 from gufic_bench.scenario import Scenario
@@ -75,8 +76,11 @@ class RunResult:
     preset: str = ""
     #: Engine and helper-package versions of the backend that produced this run.
     engine_versions: dict = field(default_factory=dict)
-    #: The time-series file the run wrote (None: not asked for).
+    #: The time-series file the run wrote (None: not asked for, or the run raised).
     timeseries: str | None = None
+    #: Seconds numba spent compiling the control laws (or loading them from its cache) during
+    #: the run: not part of ``wall_time_s``.
+    compile_s: float = 0.0
 
     @property
     def steps_per_s(self) -> float:
@@ -96,6 +100,7 @@ class RunResult:
             "sim_time_s": self.sim_time_s,
             "wall_time_s": self.wall_time_s,
             "steps_per_s": self.steps_per_s,
+            "compile_s": self.compile_s,
             "preset": self.preset,
             "engine_versions": ";".join(f"{k}={v}" for k, v in self.engine_versions.items()),
             "reason": self.reason,
@@ -172,6 +177,8 @@ class World:
     limits: tuple[np.ndarray, np.ndarray]
     status: str = "ok"
     reason: str = ""
+    #: What the engine reported during the run (Backend.engine_log).
+    engine_log: list = field(default_factory=list)
 
 
 def prepare(spec: RunSpec, backend) -> World:
@@ -202,11 +209,16 @@ def diverged(verdict: int, speed: float, t: float) -> str:
 
 
 def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
+    jit0 = jit_seconds()
     w = prepare(spec, backend)
     ctrl, n, sc_dt = w.ctrl, spec.scenario.steps, spec.scenario.dt
     record, values = w.rec.record, ctrl.values
     lo, hi = w.limits
     noise, noise_std = w.noise, w.noise_std
+    shape = w.q0.shape
+    who = f"controller '{spec.controller}'"
+    m = 0  # steps recorded
+    jit1 = jit_seconds()
     wall0 = time.perf_counter()
     # The loop creates no reference cycles: the cyclic collector would only walk the growing
     # logs (about 1.5% of a PyBullet step, perf), so it is off while the loop runs.
@@ -221,8 +233,27 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
                 progress(k / n)
             if noise is not None:
                 s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
-            tau = ctrl(s)
-            record(k, s, tau, ctrl.des, ctrl.f_m, values())
+            try:
+                tau = ctrl(s)
+            except Exception as exc:  # the plug-in's failure is this run's, not the suite's
+                w.status, w.reason = "failed", f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+                break
+            try:
+                ok = tau.shape == shape and finite(tau)
+            except Exception:
+                ok = False
+            if not ok:  # never hand an engine a torque it cannot step (MuJoCo would reset)
+                w.status, w.reason = "failed", torque_problem(tau, shape, s.t, who)
+                if isinstance(tau, np.ndarray) and tau.shape == shape:
+                    record(k, s, tau, ctrl.des, ctrl.f_m, values())  # the torque it returned
+                    m = k + 1
+                break
+            try:
+                record(k, s, tau, ctrl.des, ctrl.f_m, values())
+            except Exception as exc:
+                w.status, w.reason = "failed", f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+                break
+            m = k + 1
             try:
                 s = backend.step(tau)
             except EngineFailure as exc:
@@ -232,36 +263,93 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
             if verdict:
                 w.status, w.reason = "failed", diverged(verdict, speed, s.t)
                 break
-        w.rec.close_chunk(k + 1)  # the steps recorded: 0..k
+        loop_s = time.perf_counter() - wall0
+        jit_loop = jit_seconds() - jit1
+        w.rec.close_chunk(m)  # the steps recorded: 0..m-1
     finally:
         if gc_was_enabled:
             gc.enable()
-    return finish(w, k + 1, time.perf_counter() - wall0, type(backend).versions(), timeseries_path)
+    w.engine_log = backend.engine_log()
+    return finish(w, m, loop_s - jit_loop, type(backend).versions(), timeseries_path,
+                  jit_seconds() - jit0)  # fmt: skip
+
+
+def torque_problem(tau: Any, shape: tuple, t: float, who: str) -> str:
+    """Why ``tau`` is not a torque an engine may step: the wrong type or shape, or a value that
+    is not finite."""
+    if not isinstance(tau, np.ndarray) or tau.shape != shape:
+        got = (f"an array of shape {tau.shape}" if isinstance(tau, np.ndarray)
+               else f"{type(tau).__name__} {repr(tau)[:40]}")  # fmt: skip
+        return f"{who} returned {got} at t = {t:.3f} s; expected {shape[0]} joint torques"
+    try:
+        bad = [i + 1 for i, x in enumerate(tau.tolist()) if not math.isfinite(float(x))]
+    except (TypeError, ValueError):
+        return f"{who} returned an array of {tau.dtype} at t = {t:.3f} s; expected numbers"
+    return f"non-finite torque at t = {t:.3f} s ({who}, joints {bad}: {tau.tolist()})"
+
+
+def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> RunResult:
+    """A run that raised before it had a record: a failed result with the error as its
+    reason and no figures (the other runs of the suite go on)."""
+    from gufic_bench.identity import identity
+    from gufic_bench.metrics import all_metrics
+
+    config: dict = {"run_id": spec.run_id, "scenario": spec.scenario.name,
+                    "scenario_file": spec.scenario.file, "backend": spec.backend,
+                    "preset": spec.preset, "controller": {"controller": spec.controller}}  # fmt: skip
+    model, preset = spec.contact_model or "", spec.preset or ""
+    try:
+        model = spec.scenario.scene.contact_params(spec.backend, spec.contact_model)[0]
+        preset = preset or make_controller(spec.controller, spec.scenario, spec.preset).preset
+        config["identity"] = identity(spec)
+    except Exception:  # what raised may be what these read (a broken plug-in)
+        pass
+    config["contact_model"], config["preset"] = model, preset
+    return RunResult(
+        spec=spec, status="failed", reason=f"error: {exc_text(exc, 'the run')}",
+        metrics=dict.fromkeys((m.name for m in all_metrics()), math.nan), steps=0,
+        sim_time_s=0.0, wall_time_s=elapsed, config=config, contact_model=model, preset=preset,
+    )  # fmt: skip
 
 
 def finish(
-    w: World, m: int, loop_s: float, versions: dict, timeseries_path: Path | None
-) -> RunResult:
+    w: World, m: int, loop_s: float, versions: dict, timeseries_path: Path | None,
+    compile_s: float = 0.0,
+) -> RunResult:  # fmt: skip
     """The result of a run whose ``m`` steps are recorded and whose loop took ``loop_s``
-    seconds: the controller's own failure check, the metrics, the plausibility check, the time
-    series. The run's wall time is the loop's and its log's (the audit computed)."""
+    seconds (numba's compile time left out, ``compile_s`` beside it): the controller's own
+    failure check, the metrics, the plausibility check, the time series. The run's wall time is
+    the loop's and its log's (the audit computed)."""
+    from gufic_bench.identity import identity
+
     spec, ctrl, sc = w.spec, w.ctrl, w.spec.scenario
     status, reason = w.status, w.reason
     contact_name, contact_params = sc.scene.contact_params(spec.backend, spec.contact_model)
-    t0 = time.perf_counter()
+    t0, jit0 = time.perf_counter(), jit_seconds()
     log = w.rec.log()
-    wall = loop_s + time.perf_counter() - t0
+    jit_log = jit_seconds() - jit0
+    wall = loop_s + time.perf_counter() - t0 - jit_log
+    compile_s += jit_log
     if status == "ok":
-        why = ctrl.failure(log)
+        try:
+            why = ctrl.failure(log)
+        except Exception as exc:
+            why = exc_text(exc, f"controller '{spec.controller}' (its failure check)")
         if why:
             status, reason = "failed", why
-    metrics = compute(log)
+    errors: list[str] = []
+    metrics = compute(log, errors)
+    if errors and status != "failed":
+        status, reason = "failed", "; ".join(errors)
     if status == "ok":
         why = suspicion(metrics, ctrl.F_d, ctrl.claims_passivity)
         if why:
             status, reason = "suspect", why
     elif status == "failed":  # a failed run's figures are not results
         metrics = dict.fromkeys(metrics, math.nan)
+        extra = [x for x in w.engine_log if x not in reason]
+        if extra:
+            reason += f"; {spec.backend} said: " + " | ".join(extra[:3])
     if timeseries_path is not None:
         write_timeseries(timeseries_path, log, ctrl)
     config = {
@@ -277,7 +365,10 @@ def finish(
         "channels": ctrl.channel_info(),
         "start": {"q0": w.q0.tolist(), "ik_residual": w.ik_res, "p0": w.p0.tolist(),
                   "R0": w.R0.tolist()},
+        "identity": identity(spec),
     }  # fmt: skip
+    if w.engine_log:
+        config["engine_log"] = w.engine_log
     return RunResult(
         spec=spec,
         status=status,
@@ -291,7 +382,18 @@ def finish(
         preset=ctrl.preset,
         engine_versions=versions,
         timeseries=None if timeseries_path is None else str(timeseries_path),
+        compile_s=compile_s,
     )
+
+
+@jit
+def finite(x: np.ndarray) -> bool:
+    """Whether every entry of the vector ``x`` is finite."""
+    for i in range(x.shape[0]):
+        v = x[i]
+        if v - v != 0.0:  # NaN and ±inf
+            return False
+    return True
 
 
 @jit

@@ -12,20 +12,19 @@ every key.
 from __future__ import annotations
 
 import copyreg
-import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from gufic_bench import schema
 from gufic_bench.contact import load_library, merge_contact
 from gufic_bench.errors import ScenarioError
 from gufic_bench.paths import ROBOT_DIR, SCENARIO_DIR, scenario_files
 from gufic_bench.registry import CONTROLLERS
 from gufic_bench.scene import Scene
-from gufic_bench.schema import Reader, words
+from gufic_bench.schema import Reader, read_toml, words
 from gufic_bench.surfaces import read_surfaces
 from gufic_bench.task import Task, read_task
 
@@ -42,8 +41,8 @@ copyreg.pickle(MappingProxyType, lambda m: (_frozen_mapping, (dict(m),)))
 #: The paper suite: ``python -m gufic_bench`` with no --scenario runs these.
 PAPER_SUITE = ("plane_circle", "sphere_line")
 #: What a name in a scenario may be (a scenario, a robot, a contact model): it becomes part of
-#: file names, so no path separators and no leading dot.
-SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+#: file names, so no path separators, no leading dot and a bounded length.
+SAFE_NAME = schema.SAFE_NAME
 #: The longest run a scenario may ask for: 2 M control steps (2,000 s at dt = 1 ms). A run keeps
 #: about 0.8 kB per step in memory (gufic_bench/recorder.py), so no scenario can exhaust the
 #: machine; docs/design.md, "Memory".
@@ -100,7 +99,7 @@ def _sensor(r: Reader) -> SensorNoise:
     n = SensorNoise(
         force_std_n=r.number("force_noise_std_n", 0.0, nonneg=True),
         torque_std_nm=r.number("torque_noise_std_nm", 0.0, nonneg=True),
-        seed=r.integer("seed", 0),
+        seed=r.integer("seed", 0, nonneg=True),
     )
     r.done()
     return n
@@ -151,9 +150,7 @@ def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
     top = Reader(file, data)
     name = top.string("name")
     if not SAFE_NAME.fullmatch(name):
-        raise top.fail(
-            "name", "a name of letters, digits, '_', '.', '-' (it names result files)", name
-        )
+        raise top.fail("name", f"{schema.SAFE_NAME_TEXT}; it names result files", name)
     robot_dir = _robot(top)
     dt = top.number("dt", positive=True, hi=0.1)
     duration = top.number("duration", positive=True)
@@ -206,11 +203,4 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(
             str(path), "<file>", f"an existing scenario file (known names: {known})"
         )
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(path), "<syntax>", f"valid TOML ({exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(str(path), "<encoding>", "a UTF-8 text file") from exc
-    return parse_scenario(data, str(path))
+    return parse_scenario(read_toml(path, "scenario file"), str(path))

@@ -10,7 +10,10 @@ its table, so every refusal is a :class:`~gufic_bench.errors.ScenarioError` of t
 from __future__ import annotations
 
 import math
+import re
+import tomllib
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,6 +22,67 @@ from gufic_bench.errors import ScenarioError
 
 #: Marks a key that has no default.
 REQUIRED: Any = object()
+#: The longest name (scenario, contact model, sweep) a file may give: names become parts of
+#: file names, which a file system caps at 255 bytes for a whole run id.
+MAX_NAME = 64
+#: What such a name may be: letters, digits, '_', '.', '-', no leading dot, at most MAX_NAME.
+SAFE_NAME = re.compile(rf"[A-Za-z0-9][A-Za-z0-9_.-]{{0,{MAX_NAME - 1}}}")
+#: How a refusal describes SAFE_NAME.
+SAFE_NAME_TEXT = f"a name of letters, digits, '_', '.', '-' (at most {MAX_NAME} characters)"
+#: How deep tables and arrays of a file the benchmark reads may nest (the built-in files: 4).
+MAX_DEPTH = 32
+#: The integers a file may hold: a signed 64-bit integer (engines and seeds take no more).
+INT_RANGE = (-(2**63), 2**63 - 1)
+
+
+def read_toml(path: str | Path, what: str = "TOML file") -> dict[str, Any]:
+    """The parsed TOML document of ``path``; a :class:`ScenarioError` naming the file and what
+    is wrong with it: missing or unreadable, not UTF-8, not TOML, nested deeper than
+    :data:`MAX_DEPTH`, or an integer outside :data:`INT_RANGE` (whose key it names)."""
+    file = str(path)
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(file, "<file>", f"an existing {what}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(file, "<encoding>", "a UTF-8 text file") from None
+    except OSError as exc:
+        raise ScenarioError(file, "<file>", f"a readable {what} ({exc.strerror})") from None
+    return parse_toml(text, file)
+
+
+def parse_toml(text: str, file: str) -> dict[str, Any]:
+    """:func:`read_toml` of a text already read."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(file, "<syntax>", f"valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(
+            file, "<syntax>", f"tables and arrays nested at most {MAX_DEPTH} deep"
+        ) from None
+    except ValueError as exc:  # e.g. an integer beyond Python's 4300-digit conversion limit
+        raise ScenarioError(file, "<syntax>", f"valid TOML ({str(exc).split(':')[0]})") from None
+    _check_tree(file, data, "", 0)
+    return data
+
+
+def _check_tree(file: str, node: Any, path: str, depth: int) -> None:
+    """Depth and integer range of every value of a parsed document."""
+    if depth > MAX_DEPTH:
+        raise ScenarioError(file, path, f"tables and arrays nested at most {MAX_DEPTH} deep")
+    if isinstance(node, dict):
+        for k, v in node.items():
+            _check_tree(file, v, f"{path}.{k}" if path else str(k), depth + 1)
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            _check_tree(file, v, f"{path}[{i}]", depth + 1)
+    elif isinstance(node, int) and not isinstance(node, bool):
+        if not INT_RANGE[0] <= node <= INT_RANGE[1]:
+            raise ScenarioError(
+                file, path, "an integer within a signed 64-bit range (|n| < 2^63)",
+                f"an integer of {len(str(abs(node)))} digits",
+            )  # fmt: skip
 
 
 def is_number(v: Any) -> bool:
@@ -110,12 +174,16 @@ class Reader:
         default: Any = REQUIRED,
         *,
         positive: bool = False,
+        nonneg: bool = False,
         allowed: Sequence[int] | None = None,
     ) -> int:
-        """An integer (positive, or one of ``allowed``, if asked)."""
+        """An integer within :data:`INT_RANGE` (positive, non-negative, or one of ``allowed``,
+        if asked)."""
         v = self.get(k, default)
-        ok = isinstance(v, int) and not isinstance(v, bool)
+        ok = isinstance(v, int) and not isinstance(v, bool) and INT_RANGE[0] <= v <= INT_RANGE[1]
         if ok and positive and v <= 0:
+            ok = False
+        if ok and nonneg and v < 0:
             ok = False
         if ok and allowed is not None and v not in allowed:
             ok = False
@@ -123,8 +191,9 @@ class Reader:
             what = (
                 f"one of {words(allowed)}"
                 if allowed is not None
-                else ("a positive integer" if positive else "an integer")
-            )
+                else "a positive integer" if positive
+                else "a non-negative integer" if nonneg else "an integer"
+            )  # fmt: skip
             raise self.fail(k, what, v)
         return v
 
@@ -206,7 +275,10 @@ def check_number(
     """``v`` as a float, or a :class:`ScenarioError` saying what was expected."""
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise ScenarioError(file, key, "a number", _shown(v))
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:  # an integer beyond any float
+        raise ScenarioError(file, key, "a finite number", f"an integer of {len(str(v))} digits") from None
     if not math.isfinite(x):
         raise ScenarioError(file, key, "a finite number", v)
     if positive and x <= 0:

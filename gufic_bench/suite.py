@@ -22,7 +22,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TextIO
 
-from gufic_bench.runner import RunResult, RunSpec, run
+from gufic_bench.errors import StorageFull, is_storage_full
+from gufic_bench.runner import RunResult, RunSpec, error_result, run
 
 #: Runs of one engine model stepped in lockstep at most, by default (``--batch``).
 DEFAULT_BATCH = 64
@@ -86,9 +87,26 @@ def worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+class _Signals:
+    """What :func:`interruptible` saw: whether a signal came, and whether one is held back
+    while a finished run is being kept (:func:`deferred`)."""
+
+    interrupted = False
+    depth = 0
+    pending = False
+
+
+def interrupted() -> bool:
+    """Whether SIGINT or SIGTERM came during an :func:`interruptible` block of this command
+    (an exception that follows it, e.g. numba's RuntimeError raised from inside its cache
+    save, is part of the interruption, not a failure of a run)."""
+    return _Signals.interrupted
+
+
 @contextmanager
 def interruptible() -> Iterator[None]:
-    """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread while the block runs.
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread while the block runs
+    (inside :func:`deferred`, once it ends).
 
     SIGINT explicitly too: a process started in the background by a non-interactive shell (a CI
     job, ``cmd &`` in a script) inherits SIGINT ignored, and Python then never raises
@@ -98,8 +116,13 @@ def interruptible() -> Iterator[None]:
         return
 
     def on_signal(signum, frame):
+        _Signals.interrupted = True
+        if _Signals.depth:
+            _Signals.pending = True
+            return
         raise KeyboardInterrupt
 
+    _Signals.interrupted = _Signals.pending = False
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
@@ -108,26 +131,85 @@ def interruptible() -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+@contextmanager
+def deferred() -> Iterator[None]:
+    """A signal during the block is held back until it ends: a finished run is kept whole (its
+    record, then its progress line) or not started."""
+    _Signals.depth += 1
+    try:
+        yield
+    finally:
+        _Signals.depth -= 1
+        if not _Signals.depth and _Signals.pending:
+            _Signals.pending = False
+            raise KeyboardInterrupt
+
+
 def _timeseries(directory: Path | None, spec: RunSpec) -> Path | None:
     return None if directory is None else directory / f"{spec.run_id}.parquet"
 
 
+def guarded(spec: RunSpec, call: Callable[[], RunResult]) -> RunResult:
+    """``call()``, a run of ``spec``; an exception it raises is that run's failed result (the
+    suite goes on), except an interruption and a full disk, which stop the command: a full
+    disk becomes :class:`~gufic_bench.errors.StorageFull` (it crosses process boundaries)."""
+    t0 = time.perf_counter()
+    try:
+        return call()
+    except Exception as exc:
+        if interrupted():
+            raise KeyboardInterrupt from None
+        if is_storage_full(exc):
+            raise StorageFull(f"no room to write {exc.filename or 'the result directory'}: "
+                              f"{exc.strerror}") from None  # fmt: skip
+        return error_result(spec, exc, time.perf_counter() - t0)
+
+
+def _journal(directory: Path | None, r: RunResult) -> None:
+    """The finished run's record beside its time series (gufic_bench/outdir.py)."""
+    if directory is None:
+        return
+    from gufic_bench.outdir import journal
+    from gufic_bench.results import run_record
+
+    ts = f"timeseries/{r.spec.run_id}.parquet" if r.timeseries else None
+    try:
+        journal(directory.parent, run_record(r, ts))
+    except OSError as exc:
+        if is_storage_full(exc):
+            raise StorageFull(f"no room to write {exc.filename}: {exc.strerror}") from None
+        raise
+
+
 def _execute(job: tuple[int, RunSpec, Path | None]) -> tuple[int, RunResult]:
     i, spec, directory = job
-    return i, run(spec, timeseries_path=_timeseries(directory, spec))
+    r = guarded(spec, lambda: run(spec, timeseries_path=_timeseries(directory, spec)))
+    _journal(directory, r)
+    return i, r
 
 
 def _execute_batch(
     job: tuple[list[int], list[RunSpec], Path | None, int],
 ) -> list[tuple[int, RunResult]]:
-    """A batch of runs in lockstep (gufic_bench.lockstep), or a run of its own."""
+    """A batch of runs in lockstep (gufic_bench.lockstep), or a run of its own; a batch that
+    raises runs again run by run, so that the run that raised is the one that fails."""
     idx, specs, directory, threads = job
     if len(specs) == 1:
         return [_execute((idx[0], specs[0], directory))]
     from gufic_bench.lockstep import run_lockstep
 
     paths = [_timeseries(directory, s) for s in specs]
-    return list(zip(idx, run_lockstep(specs, paths, threads), strict=True))
+    try:
+        results = run_lockstep(specs, paths, threads)
+    except Exception as exc:
+        if interrupted():
+            raise KeyboardInterrupt from None
+        if is_storage_full(exc):
+            raise StorageFull(f"no room to write {exc.filename}: {exc.strerror}") from None
+        return [_execute((i, s, directory)) for i, s in zip(idx, specs, strict=True)]
+    for r in results:
+        _journal(directory, r)
+    return list(zip(idx, results, strict=True))
 
 
 def run_all(
@@ -151,10 +233,11 @@ def run_all(
             return _run_batches(specs, batches, jobs, progress, timeseries_dir, on_result)
 
     def done(i: int, r: RunResult, serial: bool) -> None:
-        out[i] = r
-        progress.finished(i + 1, r, serial=serial)
-        if on_result is not None:
-            on_result(i, r)
+        with deferred():  # kept first, then said: a signal after the line never drops the run
+            out[i] = r
+            if on_result is not None:
+                on_result(i, r)
+            progress.finished(i + 1, r, serial=serial)
 
     if jobs <= 1 or len(specs) <= 1:
         for i, spec in enumerate(specs):
@@ -163,7 +246,11 @@ def run_all(
                 if progress.live
                 else None
             )
-            done(i, run(spec, progress=cb, timeseries_path=_timeseries(timeseries_dir, spec)), True)
+            path = _timeseries(timeseries_dir, spec)
+            r = guarded(spec, lambda spec=spec, cb=cb, path=path: run(spec, progress=cb,
+                                                                   timeseries_path=path))  # fmt: skip
+            _journal(timeseries_dir, r)
+            done(i, r, True)
         return [r for r in out if r is not None]
     ctx = pool_context()
     pool = ctx.Pool(min(jobs, len(specs)), initializer=worker_init, initargs=(os.getpid(),))
@@ -197,11 +284,12 @@ def _run_batches(
     jobs_ = [(g, [specs[i] for i in g], timeseries_dir, threads) for g in batches]
 
     def done(pairs: list[tuple[int, RunResult]]) -> None:
-        for i, r in pairs:
-            out[i] = r
-            progress.finished(i + 1, r, serial=False)
-            if on_result is not None:
-                on_result(i, r)
+        with deferred():
+            for i, r in pairs:
+                out[i] = r
+                if on_result is not None:
+                    on_result(i, r)
+                progress.finished(i + 1, r, serial=False)
 
     if workers <= 1:
         for job in jobs_:

@@ -49,7 +49,7 @@ def read_start(r: Reader, njoints: int = 6) -> Start:
         q_guess=r.vector("q_guess", njoints),
         perturb_position_m=r.number("perturb_position_m", 0.0, nonneg=True, hi=0.1),
         perturb_rotation_deg=r.number("perturb_rotation_deg", 0.0, nonneg=True, hi=30.0),
-        seed=r.integer("seed", 0),
+        seed=r.integer("seed", 0, nonneg=True),
     )
     if max(abs(x) for x in s.rotation_zyx_deg) > 180:
         raise ScenarioError(r.file, r.key("rotation_zyx_deg"), "angles within ±180 degrees")

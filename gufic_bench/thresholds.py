@@ -12,18 +12,22 @@ value·(1 − margin).
 from __future__ import annotations
 
 import argparse
+import hashlib
+import io
 import json
 import sys
 from pathlib import Path
 
 import pandas as pd
 
-from gufic_bench.backend import available_backends, load_backend
+from gufic_bench.backend import installed_backends, load_backend
 from gufic_bench.errors import BenchError, ScenarioError
 from gufic_bench.limits import (
+    KEYS,
     Limits,
     format_verdicts,
     judge,
+    limited_metrics,
     load_thresholds,
     merge,
     new_limits,
@@ -31,6 +35,7 @@ from gufic_bench.limits import (
     write_thresholds,
 )
 from gufic_bench.paths import THRESHOLDS
+from gufic_bench.registry import one_line
 from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
@@ -63,7 +68,7 @@ def default_specs() -> list[RunSpec]:
     specs = []
     for name in PAPER_SUITE:
         sc = load_scenario(name)
-        for backend in sorted(available_backends()):
+        for backend in installed_backends("check"):
             if backend not in sc.scene.contact:
                 continue
             for model in sc.scene.contact[backend].models:
@@ -83,18 +88,43 @@ def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict
 
 
 def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
-    """The summary rows and recorded versions of an existing result directory."""
+    """The summary rows and recorded versions of an existing result directory, verified
+    against its manifest: a summary.csv cut short, edited or garbled, or a directory an
+    interruption left partial, is refused (exit 2) instead of judged."""
     summary = result_dir / "summary.csv"
     if not summary.is_file():
         raise BenchError(
             f"{summary}: missing (check DIR wants a result directory with summary.csv)"
         )
-    rows = pd.read_csv(summary).to_dict("records")
+
+    def corrupt(what: str) -> BenchError:
+        return BenchError(f"{result_dir}: corrupt or incomplete result directory: {what}")
+
     try:
-        versions = json.loads((result_dir / "manifest.json").read_text()).get("versions", {})
+        manifest = json.loads((result_dir / "manifest.json").read_text())
     except (OSError, ValueError):
-        versions = {}
-    return rows, versions
+        raise corrupt("manifest.json is missing or not JSON") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("runs"), list):
+        raise corrupt("manifest.json has no list of runs")
+    if manifest.get("partial"):
+        raise corrupt(f"an interrupted command's results ({len(manifest.get('missing') or [])} "
+                      "runs missing); run the same command again to complete them")  # fmt: skip
+    data = summary.read_bytes()
+    recorded = manifest.get("summary")
+    if isinstance(recorded, dict) and recorded.get("sha256") != hashlib.sha256(data).hexdigest():
+        raise corrupt(f"summary.csv is not the file its manifest recorded ({len(data)} bytes, "
+                      "sha256 differs)")  # fmt: skip
+    try:
+        df = pd.read_csv(io.BytesIO(data))
+    except (ValueError, UnicodeDecodeError) as exc:  # EmptyDataError, ParserError are ValueErrors
+        raise corrupt(f"summary.csv is not a table ({one_line(exc)})") from None
+    lacking = [c for c in (*KEYS, "status") if c not in df.columns]
+    if lacking:
+        raise corrupt(f"summary.csv lacks the columns {', '.join(lacking)}")
+    if len(df) != len(manifest["runs"]):
+        raise corrupt(f"summary.csv has {len(df)} rows, its manifest {len(manifest['runs'])} runs")
+    versions = manifest.get("versions")
+    return df.to_dict("records"), versions if isinstance(versions, dict) else {}
 
 
 def main_check(argv: list[str]) -> int:
@@ -136,6 +166,12 @@ def main_check(argv: list[str]) -> int:
                     print(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
             rows = [r for r in rows if r["status"] == "ok"]
         fresh = new_limits(rows, args.margin)
+        for lim in fresh:
+            dropped = [k for k in (*limited_metrics("max"), *limited_metrics("min"))
+                       if k not in lim.upper and k not in lim.lower]  # fmt: skip
+            if dropped:
+                print(f"no limit: {lim.run_id}: {', '.join(dropped)} (no value in "
+                      f"{args.result_dir or 'the fresh run'}: NaN or missing)")  # fmt: skip
         out = merge(limits, fresh) if args.result_dir is not None else fresh
         write_thresholds(args.thresholds, out, args.margin, package_versions(versions))
         print(f"wrote {args.thresholds} ({len(fresh)} runs from "

@@ -80,18 +80,22 @@ def test_interrupted_command_writes_nothing(tmp_path, monkeypatch, capsys):
 
 
 def test_a_write_that_fails_halfway_leaves_no_partial_file(tmp_path, monkeypatch):
+    """A time series that cannot be written fails its run (the reason says why) and leaves no
+    half-written file; the directory holds the summary of what happened."""
     import pyarrow.parquet as pq
 
     def broken(self, table, *args, **kwargs):
-        raise OSError("disk full")  # the writer has created its (temporary) file by now
+        raise OSError("the device said no")  # the writer has created its (temporary) file by now
 
     monkeypatch.setattr(pq.ParquetWriter, "write_table", broken)
     out = tmp_path / "out"
-    with pytest.raises(OSError):
-        main(["--scenario", "plane_regulation", "--controller", "gic", "--out", str(out),
-              "--quiet"])  # fmt: skip
-    leftovers = [p for p in out.rglob("*") if p.is_file()]
-    assert leftovers == [], leftovers
+    assert main(["--scenario", "plane_regulation", "--controller", "gic", "--out", str(out),
+                 "--quiet"]) == 1  # fmt: skip
+    leftovers = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+    assert leftovers == ["manifest.json", "summary.csv"], leftovers
+    row = pd.read_csv(out / "summary.csv").iloc[0]
+    assert row.status == "failed" and "OSError: the device said no" in row.reason
+    assert row.contact_model == "published"
 
 
 def test_an_engine_that_cannot_take_a_step_fails_the_run_not_the_suite():

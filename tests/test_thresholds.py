@@ -106,13 +106,14 @@ def test_check_dir_judges_committed_results_without_running(tmp_path, capsys, mo
     assert "force_rmse_n" in breach
 
 
-def test_a_limit_on_the_model_once_named_default_says_how_to_migrate(tmp_path, capsys):
+def test_a_limit_on_the_model_once_named_default_loads_as_stock_with_a_notice(tmp_path, capsys):
     path = tmp_path / "t.toml"
     path.write_text('[[run]]\nscenario = "plane_circle"\ncontroller = "gic"\nbackend = "mujoco"\n'
                     'contact_model = "default"\nmax = { trans_rmse_m = 1.0 }\n')  # fmt: skip
-    assert main(["check", "--thresholds", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert str(path) in err and "'run[0].contact_model'" in err and "'stock'" in err
+    (lim,) = load_thresholds(path)[1]
+    assert lim.contact_model == "stock"
+    (line,) = capsys.readouterr().err.splitlines()
+    assert str(path) in line and "'run[0].contact_model'" in line and "read as 'stock'" in line
 
 
 def test_update_from_a_directory_with_failed_runs_refuses_unless_told_to_skip(tmp_path, capsys):

@@ -120,10 +120,19 @@ class Surface(ABC):
         return out
 
 
+#: Names of the environment every scene has (each engine names its ground plane so).
+RESERVED_NAMES = ("floor",)
+
+
 def unique_names(file: str, surfaces: list[Surface]) -> None:
-    """Surfaces of one scene need distinct names (engines name their geometry after them)."""
+    """Surfaces of one scene need distinct names, none of them the floor's (engines name their
+    geometry after them)."""
     seen: set[str] = set()
     for i, s in enumerate(surfaces):
+        key = f"surface[{i}].name" if len(surfaces) > 1 else "surface.name"
+        if s.name in RESERVED_NAMES:
+            raise ScenarioError(file, key, "a name other than 'floor' (the ground plane of every "
+                                "scene)", s.name)  # fmt: skip
         if s.name in seen:
-            raise ScenarioError(file, f"surface[{i}].name", "a name no other surface has", s.name)
+            raise ScenarioError(file, key, "a name no other surface has", s.name)
         seen.add(s.name)

@@ -23,12 +23,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from gufic_bench.atomic import atomic_write
-from gufic_bench.errors import BenchError
+from gufic_bench.errors import BenchError, is_storage_full
+from gufic_bench.notes import note
 from gufic_bench.results import git_commit, json_safe, package_versions
 from gufic_bench.suite import DEFAULT_BATCH, interruptible
 from gufic_bench.sweep import runs
 from gufic_bench.sweep.spec import RunTask
-from gufic_bench.sweep.store import store_record, stored_record
+from gufic_bench.sweep.store import lookup, store_record
 from gufic_bench.sweep.table import sweep_frame
 from gufic_bench.sweep.variants import load_sweep
 
@@ -81,20 +82,66 @@ def main_sweep(argv: list[str]) -> int:
         return exc.exit_code
 
 
+#: What makes a directory a sweep's result directory.
+SWEEP_MARKERS = ("sweep.csv", "runs", "manifest.json")
+
+
+def check_out(out: Path) -> None:
+    """Refuse a sweep ``--out`` that is a file, or a non-empty directory that is not a sweep's
+    (a sweep writes into its directory, so it must never be another's)."""
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {out}: exists and is not a directory")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    manifest = out / "manifest.json"
+    if manifest.is_file():
+        try:
+            data = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            data = None
+        if not (isinstance(data, dict) and "sweep_file" in data):
+            raise BenchError(f"--out {out}: holds a manifest.json that is not a sweep's; choose "
+                             "another directory (a sweep never writes into other results)")  # fmt: skip
+    elif not any((out / m).exists() for m in SWEEP_MARKERS):
+        raise BenchError(f"--out {out}: not empty and not a sweep's result directory (no "
+                         "sweep.csv, runs/, manifest.json); choose an empty or a new directory")  # fmt: skip
+
+
 def _main(argv: list[str]) -> int:
-    from gufic_bench.suite import default_jobs
+    from gufic_bench.outlock import DirLock
 
     args = sweep_parser().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise BenchError("--jobs: expected a positive integer")
     if args.batch < 1:
         raise BenchError("--batch: expected a positive integer")
-    t_start = time.perf_counter()
-    started_utc = datetime.now(UTC).isoformat(timespec="seconds")
     sweep = load_sweep(args.file)
     out = args.out or Path("runs") / "sweeps" / sweep.name
-    if out.exists() and not out.is_dir():
-        raise BenchError(f"--out {out}: exists and is not a directory")
+    check_out(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BenchError(f"--out {out}: cannot write the sweep's results there: {exc}") from exc
+    lock = DirLock(out).acquire()
+    try:
+        return _sweep(args, argv, sweep, out)
+    except OSError as exc:
+        if not is_storage_full(exc):
+            raise
+        raise BenchError(
+            f"the disk is full (no room to write {exc.filename}: {exc.strerror}); every run "
+            f"finished so far is stored in {out / 'runs'}/: free some space and run the same "
+            "command again to finish the others"
+        ) from None
+    finally:
+        lock.release()
+
+
+def _sweep(args, argv: list[str], sweep, out: Path) -> int:
+    from gufic_bench.suite import default_jobs
+
+    t_start = time.perf_counter()
+    started_utc = datetime.now(UTC).isoformat(timespec="seconds")
     runs_dir = out / "runs"
     try:
         runs_dir.mkdir(parents=True, exist_ok=True)
@@ -106,13 +153,19 @@ def _main(argv: list[str]) -> int:
 
     records: dict[str, dict] = {}
     todo: list[RunTask] = []
+    stale: list[str] = []
     for t in sweep.tasks:
-        rec = stored_record(runs_dir, t)
+        rec, why = lookup(runs_dir, t)
         if rec is None:
             todo.append(t)
+            if why:
+                stale.append(f"{t.run_id} ({why})")
         else:
             records[t.run_id] = rec
     cached = len(records)
+    if stale:
+        shown = "; ".join(stale[:5]) + (f"; and {len(stale) - 5} more" if len(stale) > 5 else "")
+        note(f"sweep {sweep.name}: {len(stale)} stored runs run again: {shown}")
     progress = runs.SweepProgress(len(todo), enabled=not args.quiet)
     where = (
         f"Dask scheduler {args.scheduler}"
@@ -137,7 +190,11 @@ def _main(argv: list[str]) -> int:
                 lost, extra_versions = runs.run_dask(todo, args.scheduler, on_record)
             else:
                 lost = runs.run_local(todo, args.jobs or default_jobs(), on_record, args.batch)
-    except KeyboardInterrupt:
+    except BaseException as exc:
+        from gufic_bench.suite import interrupted
+
+        if not (isinstance(exc, KeyboardInterrupt) or interrupted()):
+            raise
         done = len(records) - cached
         print(
             f"gufic_bench: error: interrupted; {len(records)} of {len(sweep.tasks)} runs are "

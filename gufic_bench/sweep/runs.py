@@ -23,11 +23,14 @@ def execute(task: RunTask) -> dict[str, Any]:
     row (no time series), the axis values and the engine versions. An exception inside the run
     becomes a failed row with ``error: true`` (retried when the sweep is started again)."""
     from gufic_bench.runner import run
+    from gufic_bench.suite import interrupted
 
     t0 = time.perf_counter()
     try:
         result = run(spec_of(task))
     except Exception as exc:  # a result, not a crash of the sweep
+        if interrupted():
+            raise KeyboardInterrupt from None
         return _record(task, None, exc, time.perf_counter() - t0)
     return _record(task, result, None, time.perf_counter() - t0)
 
@@ -78,6 +81,7 @@ def _record(task: RunTask, result, exc: Exception | None, elapsed: float) -> dic
             "controller": task.controller,
             "preset": task.preset,
             "scenario_sha256": task.scenario_sha256,
+            "identity": task.identity,
             "summary": row,
             "engine_versions": versions,
             "error": error,

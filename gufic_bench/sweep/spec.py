@@ -58,6 +58,8 @@ class RunTask:
     doc: dict[str, Any] = field(repr=False)
     file: str = ""
     scenario_sha256: str = ""
+    #: What produces the run (gufic_bench/identity.py): a stored run is reused while it is equal.
+    identity: dict[str, str] = field(default_factory=dict, repr=False)
 
 
 @dataclass(frozen=True)
@@ -166,6 +168,24 @@ def fixed_of(
 
     walk("", raw)
     return {key: (_paths(file, f"set.{key}", key, controllers), v) for key, v in flat.items()}
+
+
+#: The most runs one sweep file may ask for: every run is validated and listed before the
+#: first starts (about 10 kB each), so a larger study is several sweep files.
+MAX_RUNS = 10_000
+
+
+def combination_count(axes: Sequence[Axis]) -> int:
+    """How many variants :func:`combinations` makes, without making them."""
+    seen: set[str] = set()
+    n = 1
+    for ax in axes:
+        if ax.zip is None:
+            n *= len(ax.values)
+        elif ax.zip not in seen:
+            seen.add(ax.zip)
+            n *= len(ax.values)
+    return n
 
 
 def combinations(axes: Sequence[Axis]) -> list[dict[str, Any]]:

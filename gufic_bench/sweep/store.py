@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from gufic_bench.atomic import atomic_write
+from gufic_bench.identity import changed
 
 
 def sha(obj: Any) -> str:
@@ -40,19 +41,30 @@ def run_id(
 
 def stored_record(runs_dir: Path, task) -> dict | None:
     """The stored record of ``task``, or None if missing, unreadable, stale or an error."""
+    return lookup(runs_dir, task)[0]
+
+
+def lookup(runs_dir: Path, task) -> tuple[dict | None, str]:
+    """(the stored record of ``task``, "") if it can be reused, else (None, why it runs again;
+    empty when there is simply none). A record is reused while its identity
+    (gufic_bench/identity.py) is the task's: a change of the scenario, the controller's
+    configuration or defaults, the package version or a plug-in's code runs it again."""
     p = runs_dir / f"{task.run_id}.json"
     try:
         rec = json.loads(p.read_text())
+    except FileNotFoundError:
+        return None, ""
     except (OSError, ValueError):
-        return None
-    ok = (
-        isinstance(rec, dict)
-        and rec.get("run_id") == task.run_id
-        and rec.get("scenario_sha256") == task.scenario_sha256
-        and not rec.get("error")
-        and isinstance(rec.get("summary"), dict)
-    )
-    return rec if ok else None
+        return None, "its stored record cannot be read"
+    if not (isinstance(rec, dict) and rec.get("run_id") == task.run_id
+            and isinstance(rec.get("summary"), dict)):  # fmt: skip
+        return None, "its stored record is not a run record"
+    if rec.get("error"):
+        return None, "it raised an error last time"
+    stored = rec.get("identity")
+    if not isinstance(stored, dict) or stored.get("sha256") != task.identity.get("sha256"):
+        return None, changed(stored, task.identity)
+    return rec, ""
 
 
 def store_record(runs_dir: Path, rec: dict) -> None:

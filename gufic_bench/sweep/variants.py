@@ -9,23 +9,24 @@ one a run makes: the scenario loader, each engine's scene check, each controller
 from __future__ import annotations
 
 import copy
-import re
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 
 from gufic_bench.contact import select
 from gufic_bench.errors import BenchError, ScenarioError
+from gufic_bench.notes import note
 from gufic_bench.scenario import Scenario, load_scenario, parse_scenario, resolve_scenario_path
-from gufic_bench.schema import Reader, words
+from gufic_bench.schema import SAFE_NAME, SAFE_NAME_TEXT, Reader, parse_toml, words
 from gufic_bench.sweep import docpath
 from gufic_bench.sweep.columns import METRIC_COLUMNS, default_figure_metrics
 from gufic_bench.sweep.docpath import Missing, set_path
 from gufic_bench.sweep.spec import (
+    MAX_RUNS,
     SWEEP_KEYS,
     RunTask,
     Sweep,
     axes_of,
+    combination_count,
     combinations,
     fixed_of,
 )
@@ -145,32 +146,34 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file and every variant it makes; raise :class:`ScenarioError`
     (naming the sweep file, and the axis and value when a value is refused) or
     :class:`BenchError` (a backend that is not installed)."""
-    from gufic_bench.backend import available_backends, load_backend
+    from gufic_bench.backend import available_backends, installed_backends, load_backend
     from gufic_bench.controllers import controller_class
+    from gufic_bench.identity import identity
     from gufic_bench.registry import CONTROLLERS
+    from gufic_bench.runner import RunSpec
 
     path = Path(path)
     file = str(path)
     if not path.is_file():
         raise ScenarioError(file, "<file>", "an existing sweep file (TOML)")
     try:
-        text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(file, "<syntax>", f"valid TOML ({exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(file, "<encoding>", "a UTF-8 text file") from exc
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(file, "<encoding>", "a UTF-8 text file") from None
+    except OSError as exc:
+        raise ScenarioError(file, "<file>", f"a readable sweep file ({exc.strerror})") from None
+    data = parse_toml(text, file)
     top = Reader(file, data)
     top.done(SWEEP_KEYS)  # unknown keys first: a typo is named before anything else
     name = top.string("name")
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise top.fail("name", "a name of letters, digits, '_', '.', '-'", name)
+    if not SAFE_NAME.fullmatch(name):  # it names runs/sweeps/<name>: never '.' or '..'
+        raise top.fail("name", SAFE_NAME_TEXT, name)
     description = top.string("description", "")
     scenario_names = top.names("scenario")
     known = available_backends()
     backends = top.names("backends", ["mujoco"])
     if backends == ["all"]:
-        backends = sorted(known)
+        backends = installed_backends(f"{file}: key 'backends' = 'all'")
     for b in backends:
         if b not in known:
             raise top.fail(
@@ -213,6 +216,17 @@ def load_sweep(path: str | Path) -> Sweep:
             raise ScenarioError(
                 file, f"axis[{ax.index}].key", "a key that [set] does not fix", ax.key
             )
+    models_of = [_contact_models(file, sc, backends, wanted_models) for sc, _ in bases]
+    per_combo = sum(len(presets) * len(cs) * sum(len(ms[b]) for b in backends)
+                    for cs, ms in zip(per_scenario, models_of, strict=True))  # fmt: skip
+    total = combination_count(axes) * per_combo
+    if total > MAX_RUNS:
+        raise ScenarioError(
+            file, "axis", f"a sweep of at most {MAX_RUNS:,} runs (split it into several sweep "
+            "files, or sweep fewer values)", f"{total:,} runs",
+        )  # fmt: skip
+    if total > 500:  # validating takes a few ms a variant: say why nothing runs yet
+        note(f"sweep {name}: validating {total:,} runs before the first starts")
     combos = combinations(axes)
 
     fixed_values = {k: v for k, (_, v) in fixed.items()}
@@ -223,6 +237,7 @@ def load_sweep(path: str | Path) -> Sweep:
             raise ScenarioError(file, "scenario", "scenarios with different names", base_sc.name)
         scenarios[base_sc.name] = base_sc.file
         models = _contact_models(file, base_sc, backends, wanted_models)
+        check_names(file, base_sc, backends, models, ctrls)
         for key, (paths, v) in fixed.items():  # the fixed overrides, one by one
             where = f"set.{key}"
             existed = _apply(file, key, where, base, paths, v, base_sc)
@@ -279,8 +294,9 @@ def load_sweep(path: str | Path) -> Sweep:
                         for c in ctrls:
                             named = pr or controller_class(c).presets[0]
                             rid = run_id(base_sc.name, combo, b, m, c, named, fixed_values)
+                            ident = identity(RunSpec(sc, c, b, m, pr))
                             tasks.append(RunTask(rid, base_sc.name, combo, b, m, c, pr, doc,
-                                                 base_sc.file, digest))  # fmt: skip
+                                                 base_sc.file, digest, ident))  # fmt: skip
     ids = [t.run_id for t in tasks]
     if len(set(ids)) != len(ids):  # pragma: no cover - distinct values make distinct ids
         raise ScenarioError(file, "axis", "combinations that differ")
@@ -288,6 +304,19 @@ def load_sweep(path: str | Path) -> Sweep:
         file, name, description, text, data, scenarios, tuple(backends), tuple(controllers),
         tuple(presets), axes, fixed_values, tuple(metrics), wall_fig, tuple(tasks),
     )  # fmt: skip
+
+
+def check_names(file: str, sc: Scenario, backends, models: dict, controllers) -> None:
+    """The sweep's run ids of scenario ``sc`` fit in a file name (store.run_id)."""
+    from gufic_bench.outdir import MAX_RUN_ID
+
+    for b in backends:
+        for m in models[b]:
+            for c in controllers:
+                rid = run_id(sc.name, {}, b, m, c, "")
+                if len(rid.encode()) > MAX_RUN_ID:
+                    raise ScenarioError(file, "scenario", f"names that make run ids of at most "
+                                        f"{MAX_RUN_ID} bytes (they name files)", rid[:60] + "...")  # fmt: skip
 
 
 def _preflight(file: str, sc: Scenario, backend: str, model: str, combo: dict) -> None:
