@@ -26,9 +26,15 @@ SHORT_RUN_S = 0.1
 
 _RUN = """
 import dataclasses, sys
+from numba.core import event
 from gufic_bench.runner import RunSpec, run
 from gufic_bench.scenario import load_scenario
 import time
+compiled = []
+class Count(event.Listener):
+    def on_start(self, ev): compiled.append(1)
+    def on_end(self, ev): pass
+event.register("numba:compile", Count())
 sc = dataclasses.replace(load_scenario(sys.argv[1]), duration=float(sys.argv[4]))
 for _ in range(2):
     t0 = time.perf_counter()
@@ -36,6 +42,7 @@ for _ in range(2):
     print(time.perf_counter() - t0)
     if r.status != "ok":
         sys.exit(1)
+print(len(compiled))
 """
 
 
@@ -47,6 +54,8 @@ class CompileTime:
     cached_run_s: float  #: the same, cache filled
     compile_s: float  #: JIT with the cache empty: compiling
     cache_load_s: float  #: JIT with the cache filled: loading the compiled code
+    #: Functions numba compiled (cache misses) with the cache empty, and with it filled.
+    compiled: tuple[int, int] = (0, 0)
 
 
 def measure_compile_time(scenario: str, backend: str, controller: str) -> CompileTime | None:
@@ -55,7 +64,7 @@ def measure_compile_time(scenario: str, backend: str, controller: str) -> Compil
         return None
     with tempfile.TemporaryDirectory(prefix="gufic_bench_numba_") as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        times, jit_s = [], []
+        times, jit_s, counts = [], [], []
         for _ in range(2):
             t0 = time.perf_counter()
             res = subprocess.run(
@@ -66,6 +75,7 @@ def measure_compile_time(scenario: str, backend: str, controller: str) -> Compil
                 raise BenchError(f"compile-time run ({backend}, {controller}) failed:\n"
                                  + res.stderr[-2000:])  # fmt: skip
             times.append(time.perf_counter() - t0)
-            first, second = (float(x) for x in res.stdout.split()[-2:])
-            jit_s.append(first - second)
-    return CompileTime(times[0], times[1], jit_s[0], jit_s[1])
+            first, second, n = res.stdout.split()[-3:]
+            jit_s.append(float(first) - float(second))
+            counts.append(int(n))
+    return CompileTime(times[0], times[1], jit_s[0], jit_s[1], (counts[0], counts[1]))

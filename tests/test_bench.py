@@ -78,7 +78,8 @@ def test_engine_clock_times_only_the_engine(name):
 
 @pytest.mark.slow
 def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
-    """A second run pays < 1 s of JIT: loading from the cache, not compiling."""
+    """With the cache filled, a fresh interpreter compiles nothing: every law is loaded from
+    the cache (what is asserted is what numba did, not how long it took on this machine)."""
     from gufic_bench import jit
     from gufic_bench.compile_time import measure_compile_time
 
@@ -86,5 +87,5 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
     if not jit.COMPILED:  # NUMBA_DISABLE_JIT=1 or no numba: nothing compiles, nothing to time
         assert ct is None
         return
-    assert ct is not None and ct.compile_s > 1.0, ct
-    assert ct.cache_load_s < 1.0 and ct.cached_run_s < ct.first_run_s, ct
+    assert ct is not None and ct.compiled[0] > 0 and ct.compiled[1] == 0, ct
+    assert ct.compile_s > 0.0, ct
