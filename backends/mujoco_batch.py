@@ -57,8 +57,8 @@ class MujocoWorlds(Worlds):
         self._limits = one.joint_limits
         self._J_prev: np.ndarray | None = None
         self._failures: dict[int, str] = {}
+        self._resets = np.zeros(n, dtype=np.int64)  # per world: MuJoCo's resets so far
         self._log: list[str] = []
-        self.dt = float(m.opt.timestep)
         one.close()
 
     @property
@@ -72,18 +72,21 @@ class MujocoWorlds(Worlds):
         self._qvel[:] = 0.0
         self._qfrc[:] = 0.0
         self.batch.forward()
+        self._log += take_warnings()
+        self._resets = np.asarray(self.batch.warning)[:, mujoco.mjtWarning.mjWARN_BADQACC, 1].copy()
         return self._snapshot(None)
 
     def step(self, tau: np.ndarray, active: np.ndarray) -> BatchState:
         self._qfrc[active] = tau[active]
-        before = self._last  # the snapshot arrays are fresh each step: this one stays as it is
         self.batch.step(ids=active, stage=mujoco.mjtStage.mjSTAGE_VEL)
         st = self._snapshot(active)
-        if WARNINGS:  # a world MuJoCo reset restarted its clock: it ends as a failed run
+        if WARNINGS:  # a world MuJoCo reset (its count of the warning grew) ends as a failed run
             text = take_warnings()
             reset = [w for w in text if RESET_WARNING in w]
             self._log += text
-            gone = active[st.t[active] < before.t[active] + 0.5 * self.dt]
+            counts = np.asarray(self.batch.warning)[:, mujoco.mjtWarning.mjWARN_BADQACC, 1].copy()
+            gone = active[counts[active] > self._resets[active]]
+            self._resets = counts
             self._failures = {int(i): f"MuJoCo: {reset[0] if reset else text[0]} (MuJoCo reset "
                               "this world)" for i in gone}  # fmt: skip
         return st

@@ -195,7 +195,9 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
                 w, s = ws[i], states[i]
                 if w.noise is not None:
                     s = dataclasses.replace(s, wrench=s.wrench + w.noise.normal(0.0, w.noise_std))
-                why = _control(w, s, k, shape, taus[i])
+                why, recorded = _control(w, s, k, shape, taus[i])
+                if recorded:
+                    steps[i] = k + 1
                 if why:
                     w.status, w.reason = "failed", why
                     stopped.append(i)
@@ -229,29 +231,30 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
     return time.perf_counter() - wall0, steps
 
 
-def _control(w: World, s, k: int, shape: tuple, out: np.ndarray) -> str:
+def _control(w: World, s, k: int, shape: tuple, out: np.ndarray) -> tuple[str, bool]:
     """World ``w``'s control step ``k`` on snapshot ``s``: its torque into ``out`` and its row
-    recorded, as the serial runner does; why the world stops instead (its controller raised or
-    returned a torque no engine may step), or empty."""
+    recorded, as the serial runner does. (Why the world stops instead: its controller raised or
+    returned a torque no engine may step, or empty; whether step ``k`` was recorded.)"""
     ctrl = w.ctrl
     who = f"controller '{w.spec.controller}'"
     try:
         tau = ctrl(s)
     except Exception as exc:
-        return f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
     try:
         ok = tau.shape == shape and finite(tau)
     except Exception:
         ok = False
+    recorded = ok or (isinstance(tau, np.ndarray) and tau.shape == shape)
     try:
-        if ok or (isinstance(tau, np.ndarray) and tau.shape == shape):
+        if recorded:  # a non-finite torque too: the record shows what the law returned
             w.rec.record(k, s, tau, ctrl.des, ctrl.f_m, ctrl.values())
     except Exception as exc:
-        return f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
     if not ok:
-        return torque_problem(tau, shape, s.t, who)
+        return torque_problem(tau, shape, s.t, who), recorded
     out[:] = tau
-    return ""
+    return "", True
 
 
 def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
