@@ -61,13 +61,19 @@ def file_sha(path: str | Path) -> str:
 
 
 def module_sha(module: str) -> str | None:
-    """SHA-256 of the source file of ``module`` (imported), or None when it is part of
-    gufic_bench (the package version covers it) or has no file."""
+    """SHA-256 of the source of ``module`` (imported): every ``.py`` file of the package it
+    belongs to (its top-level package: a plug-in's law may live in a module beside the one it
+    registers), or its own file; None when it is part of gufic_bench (the package version
+    covers it) or has no file."""
     top = module.split(".")[0]
     if top == "gufic_bench":
         return None
-    mod = sys.modules.get(module)
-    path = getattr(mod, "__file__", None)
+    pkg = sys.modules.get(top)
+    roots = list(getattr(pkg, "__path__", []) or [])
+    if roots:
+        files = sorted(str(f) for r in roots for f in Path(r).rglob("*.py"))
+        return sha({f: file_sha(f) for f in files})
+    path = getattr(sys.modules.get(module), "__file__", None)
     return file_sha(path) if path else None
 
 
@@ -94,13 +100,15 @@ def identity(spec: RunSpec) -> dict[str, str]:
     sc = spec.scenario
     name, params = sc.scene.contact_params(spec.backend, spec.contact_model)
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))
+    ctrl = make_controller(spec.controller, sc, spec.preset)
     fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name != "scenario"}
+    fields |= {"contact_model": name, "preset": ctrl.preset}  # as resolved: None is the default
     code = {m: h for m in plugin_modules(spec) if (h := module_sha(m)) is not None}
     parts = {
         "scenario": sha(_plain(dict(sc.raw))),
         "contact": sha({"model": name, "params": _plain(dict(params))}),
         "robot": sha({p.name: file_sha(p) for p in robot}),
-        "controller": sha(make_controller(spec.controller, sc, spec.preset).record()),
+        "controller": sha(ctrl.record()),
         "spec": sha(_plain(fields)),
         "version": sha(__version__),
         "code": sha(code),

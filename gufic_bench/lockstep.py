@@ -23,6 +23,7 @@ from gufic_bench.filters import zoh_batch
 from gufic_bench.jit import jit, jit_seconds
 from gufic_bench.metrics.base import exc_text
 from gufic_bench.recorder import CHUNK, Recorder, stacked_arrays
+from gufic_bench.runfaults import finite, torque_problem
 from gufic_bench.runner import (
     MAX_JOINT_SPEED,
     RunResult,
@@ -30,10 +31,8 @@ from gufic_bench.runner import (
     World,
     diverged,
     finish,
-    finite,
     prepare,
     safe_set,
-    torque_problem,
 )
 from gufic_bench.trajectories.base import Trajectory
 

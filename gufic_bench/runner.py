@@ -29,6 +29,7 @@ from gufic_bench.metrics import compute
 from gufic_bench.metrics.base import exc_text
 from gufic_bench.plausibility import suspicion
 from gufic_bench.recorder import Recorder, write_timeseries
+from gufic_bench.runfaults import finite, torque_problem
 from gufic_bench.scenario import Scenario
 
 #: A joint faster than this (rad/s) counts as a runaway: the run is stopped as diverged.
@@ -274,44 +275,6 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
                   jit_seconds() - jit0)  # fmt: skip
 
 
-def torque_problem(tau: Any, shape: tuple, t: float, who: str) -> str:
-    """Why ``tau`` is not a torque an engine may step: the wrong type or shape, or a value that
-    is not finite."""
-    if not isinstance(tau, np.ndarray) or tau.shape != shape:
-        got = (f"an array of shape {tau.shape}" if isinstance(tau, np.ndarray)
-               else f"{type(tau).__name__} {repr(tau)[:40]}")  # fmt: skip
-        return f"{who} returned {got} at t = {t:.3f} s; expected {shape[0]} joint torques"
-    try:
-        bad = [i + 1 for i, x in enumerate(tau.tolist()) if not math.isfinite(float(x))]
-    except (TypeError, ValueError):
-        return f"{who} returned an array of {tau.dtype} at t = {t:.3f} s; expected numbers"
-    return f"non-finite torque at t = {t:.3f} s ({who}, joints {bad}: {tau.tolist()})"
-
-
-def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> RunResult:
-    """A run that raised before it had a record: a failed result with the error as its
-    reason and no figures (the other runs of the suite go on)."""
-    from gufic_bench.identity import identity
-    from gufic_bench.metrics import all_metrics
-
-    config: dict = {"run_id": spec.run_id, "scenario": spec.scenario.name,
-                    "scenario_file": spec.scenario.file, "backend": spec.backend,
-                    "preset": spec.preset, "controller": {"controller": spec.controller}}  # fmt: skip
-    model, preset = spec.contact_model or "", spec.preset or ""
-    try:
-        model = spec.scenario.scene.contact_params(spec.backend, spec.contact_model)[0]
-        preset = preset or make_controller(spec.controller, spec.scenario, spec.preset).preset
-        config["identity"] = identity(spec)
-    except Exception:  # what raised may be what these read (a broken plug-in)
-        pass
-    config["contact_model"], config["preset"] = model, preset
-    return RunResult(
-        spec=spec, status="failed", reason=f"error: {exc_text(exc, 'the run')}",
-        metrics=dict.fromkeys((m.name for m in all_metrics()), math.nan), steps=0,
-        sim_time_s=0.0, wall_time_s=elapsed, config=config, contact_model=model, preset=preset,
-    )  # fmt: skip
-
-
 def finish(
     w: World, m: int, loop_s: float, versions: dict, timeseries_path: Path | None,
     compile_s: float = 0.0,
@@ -384,16 +347,6 @@ def finish(
         timeseries=None if timeseries_path is None else str(timeseries_path),
         compile_s=compile_s,
     )
-
-
-@jit
-def finite(x: np.ndarray) -> bool:
-    """Whether every entry of the vector ``x`` is finite."""
-    for i in range(x.shape[0]):
-        v = x[i]
-        if v - v != 0.0:  # NaN and ±inf
-            return False
-    return True
 
 
 @jit

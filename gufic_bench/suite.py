@@ -11,6 +11,7 @@ simulated time (serial runs).
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import signal
@@ -23,7 +24,7 @@ from pathlib import Path
 from typing import TextIO
 
 from gufic_bench.errors import StorageFull, is_storage_full
-from gufic_bench.runner import RunResult, RunSpec, error_result, run
+from gufic_bench.runner import RunResult, RunSpec, run
 
 #: Runs of one engine model stepped in lockstep at most, by default (``--batch``).
 DEFAULT_BATCH = 64
@@ -147,6 +148,32 @@ def deferred() -> Iterator[None]:
 
 def _timeseries(directory: Path | None, spec: RunSpec) -> Path | None:
     return None if directory is None else directory / f"{spec.run_id}.parquet"
+
+
+def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> RunResult:
+    """A run that raised before it had a record: a failed result with the error as its
+    reason and no figures (the other runs of the suite go on)."""
+    from gufic_bench.controllers import make_controller
+    from gufic_bench.identity import identity
+    from gufic_bench.metrics import all_metrics
+    from gufic_bench.metrics.base import exc_text
+
+    config: dict = {"run_id": spec.run_id, "scenario": spec.scenario.name,
+                    "scenario_file": spec.scenario.file, "backend": spec.backend,
+                    "preset": spec.preset, "controller": {"controller": spec.controller}}  # fmt: skip
+    model, preset = spec.contact_model or "", spec.preset or ""
+    try:
+        model = spec.scenario.scene.contact_params(spec.backend, spec.contact_model)[0]
+        preset = preset or make_controller(spec.controller, spec.scenario, spec.preset).preset
+        config["identity"] = identity(spec)
+    except Exception:  # what raised may be what these read (a broken plug-in)
+        pass
+    config["contact_model"], config["preset"] = model, preset
+    return RunResult(
+        spec=spec, status="failed", reason=f"error: {exc_text(exc, 'the run')}",
+        metrics=dict.fromkeys((m.name for m in all_metrics()), math.nan), steps=0,
+        sim_time_s=0.0, wall_time_s=elapsed, config=config, contact_model=model, preset=preset,
+    )  # fmt: skip
 
 
 def guarded(spec: RunSpec, call: Callable[[], RunResult]) -> RunResult:

@@ -90,6 +90,28 @@ def test_an_unchanged_resume_keeps_the_stored_run(tmp_path, monkeypatch):
     assert runs_of(out)["my__gic__mujoco__published"]["summary"] == kept["summary"]  # not re-run
 
 
+def test_an_identity_covers_every_field_of_a_run_spec_and_names_what_changed():
+    """A field added to RunSpec (an ensemble member, say) is part of the identity without a
+    change to gufic_bench/identity.py; the default contact model and preset hash as resolved."""
+    from dataclasses import dataclass
+
+    from gufic_bench.identity import changed, identity
+    from gufic_bench.runner import RunSpec
+    from gufic_bench.scenario import load_scenario
+
+    @dataclass(frozen=True)
+    class Member(RunSpec):
+        member: int = 0
+
+    sc = load_scenario("plane_regulation")
+    a, b = identity(Member(sc, "gic", "mujoco", member=0)), identity(Member(sc, "gic", "mujoco", member=1))
+    assert a["sha256"] != b["sha256"] and [k for k in a if a[k] != b[k]] == ["spec", "sha256"]
+    assert changed(a, b) == "the run's options changed"
+    plain, explicit = identity(RunSpec(sc, "gic", "mujoco")), identity(RunSpec(sc, "gic", "mujoco", "published", "published"))
+    assert plain == explicit
+    assert changed(None, plain).startswith("it was stored without an identity")
+
+
 PLUGIN = '''from gufic_bench.controllers.gic import GIC
 
 
