@@ -241,6 +241,14 @@ def main_run(argv: list[str]) -> int:
     print()
     print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
     print(f"results: {out}/ (summary.csv, manifest.json, timeseries/)")
+    from gufic_bench.jit import compiled_now
+
+    if compiled_now():  # said when it began; now how long it took, once
+        from gufic_bench.notes import note
+
+        spent = sum(records[sp.run_id]["summary"].get("compile_s") or 0.0 for sp in todo)
+        note(f"compiling the control laws took {spent:.1f} s of the runs' time (summed over "
+             "the workers; column compile_s); the next command loads them from numba's cache")  # fmt: skip
     if args.plot:
         print(f"figures: {out}/figures/, report: {out / 'report.md'}")
     bad = [r for r in df.to_dict("records") if r["status"] != "ok"]
@@ -270,6 +278,8 @@ def _keep_partial(rd, specs: list, records: dict, argv: list[str], args, why: st
     so; if even that cannot be written, the work directory stays for the next command."""
     from gufic_bench.errors import is_storage_full
 
+    if rd.committed:  # the signal came as the last rename was done
+        raise BenchError(f"{why} after every result was written: {rd.final}/ is complete")
     ids = {sp.run_id for sp in specs}
     for rid, rec in rd.journaled().items():
         if rid in ids and rid not in records:

@@ -32,7 +32,7 @@ _warned = False
 #: processes the command forks, so its workers do not say it again).
 COMPILE_NOTICE = (
     "gufic_bench: note: compiling the control laws for this machine, once after an install or "
-    "an upgrade (about 20 s on two idle cores, a minute or more on a loaded machine); numba "
+    "an upgrade (15-25 s on two idle cores, a minute or more on a loaded machine); numba "
     "caches them for every later command, and the time is kept out of steps/s (column compile_s)"
 )
 
@@ -86,6 +86,11 @@ if COMPILED:
         _clock.install()
     except (ImportError, AttributeError, OSError):  # another numba: no clock, no notice
         _clock = None
+
+
+def compiled_now() -> bool:
+    """Whether this process, or one it forked, compiled a law (a cache miss) since it started."""
+    return bool(_clock is not None and _clock.said.value)
 
 
 def jit_seconds() -> float:

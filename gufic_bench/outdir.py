@@ -153,6 +153,8 @@ class ResultDir:
     #: Whether ``final`` was created for this command (the default ``runs/<time>``).
     reserved: bool = False
     lock: DirLock | None = None
+    #: Whether the work directory has been moved into place.
+    committed: bool = False
 
     @property
     def timeseries(self) -> Path:
@@ -282,19 +284,24 @@ class ResultDir:
         return journaled(self.work)
 
     def commit(self) -> Path:
-        """Move the work directory into place (the old directory, if any, is removed)."""
-        shutil.rmtree(self.work / JOURNAL, ignore_errors=True)
-        old = None
-        if self.final.exists():
-            if self.final.is_dir() and not any(self.final.iterdir()):
-                self.final.rmdir()
-            else:
-                old = self.final.parent / f".{self.final.name}.old-{os.getpid()}"
-                os.replace(self.final, old)
-        os.replace(self.work, self.final)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-        self.release()
+        """Move the work directory into place (the old directory, if any, is removed); a
+        signal meanwhile waits until the directory is in place."""
+        from gufic_bench.suite import deferred
+
+        with deferred():
+            shutil.rmtree(self.work / JOURNAL, ignore_errors=True)
+            old = None
+            if self.final.exists():
+                if self.final.is_dir() and not any(self.final.iterdir()):
+                    self.final.rmdir()
+                else:
+                    old = self.final.parent / f".{self.final.name}.old-{os.getpid()}"
+                    os.replace(self.final, old)
+            os.replace(self.work, self.final)
+            self.committed = True
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+            self.release()
         return self.final
 
     def discard(self) -> None:

@@ -299,6 +299,32 @@ def test_no_room_for_the_summary_keeps_the_work_directory_for_the_next_command(t
     assert len(runs_of(out)) == 2 and sorted(os.listdir(tmp_path)) == ["my.toml", "out"]
 
 
+def test_a_full_disk_during_a_sweep_keeps_every_stored_run(tmp_path, monkeypatch, capsys):
+    from gufic_bench.sweep import command
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'name = "s"\nscenario = "{scenario(tmp_path, duration=0.05)}"\n'
+                     'controllers = ["gic"]\n[[axis]]\nkey = "dt"\nvalues = [0.001, 0.002]\n')  # fmt: skip
+    real, calls = command.store_record, []
+
+    def store(runs_dir, rec):
+        calls.append(rec["run_id"])
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device", str(runs_dir / "x.json"))
+        real(runs_dir, rec)
+
+    monkeypatch.setattr(command, "store_record", store)
+    args = ["sweep", str(sweep), "--out", str(tmp_path / "o"), "--jobs", "1", "--quiet"]
+    assert main(args) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "the disk is full" in line and "run the same command again" in line
+    assert len(list((tmp_path / "o" / "runs").glob("*.json"))) == 1
+    monkeypatch.setattr(command, "store_record", real)
+    assert main(args) == 0
+    assert manifest(tmp_path / "o")["counts"] == {**manifest(tmp_path / "o")["counts"],
+                                                  "from_cache": 1, "ran_now": 1}  # fmt: skip
+
+
 # --- 9: signals at the worst moments ---------------------------------------------------------------
 
 

@@ -273,7 +273,7 @@ def test_the_first_compile_is_said_once_also_by_forked_workers(tmp_path):
     res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
                          cwd=tmp_path, timeout=300)  # fmt: skip
     assert res.returncode == 0 and res.stdout.split() == ["True", "0"], res.stderr
-    assert res.stderr.count("compiling the control laws") == 1, res.stderr
+    assert res.stderr.count("compiling the control laws for this machine") == 1, res.stderr
 
 
 @pytest.mark.slow
@@ -288,7 +288,8 @@ def test_a_cold_cache_reports_the_compile_beside_steps_per_s(tmp_path):
            "--controller", "gic,gufic", "--jobs", "2", "--batch", "1", "--out", str(out)]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     assert res.returncode == 0, res.stderr
-    assert res.stderr.count("compiling the control laws") == 1, res.stderr
+    assert res.stderr.count("compiling the control laws for this machine") == 1, res.stderr
+    assert res.stderr.count("compiling the control laws took") == 1, res.stderr
     df = pd.read_csv(out / "summary.csv")
     assert (df.compile_s > 0).all()
     assert (df.steps_per_s == df.steps / df.wall_time_s).all()  # the compile is not in it
