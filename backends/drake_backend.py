@@ -28,7 +28,8 @@ Snapshot at x_{k+1}:
 * contact_wrench: the wrench the pads exert on the environment, at the TCP in the TCP frame,
   from the step's own momentum balance (:func:`contact_wrench`; it equals the explicit sum over
   Drake's contact results, :meth:`DrakeBackend.contact_results_wrench`, to SAP's convergence);
-  in_contact: some point pair or hydroelastic surface of the contact results carries a force;
+* contact: the contact record (:mod:`gufic_bench.contact_summary`) from Drake's contact results
+  (:meth:`DrakeBackend._contact_points`), in_contact from its normal force;
 * passive_torque: −D q̇_{k+1} with SAP (which takes joint damping implicitly), −D q̇_k with TAMSI
   (explicitly), measured against the plant's own update (tests/test_drake_backend.py).
 """
@@ -45,6 +46,7 @@ from gufic_bench.backends import drake_scene
 from gufic_bench.backends.robot_model import RobotDescription, load_robot
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from gufic_bench import contact_summary
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.errors import BackendUnavailable, EngineFailure
 from gufic_bench.jit import jit
@@ -113,7 +115,8 @@ class DrakeBackend(Backend):
         self._coriolis = None
         self._wrench = np.zeros(6)
         self._contact_wrench = _ZERO6
-        self._in_contact = False
+        self._pushed = False  # some contact of the last solve carries a force
+        self._points: tuple = (np.zeros((0, 3)),) * 3 + (np.zeros(0), np.zeros(0), 0)
         self._passive = np.zeros(n)
         self._inv_dt = 1.0 / scene.dt
         self._last: RobotState | None = None
@@ -159,7 +162,7 @@ class DrakeBackend(Backend):
         self.plant.SetVelocities(self.ctx, np.zeros(self.robot.nq))
         self._set_torque(np.zeros(self.robot.nq))
         self._read_solve()
-        self._contact_wrench = self.contact_results_wrench() if self._in_contact else _ZERO6
+        self._contact_wrench = self.contact_results_wrench() if self._pushed else _ZERO6
         self._passive = np.zeros(self.robot.nq)
         return self._snapshot()
 
@@ -179,7 +182,7 @@ class DrakeBackend(Backend):
             raise EngineFailure(first.split(". ")[0]) from exc
         qd = self.plant.GetVelocities(self.ctx)
         self._passive = -self._damping * (qd if self.contact.implicit_damping else last.qd)
-        if self._in_contact:
+        if self._pushed:
             self._contact_wrench = contact_wrench(
                 last.M, last.bias, last.J_b, last.qd, qd, tau, self._passive, self._inv_dt
             )
@@ -220,20 +223,49 @@ class DrakeBackend(Backend):
         fixed on the actuation port (live output ports)."""
         F = self._reactions.Eval(self.ctx)[self._ft_index]
         self._wrench = shift_wrench(self._R_TJ, self._p_TJ, F.translational(), F.rotational())
-        self._in_contact = self._touching(self._results.Eval(self.ctx))
+        self._points = self._contact_points(self._results.Eval(self.ctx))
+        self._pushed = bool(self._points[0][: self._points[5]].any())
 
-    @staticmethod
-    def _touching(results) -> bool:
-        """Some pad contact of the solve carries a non-zero force (every contact involves a pad:
-        nothing else has collision geometry that may touch, drake_scene)."""
-        for i in range(results.num_point_pair_contacts()):
-            if results.point_pair_contact_info(i).contact_force().any():
-                return True
-        for i in range(results.num_hydroelastic_contacts()):
-            F = results.hydroelastic_contact_info(i).F_Ac_W()
-            if F.translational().any() or F.rotational().any():
-                return True
-        return False
+    def _contact_points(self, results) -> tuple:
+        """The contacts of the solve as the arrays of :func:`gufic_bench.contact_summary.
+        summarize` (f, n, c, gap, μ, count): every contact involves a pad (nothing else has
+        collision geometry that may touch, drake_scene). A point pair gives its force, normal,
+        point and depth; a hydroelastic contact surface its total force at its centroid, with
+        the normal of the environment geometry there and the pad's signed distance to it (both
+        from SceneGraph's queries: the surface's own face normals are not the environment's)."""
+        n_pp, n_hy = results.num_point_pair_contacts(), results.num_hydroelastic_contacts()
+        k = n_pp + n_hy
+        f, n, c = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
+        gap = np.zeros(k)
+        pads = self._pad_bodies
+        for i in range(n_pp):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            # the force acts on B, nhat_BA_W points from B into A
+            sign = -1.0 if int(info.bodyB_index()) in pads else 1.0  # pad B: it exerts −f
+            f[i] = sign * info.contact_force()
+            n[i] = -sign * pair.nhat_BA_W  # from the pad into the environment
+            c[i] = info.contact_point()
+            gap[i] = -pair.depth
+        if n_hy:
+            sg = self.world.scene_graph
+            query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(self.root))
+            inspector = query.inspector()
+            for j in range(n_hy):
+                i = n_pp + j
+                info = results.hydroelastic_contact_info(j)
+                surface = info.contact_surface()
+                id_m, id_n = surface.id_M(), surface.id_N()
+                pad, env = (id_m, id_n) if id_m in self.world.pads else (id_n, id_m)
+                body_m = self.plant.GetBodyFromFrameId(inspector.GetFrameId(id_m))
+                sign = -1.0 if int(body_m.index()) in pads else 1.0  # F acts on M's body
+                f[i] = sign * info.F_Ac_W().translational()
+                c[i] = surface.centroid()
+                for d in query.ComputeSignedDistanceToPoint(c[i], np.inf):
+                    if d.id_G == env:
+                        n[i] = -np.asarray(d.grad_W)
+                gap[i] = query.ComputeSignedDistancePairClosestPoints(pad, env).distance
+        return f, n, c, gap, np.full(k, self.contact.friction), k
 
     def contact_results_wrench(self) -> np.ndarray:
         """Σ over the contact results of the current solve of the force and moment the pads
@@ -277,9 +309,12 @@ class DrakeBackend(Backend):
         C = J_dot = None
         if self._coriolis is not None:
             C, J_dot = self._coriolis.coriolis(q, qd)
+        p, R = X.translation().copy(), X.rotation().matrix().copy()
+        record = contact_summary.summarize(*self._points, p, R, J_b @ qd)
         self._last = state = RobotState(
-            ctx.get_time(), q, qd, X.translation().copy(), X.rotation().matrix().copy(), J_b, M,
-            bias, self._wrench, self._in_contact, self._contact_wrench, C, J_dot, self._passive,
+            ctx.get_time(), q, qd, p, R, J_b, M, bias, self._wrench,
+            bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
+            self._contact_wrench, C, J_dot, self._passive, record,
         )  # fmt: skip
         return state
 

@@ -12,8 +12,12 @@ each side):
 * ``solver`` — the discrete contact approximation: ``"tamsi"`` or ``"sap"``;
 * ``friction`` — Coulomb friction μ (static = dynamic: Drake's discrete solvers use one);
 * point contact: ``point_stiffness`` (N/m per contact point);
-* hydroelastic: ``hydroelastic_modulus`` (Pa; the pressure at a pad's or a surface's deepest
-  interior point) and ``resolution_hint`` (m, the mesh edge length for spheres and cylinders);
+* hydroelastic: ``hydroelastic_modulus`` (Pa; the pressure at a pad's deepest interior point,
+  half its smallest side inside) and ``resolution_hint`` (m, the mesh edge length of spheres
+  and cylinders); optional ``surface_modulus`` (Pa): the surfaces compliant too, with that
+  modulus (absent: rigid). Two compliant boxes meet where their pressure fields are equal, a
+  surface whose faces tilt away from the plate's normal, so their contact breaks Coulomb's cone
+  (docs/engines.md); it is there to show that, not to be used;
 * dissipation: ``hunt_crossley_dissipation`` (s/m) with ``"tamsi"``, ``relaxation_time`` (s)
   with ``"sap"`` (each solver reads only its own);
 * optional ``stiction_tolerance`` (m/s, TAMSI's regularisation of static friction; default 1e-4).
@@ -71,6 +75,7 @@ class DrakeContact:
     point_stiffness: float | None
     hydroelastic_modulus: float | None
     resolution_hint: float | None
+    surface_modulus: float | None
     hunt_crossley_dissipation: float | None
     relaxation_time: float | None
     stiction_tolerance: float
@@ -88,19 +93,21 @@ def read_contact_model(scene: Scene, model: str | None) -> DrakeContact:
     contact = r.string("contact", choices=CONTACTS)
     solver = r.string("solver", choices=SOLVERS)
     friction = r.number("friction", nonneg=True)
-    k = E = h = d = tau = None
+    k = E = h = d = tau = E_s = None
     if contact == "point":
         k = r.number("point_stiffness", positive=True)
     else:
         E = r.number("hydroelastic_modulus", positive=True)
         h = r.number("resolution_hint", positive=True)
+        if r.has("surface_modulus"):
+            E_s = r.number("surface_modulus", positive=True)
     if solver == "tamsi":
         d = r.number("hunt_crossley_dissipation", nonneg=True)
     else:
         tau = r.number("relaxation_time", nonneg=True)
     stiction = r.number("stiction_tolerance", 1e-4, positive=True)
     r.done()
-    return DrakeContact(name, contact, solver, friction, k, E, h, d, tau, stiction)
+    return DrakeContact(name, contact, solver, friction, k, E, h, E_s, d, tau, stiction)
 
 
 def _box(s: Surface) -> Shape:
@@ -126,9 +133,12 @@ def surface_pose(s: Surface) -> RigidTransform:
     return RigidTransform(RotationMatrix(np.asarray(s.R, dtype=float)), np.asarray(s.center))
 
 
-def proximity(c: DrakeContact, rigid: bool = False) -> ProximityProperties:
+def proximity(
+    c: DrakeContact, rigid: bool = False, modulus: float | None = None
+) -> ProximityProperties:
     """One side's proximity properties such that the pair combines to ``c``'s values (module
-    docstring); ``rigid``: a rigid hydroelastic geometry (the floor in a hydroelastic model)."""
+    docstring); ``rigid``: the environment's side (floor and surfaces), rigid in a hydroelastic
+    model unless ``modulus`` (a surface's, ``surface_modulus``) is given."""
     props = ProximityProperties()
     AddContactMaterial(
         dissipation=c.hunt_crossley_dissipation,
@@ -139,12 +149,11 @@ def proximity(c: DrakeContact, rigid: bool = False) -> ProximityProperties:
     if c.relaxation_time is not None:
         props.AddProperty("material", "relaxation_time", 0.5 * c.relaxation_time)
     if c.contact == "hydroelastic":
-        if rigid:
+        if rigid and modulus is None:
             AddRigidHydroelasticProperties(c.resolution_hint, props)
         else:
-            AddCompliantHydroelasticProperties(
-                c.resolution_hint, 2.0 * c.hydroelastic_modulus, props
-            )
+            E = c.hydroelastic_modulus if modulus is None else modulus
+            AddCompliantHydroelasticProperties(c.resolution_hint, E, props)
     return props
 
 
@@ -208,8 +217,9 @@ def build_world(scene: Scene, robot: RobotDescription, c: DrakeContact) -> Drake
     env[floor] = FLOOR_NAME
     for s in scene.surfaces:
         gid = plant.RegisterCollisionGeometry(
-            world, surface_pose(s), SURFACE_BUILDERS[s.kind](s), s.name, proximity(c)
-        )
+            world, surface_pose(s), SURFACE_BUILDERS[s.kind](s), s.name,
+            proximity(c, rigid=True, modulus=c.surface_modulus),
+        )  # fmt: skip
         env[gid] = s.name
     plant.Finalize()
     # The tool pads never touch each other or the arm (the arm has no collision geometry).

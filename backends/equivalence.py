@@ -178,9 +178,9 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
     random states to 1e-9; a 1 s free-motion rollout against MuJoCo (SAP point contact, which
     takes joint damping implicitly as MuJoCo's Euler integrator does); the F/T reading of a
     static 10 N press (point_tamsi), which must read +10 N less the fingers' weight along the
-    tool z (backends/drake_fit.py's press)."""
+    tool z (backends/contact_fit.py's press)."""
+    from gufic_bench.backends.contact_fit import press
     from gufic_bench.backends.drake_backend import DrakeBackend
-    from gufic_bench.backends.drake_fit import press
 
     db = DrakeBackend(sc)
     pm = PinocchioModel(db.robot, sc.gravity)
@@ -217,11 +217,7 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
             TOL_ROLLOUT,
         )
     )
-    pressed = press(
-        DrakeBackend(sc, "point_tamsi"),
-        np.array([0.0, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 1.5707963267948966]),
-        10.0,
-    )
+    pressed = press(DrakeBackend(sc, "point_tamsi"), sc, 10.0)
     expected = 10.0 - FINGER_MASS * abs(sc.gravity[2])
     rows.append(Row("Drake F/T sensor sign", "10 N press: F_z reading (N)", pressed.reading, None))
     rows.append(

@@ -12,16 +12,20 @@ So in the returned snapshot q, q̇, g, J_b, M and bias belong to x_{k+1} at t_{k
 describe x_k under ``tau``. That is what the published setup reads (its controller samples
 sensordata after mj_step); the core's F/T filter adds one more step of delay on top.
 
-``in_contact`` and ``contact_wrench`` come from the constraint's joint force ``qfrc_constraint``
-of that solve: every contact in this scene involves a tool pad (collision filtering in
+``contact_wrench`` comes from the constraint's joint force ``qfrc_constraint`` of that solve:
+every contact in this scene involves a tool pad (collision filtering in
 :mod:`gufic_bench.backends.mujoco_scene`), rigidly attached to the TCP's body, so
 τ_c = J_b(q_k)ᵀ W with W the environment's wrench on the tool, and the tool's wrench on the
-environment is −J_b(q_k)⁻ᵀ τ_c (:mod:`gufic_bench.backends.mujoco_snapshot`). ``in_contact`` is
-τ_c ≠ 0: some contact pushes (a pad within the margin but not pushing does not count). The scene
-has no other constraint than contacts and joint limits, and a run stops at a joint limit. The
-same wrench summed over MuJoCo's contact list (:meth:`MujocoBackend.contact_list_wrench`)
-agrees to 1e-12 (tests/test_mujoco_backend.py); the constraint force is what a batch of worlds
-can read (:mod:`gufic_bench.backends.mujoco_batch`), so both adapters use it.
+environment is −J_b(q_k)⁻ᵀ τ_c (:mod:`gufic_bench.backends.mujoco_snapshot`). The scene has no
+other constraint than contacts and joint limits, and a run stops at a joint limit. The same
+wrench summed over MuJoCo's contact list (:meth:`MujocoBackend.contact_list_wrench`) agrees to
+1e-12 (tests/test_mujoco_backend.py); the constraint force is what a batch of worlds can read
+(:mod:`gufic_bench.backends.mujoco_batch`), so both adapters use it.
+
+``contact`` (the contact record, :mod:`gufic_bench.contact_summary`) comes from MuJoCo's contact
+sensors of the same solve, one per pad–environment pair (contact force in the contact frame,
+distance, position, normal and tangent of each contact, the strongest eight per pair), and
+``in_contact`` from its normal force.
 """
 
 from __future__ import annotations
@@ -34,12 +38,15 @@ import numpy as np
 from gufic_bench.backends import mujoco_scene as scene
 from gufic_bench.backends.mujoco_snapshot import (
     body_jacobian,
+    contact_record,
+    contact_sensors,
     contact_wrench_from_constraint,
     full_inertia,
 )
 from gufic_bench.backends.robot_model import RobotDescription, load_robot
 
 from gufic_bench.backend import Backend, RobotState
+from gufic_bench.contact_summary import CONTACT_FORCE_N, FN
 from gufic_bench.errors import BackendUnavailable
 from gufic_bench.scene import Scene
 from gufic_bench.se3 import cross
@@ -87,7 +94,10 @@ class MujocoBackend(Backend):
         self._chain, self._c_root = tcp_chain(m, self._site), d.subtree_com[tcp_root(m, self._site)]
         self._M_index = (m.M_rowadr, m.M_rownnz, m.M_colind)
         self._wrench = np.zeros(6)
-        self._in_contact = False
+        #: The contact sensors (sensordata address, μ of the pair) and the sensor readings of
+        #: the last solve (copied: mj_step1 must not be able to touch them).
+        self._cs_adr, self._cs_mu = contact_sensors(m)
+        self._sensors = d.sensordata.copy()
         self._coriolis = None  # a PinocchioModel once enable_coriolis() was called
         self._contact_wrench = _ZERO6
         self._f6 = np.zeros(6)
@@ -142,11 +152,11 @@ class MujocoBackend(Backend):
     def _read_constraint_stage(self) -> None:
         """F/T wrench, contact flag and contact wrench from the constraint solve just done, at
         the state whose body Jacobian is ``self._J_b`` (module docstring)."""
-        self._wrench = self._sensordata[self._w_slice].copy()  # (force, torque), adjacent
+        self._sensors = self._sensordata.copy()
+        self._wrench = self._sensors[self._w_slice]  # (force, torque), adjacent
         tau_c = self._qfrc_constraint
-        self._in_contact = bool(tau_c.any())
         self._contact_wrench = (
-            contact_wrench_from_constraint(self._J_b, tau_c.copy()) if self._in_contact else _ZERO6
+            contact_wrench_from_constraint(self._J_b, tau_c.copy()) if tau_c.any() else _ZERO6
         )
 
     def contact_list_wrench(self) -> np.ndarray:
@@ -188,12 +198,18 @@ class MujocoBackend(Backend):
         J_b = self._J_b = body_jacobian(self._cdof, self._chain, self._site_xpos, self._c_root, R)
         M = full_inertia(self._M_csr, *self._M_index)  # dense M(q), armature included
         q, qd = self._qpos.copy(), self._qvel.copy()
+        p = self._site_xpos.copy()
+        record = contact_record(
+            self._sensors, self._cs_adr, self._cs_mu, scene.CONTACT_SLOTS, scene.CONTACT_SLOT, p,
+            R, J_b, qd,
+        )  # fmt: skip
         C = J_dot = None
         if self._coriolis is not None:
             C, J_dot = self._coriolis.coriolis(q, qd)
         return RobotState(
-            d.time, q, qd, self._site_xpos.copy(), R, J_b, M, self._bias.copy(), self._wrench,
-            self._in_contact, self._contact_wrench, C, J_dot, self._neg_damping * qd,
+            d.time, q, qd, p, R, J_b, M, self._bias.copy(), self._wrench,
+            bool(record[FN] > CONTACT_FORCE_N), self._contact_wrench, C, J_dot,
+            self._neg_damping * qd, record,
         )  # fmt: skip
 
     def enable_coriolis(self) -> None:

@@ -20,13 +20,18 @@ from gufic_bench.backends import mujoco_scene as scene
 from gufic_bench.backends.mujoco_backend import MujocoBackend, tcp_chain, tcp_root
 from gufic_bench.backends.mujoco_snapshot import (
     body_jacobian,
+    contact_record,
+    contact_sensors,
     contact_wrench_from_constraint,
     full_inertia,
 )
 
 from gufic_bench.batch import BatchState, Worlds
+from gufic_bench.contact_summary import CONTACT_FORCE_N, FN, SIZE
 from gufic_bench.jit import jit
 from gufic_bench.scene import Scene
+
+SLOTS, SLOT = scene.CONTACT_SLOTS, scene.CONTACT_SLOT
 
 
 class MujocoWorlds(Worlds):
@@ -46,6 +51,7 @@ class MujocoWorlds(Worlds):
         self._index = (
             site, tcp_chain(m, site), tcp_root(m, site), one._w_slice.start,
             m.M_rowadr.copy(), m.M_rownnz.copy(), m.M_colind.copy(), -m.dof_damping.copy(),
+            *contact_sensors(m),
         )  # fmt: skip
         self._limits = one.joint_limits
         self._J_prev: np.ndarray | None = None
@@ -93,11 +99,13 @@ class MujocoWorlds(Worlds):
 @jit
 def snapshot(
     qpos, qvel, time, cdof, subtree_com, site_xpos, site_xmat, qfrc_bias, M_csr, sensordata,
-    qfrc_constraint, site, chain, root, w0, rowadr, rownnz, colind, neg_damping, J_prev,
+    qfrc_constraint, site, chain, root, w0, rowadr, rownnz, colind, neg_damping, cs_adr, cs_mu,
+    J_prev,
 ):  # fmt: skip
     """Every world's snapshot fields from the batch's arrays (fresh arrays); the contact wrench
     through ``J_prev``, the body Jacobians of the states the constraint forces were solved at
-    (at the reset, where there is no previous step, through this state's)."""
+    (at the reset, where there is no previous step, through this state's); the contact record
+    from the contact sensors at ``cs_adr`` as the serial adapter reads it."""
     n, nv = qpos.shape
     t = time.copy()
     q, qd = qpos.copy(), qvel.copy()
@@ -110,17 +118,22 @@ def snapshot(
     contact = np.zeros(n, dtype=np.bool_)
     cw = np.zeros((n, 6))
     passive = np.empty((n, nv))
+    record = np.empty((n, SIZE))
     for i in range(n):
         p[i] = site_xpos[i, site]
         R[i] = site_xmat[i, site].reshape(3, 3)
         J[i] = body_jacobian(cdof[i], chain, site_xpos[i, site], subtree_com[i, root], R[i])
         M[i] = full_inertia(M_csr[i], rowadr, rownnz, colind)
         wrench[i] = sensordata[i, w0 : w0 + 6]
+        pushed = False
         for j in range(nv):
             passive[i, j] = neg_damping[j] * qd[i, j]
             if qfrc_constraint[i, j] != 0.0:
-                contact[i] = True
-        if contact[i]:
+                pushed = True
+        if pushed:
             Jc = J_prev[i] if J_prev.shape[0] == n else J[i]
             cw[i] = contact_wrench_from_constraint(Jc, qfrc_constraint[i])
-    return t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive
+        record[i] = contact_record(sensordata[i], cs_adr, cs_mu, SLOTS, SLOT, p[i], R[i], J[i],
+                                   qd[i])  # fmt: skip
+        contact[i] = record[i, FN] > CONTACT_FORCE_N
+    return t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record

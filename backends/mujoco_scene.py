@@ -26,6 +26,13 @@ TCP_SITE = "tcp"
 FORCE_SENSOR = "tcp_force"
 TORQUE_SENSOR = "tcp_torque"
 FLOOR_GEOM = "floor"
+#: Contact sensors, one per (tool pad, environment geom) pair: the contact audit's data
+#: (gufic_bench.contact_summary). Each reports up to CONTACT_SLOTS contacts, the strongest
+#: first, with these fields per contact slot (CONTACT_SLOT numbers).
+CONTACT_SENSOR_PREFIX = "contact:"
+CONTACT_SLOTS = 8
+_CONTACT_DATA = ("found", "force", "dist", "pos", "normal", "tangent")
+CONTACT_SLOT = 14  # found 1, force 3 (contact frame), dist 1, pos 3, normal 3, tangent 3
 
 # Collision filtering (MuJoCo collides a pair when contype_a & conaffinity_b or vice versa):
 # tool pads collide with the environment only, never with each other or with the arm; the
@@ -220,6 +227,7 @@ def build_spec(scene: Scene, robot: RobotDescription, contact: MujocoContact) ->
     floor = world.add_geom(name=FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2.0, 2.0, 0.05])
     floor.contype, floor.conaffinity = _ENV_BITS
     _contact_params(floor, contact.other_solref, contact.other_solimp)
+    env = [floor]
     for s in scene.surfaces:
         surface = add_surface(world, s)
         surface.contype, surface.conaffinity = _ENV_BITS
@@ -227,7 +235,27 @@ def build_spec(scene: Scene, robot: RobotDescription, contact: MujocoContact) ->
         surface.margin = contact.tool_margin
         surface.condim = contact.tool_condim
         surface.friction = list(contact.tool_friction)
+        env.append(surface)
+    _add_contact_sensors(spec, [g for g in spec.geoms if g.parent.name in tool_links and g.contype], env)
     return spec
+
+
+def _add_contact_sensors(spec: mujoco.MjSpec, pads: list, env: list) -> None:
+    """One contact sensor per (pad, environment geom) pair (CONTACT_SENSOR_PREFIX): the pad is
+    geom1, so the reported normal points from the pad into the environment and a pushing
+    contact has a positive normal force."""
+    bits = sum(1 << int(getattr(mujoco.mjtConDataField, f"mjCONDATA_{f.upper()}")) for f in _CONTACT_DATA)
+    reduce_maxforce = 2
+    for i, pad in enumerate(pads):
+        if not pad.name:
+            pad.name = f"tool_pad_{i}"
+        for e in env:
+            spec.add_sensor(
+                name=f"{CONTACT_SENSOR_PREFIX}{pad.name}:{e.name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=pad.name,
+                reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=e.name,
+                intprm=[bits, reduce_maxforce, CONTACT_SLOTS],
+            )  # fmt: skip
 
 
 def _contact_params(geom: Any, solref: tuple[float, ...], solimp: tuple[float, ...]) -> None:

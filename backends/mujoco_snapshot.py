@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gufic_bench.contact_summary import POINTS, summarize
 from gufic_bench.jit import jit
 from gufic_bench.linalg import lu, lu_solve
 
@@ -65,3 +66,72 @@ def contact_wrench_from_constraint(J_b: np.ndarray, qfrc_constraint: np.ndarray)
     so W = −J_b⁻ᵀ τ_c (every contact is on the tool, rigidly attached to the TCP's body)."""
     F, order = lu(J_b.T.copy())
     return -lu_solve(F, order, qfrc_constraint)
+
+
+def contact_sensors(m) -> tuple[np.ndarray, np.ndarray]:
+    """(sensordata address, Coulomb μ) of each contact sensor of the model
+    (:mod:`gufic_bench.backends.mujoco_scene` adds one per pad–environment pair). μ is the
+    pair's sliding friction as MuJoCo mixes it: the geom of higher priority's, else the larger."""
+    import mujoco
+
+    adr, mu = [], []
+    for s in range(m.nsensor):
+        if m.sensor_type[s] != mujoco.mjtSensor.mjSENS_CONTACT:
+            continue
+        g1, g2 = int(m.sensor_objid[s]), int(m.sensor_refid[s])
+        p1, p2 = m.geom_priority[g1], m.geom_priority[g2]
+        f1, f2 = float(m.geom_friction[g1, 0]), float(m.geom_friction[g2, 0])
+        adr.append(int(m.sensor_adr[s]))
+        mu.append(f1 if p1 > p2 else f2 if p2 > p1 else max(f1, f2))
+    return np.array(adr, dtype=np.int64), np.array(mu)
+
+
+@jit
+def contact_points(
+    sensordata: np.ndarray, adr: np.ndarray, mu: np.ndarray, slots: int, width: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """The contacts the contact sensors at ``adr`` report (``slots`` slots of ``width`` numbers
+    each: found, force in the contact frame, dist, pos, normal from the pad into the
+    environment, first tangent), in the arrays of :func:`gufic_bench.contact_summary.summarize`:
+    (f, n, c, gap, μ, how many were reported, how many MuJoCo's contact list matched)."""
+    k = adr.shape[0] * slots
+    f, n, c = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
+    gap, mus = np.zeros(k), np.zeros(k)
+    m = 0
+    matched = 0
+    for s in range(adr.shape[0]):
+        matched += int(sensordata[adr[s]])
+        for j in range(slots):
+            o = adr[s] + j * width
+            if sensordata[o] == 0.0:
+                break
+            F0, F1, F2 = sensordata[o + 1], sensordata[o + 2], sensordata[o + 3]
+            n0, n1, n2 = sensordata[o + 8], sensordata[o + 9], sensordata[o + 10]
+            t0, t1, t2 = sensordata[o + 11], sensordata[o + 12], sensordata[o + 13]
+            b0, b1, b2 = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
+            f[m, 0] = F0 * n0 + F1 * t0 + F2 * b0
+            f[m, 1] = F0 * n1 + F1 * t1 + F2 * b1
+            f[m, 2] = F0 * n2 + F1 * t2 + F2 * b2
+            n[m, 0], n[m, 1], n[m, 2] = n0, n1, n2
+            c[m, 0], c[m, 1], c[m, 2] = sensordata[o + 5], sensordata[o + 6], sensordata[o + 7]
+            gap[m] = sensordata[o + 4]
+            mus[m] = mu[s]
+            m += 1
+    return f, n, c, gap, mus, m, matched
+
+
+@jit
+def contact_record(
+    sensordata: np.ndarray, adr: np.ndarray, mu: np.ndarray, slots: int, width: int,
+    p: np.ndarray, R: np.ndarray, J_b: np.ndarray, qd: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """The step's contact record (:mod:`gufic_bench.contact_summary`) from the contact sensors
+    at ``adr`` (:func:`contact_points`), the tool at (p, R) moving with body twist J_b q̇."""
+    Vb = np.zeros(6)
+    for i in range(6):
+        for j in range(qd.shape[0]):
+            Vb[i] += J_b[i, j] * qd[j]
+    f, n, c, gap, mus, m, matched = contact_points(sensordata, adr, mu, slots, width)
+    out = summarize(f, n, c, gap, mus, m, p, R, Vb)
+    out[POINTS] = matched
+    return out

@@ -22,16 +22,20 @@ step just taken, from the generalized contact force recovered exactly from Bulle
     τ_c = M(q_k)q̈_k + h(x_k) − τ',   q̈_k = (q̇_{k+1} − q̇_k)/dt   (one RNEA pass),
 
 ``contact_wrench`` = −J_b⁻ᵀτ_c (every constraint row is a pad contact, and the pads sit on
-link6), ``wrench`` = that plus Newton–Euler for the tool below the sensor, ``in_contact`` =
-|τ_c|∞ > :data:`CONTACT_TORQUE_FLOOR`.
+link6), ``wrench`` = that plus Newton–Euler for the tool below the sensor (both only when
+|τ_c|∞ > :data:`CONTACT_TORQUE_FLOOR`, else the free-motion values). ``contact`` (the contact
+record, :mod:`gufic_bench.contact_summary`) comes from Bullet's contact points of the step
+(``getContactPoints``: normal and two lateral friction forces, distance, position), and
+``in_contact`` from its normal force.
 
 Contact models ``[contact.pybullet.models.<name>]``, ``kind`` = "rigid" or "compliant" (implied by
 a model so named): ``lateral_friction``, ``spinning_friction``, ``rolling_friction`` (the pad-surface
 coefficients; the environment gets Bullet's neutral values, so the combined ones are exactly
 these), ``restitution``, ``solver_iterations``, ``solver_residual_threshold``; rigid adds
 ``contact_erp``; compliant adds ``contact_stiffness`` and ``contact_damping`` per contact point
-(2k and d/2 on each side: combined, k and d); optional ``armature_preshaping`` and
-``damping_integration`` ("implicit", "explicit").
+(2k and d/2 on each side: combined, k and d); optional ``armature_preshaping``,
+``damping_integration`` ("implicit", "explicit") and ``contact_slop`` (m, Bullet's
+``contactSlop``: the penetration it leaves uncorrected, 1e-5 m by default).
 """
 
 from __future__ import annotations
@@ -45,7 +49,13 @@ import numpy as np
 import pinocchio as pin
 from gufic_bench.backends.bullet import BulletClient, connect, pybullet
 from gufic_bench.backends.pinocchio_model import PinocchioModel
-from gufic_bench.backends.pybullet_contact import PRESHAPING, PybulletContact, read_contact_model
+from gufic_bench.backends.pybullet_contact import (
+    PRESHAPING,
+    PybulletContact,
+    contact_record,
+    point_rows,
+    read_contact_model,
+)
 from gufic_bench.backends.pybullet_robot import (
     build_multibody,
     subtree_inertia,
@@ -53,6 +63,7 @@ from gufic_bench.backends.pybullet_robot import (
 )
 from gufic_bench.backends.robot_model import RobotDescription, load_robot
 
+from gufic_bench import contact_summary
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.linalg import solve6
 from gufic_bench.scene import Scene
@@ -156,7 +167,7 @@ class PybulletBackend(Backend):
         self._q, self._qd = np.zeros(n), np.zeros(n)
         self._wrench = np.zeros(6)
         self._contact_wrench = _ZERO6
-        self._in_contact = False
+        self._rows = None  # Bullet's contact points of the last step (pybullet_contact.point_rows)
         self._tau_c = self._zero  # generalized contact force of the last step (τ̂_c)
         self.sent_torque = self._zero  # the pre-shaped torque of the last step
         self._J_b = np.zeros((6, n))  # J_b(q_k), kept for the step that leaves x_k
@@ -219,6 +230,8 @@ class PybulletBackend(Backend):
         }
         if k.kind == "rigid":
             params["contactERP"] = k.contact_erp
+        if k.contact_slop is not None:
+            params["contactSlop"] = k.contact_slop
         c.setPhysicsEngineParameter(**params)
 
     def _bind_calls(self) -> None:
@@ -232,6 +245,7 @@ class PybulletBackend(Backend):
             pybullet.stepSimulation, physicsClientId=cid
         )
         self._states = partial(pybullet.getJointStates, b, self.joints, physicsClientId=cid)
+        self._points = partial(pybullet.getContactPoints, bodyA=b, physicsClientId=cid)
 
     # --- stepping --------------------------------------------------------------------------
 
@@ -243,7 +257,7 @@ class PybulletBackend(Backend):
         self._t = 0.0
         self._q = np.array(q, dtype=float)
         self._qd = np.zeros(self.robot.nq)
-        self._in_contact = False
+        self._rows = None
         self._contact_wrench = _ZERO6
         self._tau_c = self._zero
         _, self._wrench = self._inverse_dynamics(self._q, self._qd, self._zero)  # at rest
@@ -264,6 +278,8 @@ class PybulletBackend(Backend):
         self._t += self.dt
         pos, vel, _, _ = zip(*self._states(), strict=True)
         self._q, self._qd = np.array(pos), np.array(vel)
+        points = self._points()
+        self._rows = point_rows(points) if points else None
         # the damping the step realised: −Dq̇_k in u, plus −dt·D q̈* through A_eff if implicit
         self._passive = -self.D * (self._qd if self.implicit_damping else qd)
         self._measure(q, qd, tau_pb)
@@ -276,8 +292,7 @@ class PybulletBackend(Backend):
         qdd = (self._qd - qd) * self._inv_dt
         tau_rigid, load = self._inverse_dynamics(q, qd, qdd)
         tau_c = tau_rigid - tau_pb
-        self._in_contact = max(map(abs, tau_c.tolist())) > CONTACT_TORQUE_FLOOR
-        if self._in_contact:
+        if max(map(abs, tau_c.tolist())) > CONTACT_TORQUE_FLOOR:
             # τ_c = J_bᵀ W_env: W_env the wrench the environment exerts on the tool.
             self._contact_wrench = -solve6(self._J_b.T, tau_c)
             self._wrench = load + self._contact_wrench
@@ -306,14 +321,21 @@ class PybulletBackend(Backend):
         step's contact wrench)."""
         p, R, J_b, M, bias = self.pin.compute(self._q, self._qd)
         self._J_b = J_b
+        rows = self._rows
+        record = (
+            contact_summary.empty()
+            if rows is None
+            else contact_record(rows, self.contact.lateral_friction, p, R, J_b, self._qd)
+        )
         C = J_dot = None
         if self._coriolis:
             C, J_dot = self.pin.coriolis(self._q, self._qd)
         # _q, _qd and _wrench are fresh arrays every step (never written in place): the
         # snapshot may own them without copies.
         return RobotState(
-            self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench, self._in_contact,
-            self._contact_wrench, C, J_dot, self._passive,
+            self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench,
+            bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
+            self._contact_wrench, C, J_dot, self._passive, record,
         )  # fmt: skip
 
     @classmethod

@@ -13,11 +13,14 @@ definition in every engine:
 * ``wrench``— raw F/T reading: the wrench (force, moment) the tool exerts on the environment,
   at the TCP, in the TCP frame. Pressing the tool down onto a surface with 10 N reads
   about +10 N along the tool z axis (which points into the surface).
-* ``in_contact`` — whether any tool geometry touches the environment.
+* ``in_contact`` — the contact-only normal force exceeds
+  :data:`gufic_bench.contact_summary.CONTACT_FORCE_N` (0.1 N): the one meaning in every engine.
 * ``contact_wrench`` — the same wrench as ``wrench`` from the contacts alone (what the fingers
   weigh and their inertia left out): the true port wrench, for the passivity audit.
 * ``passive_torque`` — the joint torque of the engine's passive elements (joint damping) over
   the last step: the audit books the energy they take out.
+* ``contact`` — the step's contact record from the engine's own contact data
+  (:mod:`gufic_bench.contact_summary`): what the contact-physics audit reads.
 
 New engines register under the entry point group ``gufic_bench.backends``; the core never
 imports an engine. Each engine builds the surface kinds it lists in ``surface_kinds`` and
@@ -86,7 +89,8 @@ class Backend(ABC):
                     scene.file, f"surface[{i}].kind" if len(scene.surfaces) > 1 else "surface.kind",
                     f"a surface kind the {cls.name} backend builds ({words(cls.surface_kinds)})", s.kind,
                 )  # fmt: skip
-        scene.contact_params(cls.name, contact_model)
+        name, _ = scene.contact_params(cls.name, contact_model)
+        scene.contact_models(cls.name).declared(name)  # the core's keys of the model, validated
 
     @classmethod
     def diagnostics(cls, scene: Scene) -> dict:

@@ -34,13 +34,14 @@ class BatchState:
     in_contact: np.ndarray
     contact_wrench: np.ndarray
     passive_torque: np.ndarray
+    contact: np.ndarray
 
     def world(self, i: int) -> RobotState:
         """World ``i``'s snapshot (views of the batch's arrays)."""
         return RobotState(
             float(self.t[i]), self.q[i], self.qd[i], self.p[i], self.R[i], self.J_b[i],
             self.M[i], self.bias[i], self.wrench[i], bool(self.in_contact[i]),
-            self.contact_wrench[i], None, None, self.passive_torque[i],
+            self.contact_wrench[i], None, None, self.passive_torque[i], self.contact[i],
         )  # fmt: skip
 
 

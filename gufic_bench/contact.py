@@ -14,6 +14,13 @@ single keys of a library model, or define a new model, under ``[contact.<engine>
 (its keys are laid over the library's model of the same name, if there is one). Each engine's
 adapter validates the merged parameters of the model it builds; errors name the file the bad
 key came from.
+
+Two keys of a model belong to the core, not to the engine: ``physical`` names the physical
+contact specification (a ``[physical.<name>]`` table of the library: normal stiffness at the
+tool, damping ratio, friction) that the model's numbers were fitted to
+(``python -m gufic_bench contact-fit``), and ``nonphysical`` declares which contact-audit
+criteria the model breaks on purpose, each with its reason (``nonphysical.signorini = "..."``):
+such a breach is reported but does not make a run suspect (gufic_bench/plausibility.py).
 """
 
 from __future__ import annotations
@@ -31,6 +38,27 @@ from gufic_bench.errors import ScenarioError
 from gufic_bench.paths import CONTACT_LIBRARY
 from gufic_bench.schema import Reader, words
 
+#: The contact-audit criteria a model may declare it breaks on purpose (``nonphysical``):
+#: Coulomb's cone, Signorini's conditions (force at a distance, penetration), maximum
+#: dissipation (gufic_bench/metrics/audit.py).
+CRITERIA = ("cone", "signorini", "dissipation")
+#: Keys of a model that the core reads (the engine's adapter never sees them).
+CORE_KEYS = ("physical", "nonphysical")
+
+
+@dataclass(frozen=True)
+class PhysicalContact:
+    """A physical contact, written once and translated into each engine's parameters by a fit
+    that checks itself (backends/contact_fit.py): the normal stiffness at the tool (N/m, both
+    pads together), the damping ratio of that spring with the robot's effective mass at the
+    tool, and the Coulomb friction coefficient."""
+
+    name: str
+    stiffness: float
+    damping_ratio: float
+    friction: float
+    description: str
+
 
 @dataclass(frozen=True)
 class ContactModels:
@@ -42,9 +70,28 @@ class ContactModels:
     sources: Mapping[str, tuple[str, str]]
 
     def reader(self, name: str) -> Reader:
-        """A reader over model ``name``'s parameters, naming its file and key path."""
+        """A reader over model ``name``'s engine parameters, naming its file and key path (the
+        core's keys, :data:`CORE_KEYS`, count as read)."""
         file, path = self.sources[name]
-        return Reader(file, self.models[name], path)
+        r = Reader(file, self.models[name], path)
+        r.used.update(CORE_KEYS)
+        return r
+
+    def declared(self, name: str) -> dict[str, str]:
+        """The criteria model ``name`` breaks on purpose, criterion -> reason."""
+        file, path = self.sources[name]
+        r = Reader(file, self.models[name], path).table("nonphysical", {})
+        out = {k: r.string(k) for k in list(r.data)}
+        for k in out:
+            if k not in CRITERIA:
+                raise r.fail(k, f"a contact-audit criterion ({words(CRITERIA)})", k)
+        return out
+
+    def physical(self, name: str) -> str | None:
+        """The physical specification model ``name`` was fitted to, if any."""
+        file, path = self.sources[name]
+        r = Reader(file, self.models[name], path)
+        return r.string("physical") if r.has("physical") else None
 
 
 def _model_name(r: Reader, name: str) -> None:
@@ -76,6 +123,8 @@ def load_library(path: Path = CONTACT_LIBRARY) -> dict[str, ContactModels]:
     top = Reader(file, _library(file, path.stat().st_mtime))
     out = {}
     for engine in list(top.data):
+        if engine == PHYSICAL:
+            continue
         e = top.table(engine)
         models_r = e.table("models")
         for n in list(models_r.data):
@@ -87,6 +136,26 @@ def load_library(path: Path = CONTACT_LIBRARY) -> dict[str, ContactModels]:
         e.done()
         sources = {n: (file, f"{engine}.models.{n}") for n in models}
         out[engine] = ContactModels(default, MappingProxyType(models), MappingProxyType(sources))
+    return out
+
+
+#: The library's table of physical contact specifications.
+PHYSICAL = "physical"
+
+
+def load_physical(path: Path = CONTACT_LIBRARY) -> dict[str, PhysicalContact]:
+    """The library's physical contact specifications, ``[physical.<name>]``."""
+    file = str(path)
+    top = Reader(file, _library(file, path.stat().st_mtime))
+    specs = top.table(PHYSICAL, {})
+    out = {}
+    for name in list(specs.data):
+        r = specs.table(name)
+        out[name] = PhysicalContact(
+            name, r.number("stiffness", positive=True), r.number("damping_ratio", nonneg=True),
+            r.number("friction", nonneg=True), r.string("description", ""),
+        )  # fmt: skip
+        r.done()
     return out
 
 

@@ -291,7 +291,7 @@ def _record(A, channels, values, rows, k, st, wrench, taus, Rd, pd, f_m) -> None
         for name, x in (("t", st.t), ("q", st.q), ("qd", st.qd), ("tau", taus), ("p", st.p),
                         ("R", st.R), ("pd", pd), ("Rd", Rd), ("f_m", f_m), ("wrench", wrench),
                         ("port_wrench", st.contact_wrench), ("passive", st.passive_torque),
-                        ("contact", st.in_contact)):  # fmt: skip
+                        ("contact", st.in_contact), ("contact_data", st.contact)):  # fmt: skip
             A[name][k] = x
         j = k % CHUNK
         A["J"][j] = st.J_b
@@ -302,7 +302,7 @@ def _record(A, channels, values, rows, k, st, wrench, taus, Rd, pd, f_m) -> None
     for name, x in (("t", st.t), ("q", st.q), ("qd", st.qd), ("tau", taus), ("p", st.p),
                     ("R", st.R), ("pd", pd), ("Rd", Rd), ("f_m", f_m), ("wrench", wrench),
                     ("port_wrench", st.contact_wrench), ("passive", st.passive_torque),
-                    ("contact", st.in_contact)):  # fmt: skip
+                    ("contact", st.in_contact), ("contact_data", st.contact)):  # fmt: skip
         A[name][k, rows] = x[rows]
     j = k % CHUNK
     A["J"][j, rows] = st.J_b[rows]

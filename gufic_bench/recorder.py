@@ -17,6 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from gufic_bench import contact_summary
 from gufic_bench.atomic import atomic_write
 from gufic_bench.metrics.tracking import rotation_error
 from gufic_bench.passivity import audit
@@ -28,6 +29,7 @@ CHUNK = 10_000
 _FIELDS = {  # name -> per-step shape (n = joints)
     "t": (), "q": ("n",), "qd": ("n",), "tau": ("n",), "p": (3,), "R": (3, 3), "pd": (3,),
     "Rd": (3, 3), "f_m": (6,), "wrench": (6,), "port_wrench": (6,), "passive": ("n",), "V": (6,),
+    "contact_data": (contact_summary.SIZE,),
 }  # fmt: skip
 
 
@@ -50,6 +52,8 @@ class Recorder:
         self.terms: dict[str, np.ndarray] = {}
         #: Whether the engine reported its passive torque at every step (else none is booked).
         self.has_passive = True
+        #: Whether the engine gave its contact record at every step (else the audit is empty).
+        self.has_contact_data = True
         self.k = 0  # steps in closed chunks
         a = self.a
         self._t, self._q, self._qd, self._tau = a["t"], a["q"], a["qd"], a["tau"]
@@ -61,6 +65,7 @@ class Recorder:
             a["passive"],
         )
         self._contact = self.contact
+        self._cd = a["contact_data"]
         self._ch = [self.channels[c.name] for c in ctrl.channels]
         self._J, self._M = A["J"][:, i], A["M"][:, i]
 
@@ -80,6 +85,11 @@ class Recorder:
         self._contact[k] = s.in_contact
         cw = s.contact_wrench
         self._pw[k] = s.wrench if cw is None else cw
+        cd = s.contact
+        if cd is None:
+            self.has_contact_data = False
+        else:
+            self._cd[k] = cd
         pt = s.passive_torque
         if pt is None:
             self.has_passive = False
@@ -120,17 +130,22 @@ class Recorder:
                 self.terms.setdefault(name, np.zeros(self.n))[k0:k1] = x
         self.k = k1
 
-    def _log(self, k0: int, k1: int, J=None, M=None) -> RunLog:
+    def _log(self, k0: int, k1: int, J=None, M=None, contact=None) -> RunLog:
+        """Steps k0..k1 as a log; ``contact`` the contact flag (default: the touching steps)."""
         a = self.a
+        touch = self.contact[k0:k1]
         return RunLog(
-            dt=self.dt, F_d=self.ctrl.F_d, contact=self.contact[k0:k1], J=J, M=M,
-            channels={n: x[k0:k1] for n, x in self.channels.items()},
-            **{name: a[name][k0:k1] for name in _FIELDS if name != "V"},
+            dt=self.dt, F_d=self.ctrl.F_d, contact=touch if contact is None else contact,
+            touch=touch, J=J, M=M, channels={n: x[k0:k1] for n, x in self.channels.items()},
+            **{name: a[name][k0:k1] for name in _FIELDS if name not in ("V", "contact_data")},
+            contact_data=a["contact_data"][k0:k1] if self.has_contact_data else None,
         )  # fmt: skip
 
     def log(self) -> RunLog:
-        """The record of the steps stored, with the passivity audit (J_b and M dropped)."""
-        log = self._log(0, self.k)
+        """The record of the steps stored, with the passivity audit (J_b and M dropped) and the
+        run's contact flag (touching, short breaks bridged: gufic_bench.contact_summary)."""
+        flag = contact_summary.contact_flag(self.contact[: self.k], self.dt)
+        log = self._log(0, self.k, contact=flag)
         log.__dict__["V"] = self.a["V"][: self.k]  # the cached property, already computed
         if self.storage is not None:
             k = self.k
@@ -191,6 +206,10 @@ def timeseries_table(log: RunLog, ctrl, k0: int, k1: int) -> pa.Table:
             cols[f"{name}_j"] = x[s]
         cols["unexplained_j"] = log.audit.unexplained[s]
     cols["contact"] = log.contact[s]
+    cols["touching"] = log.touch[s]
+    if log.contact_data is not None:
+        for j, name in enumerate(contact_summary.FIELDS):
+            cols[f"contact_{name}"] = log.contact_data[s, j]
     for i in range(log.q.shape[1]):
         cols[f"q{i + 1}"] = log.q[s, i]
         cols[f"tau{i + 1}"] = log.tau[s, i]

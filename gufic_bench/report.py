@@ -59,6 +59,46 @@ def summary_markdown(summary: pd.DataFrame) -> str:
     return "\n".join([head, align, *rows])
 
 
+#: The contact-physics audit's columns (gufic_bench/metrics/audit.py) and their formats.
+AUDIT_COLUMNS = {
+    "cone_exceed_frac": ".3f", "cone_ratio_max": ".3f", "force_at_distance_n": ".3g",
+    "contact_gap_max_m": ".2e", "penetration_max_m": ".2e", "friction_work_frac": ".3f",
+    "impact_impulse_ns": ".3f", "peak_force_n": ".1f", "chatter_hz": ".1f",
+    "contact_loss_frac": ".3f",
+}  # fmt: skip
+
+
+def audit_markdown(summary: pd.DataFrame, manifest: dict) -> list[str]:
+    """The contact audit of every run (a table), and the criteria each contact model breaks on
+    purpose, as its library entry declares them."""
+    cols = [c for c in AUDIT_COLUMNS if c in summary]
+    if not cols:
+        return []
+    ident = ["scenario", "controller", "backend", "contact_model", "status"]
+    head = "| " + " | ".join(ident + cols) + " |"
+    align = "|" + "|".join([":---"] * len(ident) + ["---:"] * len(cols)) + "|"
+    cells = [
+        [_cell(r[c], None) for c in ident] + [_cell(r[c], AUDIT_COLUMNS[c]) for c in cols]
+        for _, r in summary.iterrows()
+    ]
+    rows = ["| " + " | ".join(c) + " |" for c in cells]
+    declared = {}
+    for run in manifest.get("runs", []):
+        for criterion, why in (run.get("contact_declared") or {}).items():
+            declared[(run.get("backend"), run.get("contact_model"), criterion)] = why
+    notes = [f"- {b} `{m}` breaks {c} on purpose: {why}" for (b, m, c), why in declared.items()]
+    return [
+        "## Contact audit", "",
+        "From each engine's own contact data (docs/design.md, \"Contact\"): `cone_exceed_frac` the "
+        "share of loaded steps with friction beyond 1.02 μ f_n; `force_at_distance_n` the normal "
+        "force of contacts more than 0.1 mm away; `penetration_max_m` the deepest penetration; "
+        "`friction_work_frac` the share of sliding steps with friction doing positive work; "
+        "`impact_impulse_ns` the normal impulse of the first 20 ms of contact (the peak force, a "
+        "per-step figure, beside it); `chatter_hz` breaks of contact per second.", "",
+        head, align, *rows, "", *notes, *([""] if notes else []),
+    ]  # fmt: skip
+
+
 def _failures(summary: pd.DataFrame) -> list[str]:
     """One bullet per failed run, with its reason."""
     if "status" not in summary:
@@ -117,6 +157,7 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
                   "", side_by_side, ""]  # fmt: skip
     if failures := _failures(summary):
         lines += ["Failed runs:", "", *failures, ""]
+    lines += audit_markdown(summary, manifest)
     scenarios = dict.fromkeys(r["scenario"] for r in manifest["runs"])
     for sc in scenarios:
         desc = next(

@@ -1,8 +1,8 @@
 """The per-step record of one run, as metrics, the passivity audit and the time series read it.
 
 Rows are control steps. What the runner logs for every controller: time, joint state and torque,
-the TCP pose and the desired pose, the raw and the filtered wrench, the contact flag and the
-contact-only wrench, J_b and M (for the audit). What each controller logs: its declared channels,
+the TCP pose and the desired pose, the raw and the filtered wrench, the contact flag, the
+contact-only wrench and the engine's contact record, J_b and M (for the audit). What each controller logs: its declared channels,
 by name in :attr:`RunLog.channels`.
 """
 
@@ -33,6 +33,8 @@ class RunLog:
     f_m: np.ndarray
     #: The raw F/T reading (noise included, if any).
     wrench: np.ndarray
+    #: The run's contact flag: touching, with breaks shorter than
+    #: gufic_bench.contact_summary.BRIDGE_S bridged (docs/design.md, "Contact").
     contact: np.ndarray
     #: The contact-only wrench (the audit's port wrench); the raw reading where an engine has none.
     port_wrench: np.ndarray
@@ -43,6 +45,16 @@ class RunLog:
     audit: Audit | None = None
     #: The engine's passive joint torque over each step (joint damping; zeros if it cannot say).
     passive: np.ndarray | None = None
+    #: The engine's contact record per step (gufic_bench.contact_summary.FIELDS); None when
+    #: the engine gives none.
+    contact_data: np.ndarray | None = None
+    #: Per step: the contact-only normal force exceeded CONTACT_FORCE_N (chatter is its
+    #: breaks); by default the contact flag itself.
+    touch: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.touch is None:
+            self.touch = self.contact
 
     def __len__(self) -> int:
         return len(self.t)

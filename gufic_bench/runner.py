@@ -256,8 +256,9 @@ def finish(
         if why:
             status, reason = "failed", why
     metrics = compute(log)
+    declared = sc.scene.contact_models(spec.backend).declared(contact_name)
     if status == "ok":
-        why = suspicion(metrics, ctrl.F_d, ctrl.claims_passivity)
+        why = suspicion(metrics, ctrl.claims_passivity, declared)
         if why:
             status, reason = "suspect", why
     elif status == "failed":  # a failed run's figures are not results
@@ -272,6 +273,7 @@ def finish(
         "backend": spec.backend,
         "contact_model": contact_name,
         "contact_params": plain(dict(contact_params)),
+        "contact_declared": declared,
         "preset": ctrl.preset,
         "controller": plain(ctrl.record()),
         "channels": ctrl.channel_info(),

@@ -11,7 +11,10 @@ import numpy as np
 
 @dataclass(frozen=True, slots=True)
 class RobotState:
-    """One control-step snapshot; arrays are owned by the snapshot (never engine buffers)."""
+    """One control-step snapshot; arrays are owned by the snapshot (never engine buffers).
+
+    ``in_contact``: the contact-only normal force of the step exceeds
+    :data:`gufic_bench.contact_summary.CONTACT_FORCE_N` (the one meaning in every engine)."""
 
     t: float
     q: np.ndarray
@@ -36,3 +39,9 @@ class RobotState:
     #: the velocity its integrator used (−D q̇_{k+1} for implicit damping). None: the engine
     #: cannot say (the audit then books none).
     passive_torque: np.ndarray | None = None
+    #: Ground truth for audits (never read by a controller): the step's contact record, from
+    #: the engine's own contact data of the same solve as ``wrench``
+    #: (:mod:`gufic_bench.contact_summary`: normal and friction force, friction capacity, force
+    #: at a distance, penetration, slip, friction power). None: the engine gives none (then the
+    #: contact flag is ``in_contact`` and the contact audit is empty).
+    contact: np.ndarray | None = None

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("pydrake")
 pytest.importorskip("pinocchio")
 
-from gufic_bench.backends import drake_fit, equivalence
+from gufic_bench.backends import contact_fit, equivalence
 from gufic_bench.backends.drake_backend import DrakeBackend
 from gufic_bench.backends.drake_scene import read_contact_model
 from gufic_bench.backends.pinocchio_model import PinocchioModel
@@ -50,15 +50,15 @@ def test_snapshot_matches_pinocchio(scene):
 def test_static_press_reads_the_force_with_a_positive_sign(scene, model):
     """10 N down reads +10 N along the tool z less the fingers' weight; the contact-only
     wrench is the press itself; in contact on every step of the steady press."""
-    p = drake_fit.press(DrakeBackend(scene, model), Q_GUESS, 10.0)
-    assert p.contact == 1.0
+    p = contact_fit.press(DrakeBackend(scene, model), scene, 10.0)
+    assert p.touching == 1.0
     assert p.reading == pytest.approx(10.0 - FINGER_WEIGHT, abs=0.1)
     assert p.force == pytest.approx(10.0, abs=0.1)
 
 
 def test_free_space_reads_the_finger_weight(scene):
     b = DrakeBackend(scene)
-    R_down = drake_fit.R_DOWN
+    R_down = contact_fit.R_DOWN
     q, _ = solve_ik(b.kinematics, np.array([0.5, 0.0, 0.3]), R_down, Q_GUESS, b.joint_limits)
     s = b.reset(q)
     for _ in range(5):
@@ -74,8 +74,8 @@ def test_contact_wrench_is_the_sum_over_the_contact_results(scene, model):
     forces are off the velocity update it applies by up to 1.4 N with the fitted, very stiff
     point model: docs/engines.md)."""
     b = DrakeBackend(scene, model)
-    p0 = np.array([0.5, 0.0, 0.125 + drake_fit.PAD_REACH - 1e-5])
-    q, _ = solve_ik(b.kinematics, p0, drake_fit.R_DOWN, Q_GUESS, b.joint_limits)
+    p0 = np.array([0.5, 0.0, 0.125 + 0.0035 - 1e-5])  # the pads (3.5 mm past the TCP) 10 µm in
+    q, _ = solve_ik(b.kinematics, p0, contact_fit.R_DOWN, Q_GUESS, b.joint_limits)
     s = b.reset(q)
     W = np.array([0.3, -0.2, 10.0, 0.01, 0.02, 0.005])
     compared = 0
@@ -108,15 +108,14 @@ def test_passive_torque_is_what_the_plant_applied(scene, model):
         s = s1
 
 
-def test_fitted_press_settles_at_mujocos_penetration(scene):
-    """The TAMSI point model's numbers in the library give MuJoCo's static penetration (the fit
-    of backends/drake_fit.py, within 10%)."""
-    from gufic_bench.backends.mujoco_backend import MujocoBackend
-
-    target = drake_fit.press(MujocoBackend(drake_fit._zero_margin("plane_circle")), Q_GUESS, 10.0)
-    got = drake_fit.press(DrakeBackend(scene, "point_tamsi"), Q_GUESS, 10.0)
-    assert got.force == pytest.approx(target.force, rel=0.01)
-    assert got.penetration == pytest.approx(target.penetration, rel=0.1)
+def test_a_press_measures_the_same_penetration_in_the_tcp_and_in_the_contact_data():
+    """Drake's point and hydroelastic contact: the TCP's travel into the plate is the pads'
+    penetration that Drake's contact results report (to 5%: the deepest point of a pad that
+    tilts by microradians under the press)."""
+    for model in ("point_sap", "hydroelastic_sap"):
+        p = contact_fit.measure("drake", model, None, 10.0)
+        assert p.force == pytest.approx(10.0, rel=0.01)
+        assert p.deepest == pytest.approx(p.penetration, rel=0.05)
 
 
 def test_every_library_model_builds(scene):

@@ -186,7 +186,7 @@ def test_an_interrupted_suite_stops_at_once_keeps_what_finished_and_resumes(tmp_
     def read_rows() -> None:
         for line in proc.stderr:
             err_lines.append(f"{time.monotonic():.3f} {line}")
-            if line.startswith("[1/12 done]"):
+            if line.startswith("[1/15 done]"):
                 first_row.set()
 
     reader = threading.Thread(target=read_rows, daemon=True)
@@ -208,7 +208,7 @@ def test_an_interrupted_suite_stops_at_once_keeps_what_finished_and_resumes(tmp_
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     manifest = json.loads((out / "manifest.json").read_text())
-    assert not manifest["partial"] and len(manifest["runs"]) == 12  # 4 models x 3 controllers
+    assert not manifest["partial"] and len(manifest["runs"]) == 15  # 5 models x 3 controllers
     assert {r["run_id"] for r in manifest["runs"]} >= set(kept)
 
 
@@ -228,29 +228,37 @@ def test_a_failed_run_reports_no_figures(tmp_path):
 
 
 def test_an_absurd_run_is_suspect_in_the_table_the_report_and_check(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(plausibility, "PEAK_FACTOR", 1.0)  # any peak above 10 N is now absurd
+    monkeypatch.setattr(plausibility, "PENETRATION_M", 0.0)  # any penetration is now absurd
     out = tmp_path / "out"
-    args = ["--scenario", "plane_regulation", "--controller", "gic", "--out", str(out), "--quiet"]
+    args = ["--scenario", "plane_regulation", "--controller", "gic", "--contact-model", "stock",
+            "--out", str(out), "--quiet"]  # fmt: skip
     assert main([*args, "--plot"]) == 1
     captured = capsys.readouterr()
     assert " suspect " in captured.out and "suspect: plane_regulation__gic" in captured.err
     row = pd.read_csv(out / "summary.csv").iloc[0]
-    assert row.status == "suspect" and "peak force" in row.reason and row.trans_rmse_m > 0
+    assert row.status == "suspect" and "penetration" in row.reason and row.trans_rmse_m > 0
     assert "suspect" in (out / "report.md").read_text()
     limits = tmp_path / "t.toml"
     limits.write_text('[[run]]\nscenario = "plane_regulation"\ncontroller = "gic"\n'
-                      'backend = "mujoco"\ncontact_model = "published"\nmax = { rot_rmse = 1.0 }\n')  # fmt: skip
+                      'backend = "mujoco"\ncontact_model = "stock"\nmax = { rot_rmse = 1.0 }\n')  # fmt: skip
     assert main(["check", str(out), "--thresholds", str(limits)]) == 1
-    assert "status (peak force" in capsys.readouterr().err
+    assert "status (penetration" in capsys.readouterr().err
 
 
-def test_plausibility_limits_sit_above_every_committed_result():
-    import glob
+def test_no_committed_run_that_is_ok_breaks_a_criterion_its_model_does_not_declare():
+    """Every committed result with status ok passes the contact audit (or breaks only what its
+    contact model declares) and created less energy than the passivity limit."""
+    from gufic_bench.scenario import load_scenario
 
-    rows = pd.concat(pd.read_csv(f) for f in ["results/paper_suite/summary.csv",
-                     "results/scenes/summary.csv", *glob.glob("results/studies/*/sweep.csv")])  # fmt: skip
+    files = ["results/paper_suite/summary.csv", "results/paper_law/summary.csv",
+             "results/scenes/summary.csv"]  # fmt: skip
+    rows = pd.concat(pd.read_csv(f) for f in files)
     ok = rows[rows.status == "ok"]
-    assert ok.peak_force_n.max() < plausibility.PEAK_FACTOR * plausibility.PEAK_FLOOR_N
+    assert len(ok) > 100 and "cone_exceed_frac" in ok
+    scene = load_scenario("plane_circle").scene
+    for r in ok.to_dict("records"):
+        declared = scene.contact_models(r["backend"]).declared(r["contact_model"])
+        assert set(plausibility.contact_breaches(r)) <= set(declared), r
     assert ok.energy_created_j.max() < plausibility.ENERGY_CREATED_J
 
 

@@ -78,13 +78,17 @@ def test_force_controllers_are_invariant_with_the_elliptic_cone(scenario, contro
     moves the circle's translation RMSE by 3.5e-5 and its force metrics by 1e-4 to 2e-4, so the
     rotated world can agree no better than that. The force metrics agree to 1e-3; the peak
     force, the largest of those impulses, to 15% (measured: 7.5% on the circle, as much as the
-    1e-9 m start perturbation moves it). UFIC's
+    1e-9 m start perturbation moves it). The contact loss, a share of a few milliseconds of
+    chatter on this near-rigid contact, to 0.5% of the settled contact (absolute). UFIC's
     base-frame stiffness (2000, 2000, 10) is isotropic about the vertical axis, so it passes
     this test too (tests/test_left_invariance.py turns the world about other axes)."""
     ref = metrics(scenario, 0.0, controller, "elliptic")
-    d = rel_diff(ref, metrics(scenario, deg, controller, "elliptic"))
+    turned = metrics(scenario, deg, controller, "elliptic")
+    d = rel_diff(ref, turned)
     assert d["trans_rmse_m"] < 1e-4 and d["rot_rmse"] < 1e-5 and d["tank_f_min_j"] < 1e-5, d
     assert d.pop("peak_force_n") < 0.15, d
+    d.pop("contact_loss_frac")
+    assert abs(ref["contact_loss_frac"] - turned["contact_loss_frac"]) < 0.005
     assert max(d.values()) < 1e-3, d
 
 

@@ -181,8 +181,13 @@ def test_contact_model_errors_name_file_and_key(tmp_path, override, key):
 def test_the_contact_wrench_from_the_constraint_force_is_the_contact_lists(contact_model):
     """The adapter's contact wrench, −J_b⁻ᵀ qfrc_constraint, equals the sum over MuJoCo's
     contact list of the forces and moments the pads exert about the TCP, at every step of a
-    15 N press (to 1e-12 of its size); and the contact flag is "some contact pushes"."""
+    15 N press (to 1e-12 of its size); the contact sensors report the same contacts (their
+    forces sum to the list's); the contact flag is "the normal force exceeds 0.1 N"."""
+    from gufic_bench.backends.mujoco_scene import CONTACT_SLOT, CONTACT_SLOTS
+    from gufic_bench.backends.mujoco_snapshot import contact_points
     from gufic_bench.backends.pybullet_armature import press_start
+
+    from gufic_bench.contact_summary import CONTACT_FORCE_N, FN, POINTS
 
     sc = load_scenario("plane_regulation")
     b = MujocoBackend(sc.scene, contact_model)
@@ -197,9 +202,16 @@ def test_the_contact_wrench_from_the_constraint_force_is_the_contact_lists(conta
         listed = b.contact_list_wrench()
         scale = max(1.0, np.abs(listed).max())
         assert np.abs(b._contact_wrench - listed).max() <= 1e-12 * scale
-        assert b._in_contact == (np.abs(listed).max() > 0.0)
-        pressed += b._in_contact
+        f, *_, m, matched = contact_points(
+            b._sensors, b._cs_adr, b._cs_mu, CONTACT_SLOTS, CONTACT_SLOT
+        )
+        assert m == matched == b.data.ncon  # every contact reported, none dropped
+        R = b._site_xmat.reshape(3, 3)
+        assert np.abs(R.T @ f[:m].sum(axis=0) - listed[:3]).max() <= 1e-9 * scale
         b._step1(b.model, b.data)
         s = b._snapshot()
+        assert s.contact[POINTS] == m
+        assert s.in_contact == (s.contact[FN] > CONTACT_FORCE_N)
+        pressed += s.in_contact
     assert pressed > 200, pressed
     b.close()

@@ -102,7 +102,9 @@ def test_several_backends_and_main_plot(small, capsys):
     assert not list((small / "figures").glob("*.svg"))
     text = (small / "report.md").read_text()
     assert all((small / link).is_file() for link in _links(text))
-    assert text.count("| otherengine |") == len(pd.read_csv(small / "summary.csv")) // 2
+    summary, audit = text.split("## Contact audit")
+    n = len(pd.read_csv(small / "summary.csv"))
+    assert summary.count("| otherengine |") == audit.count("| otherengine |") == n // 2
 
 
 @pytest.mark.parametrize("what", ["timeseries", "manifest.json", "summary.csv", "dir"])

@@ -1,4 +1,7 @@
-"""When the tool touches, and what happens when it stops touching for good."""
+"""When the tool touches, and what happens when it stops touching for good.
+
+The contact flag these read is the run's (gufic_bench/contact_summary.py): the contact-only
+normal force above 0.1 N in every engine, breaks shorter than 10 ms bridged."""
 
 from __future__ import annotations
 
@@ -51,11 +54,26 @@ def force_direction_world(log, k: int) -> np.ndarray | None:
     return log.R[k] @ (f / n)
 
 
-@metric("contact_loss_frac", "", "share of steps after first contact without tool contact",
+@metric("contact_loss_frac", "",
+        "share of steps without contact from 0.5 s after first contact (the settled contact)",
         header="loss", fmt=".2f", order=100)  # fmt: skip
 def contact_loss_frac(log) -> float:
+    """The impact's bounces (the first CONTACT_SETTLE_S of contact) are ``bounce_s``'s, and
+    breaks shorter than the contact flag's bridge are chatter (``chatter_hz``)."""
+    after = after_contact(log)
+    if after is None or not after.any():
+        return math.nan
+    return float(np.mean(~log.contact[after]))
+
+
+@metric("bounce_s", "s", "time without contact in the first 0.5 s after first contact (the impact)",
+        fmt=".3f", order=102, figure=False)  # fmt: skip
+def bounce_s(log) -> float:
     k0 = first_contact_index(log)
-    return math.nan if k0 is None else float(np.mean(~log.contact[k0:]))
+    if k0 is None:
+        return math.nan
+    impact = log.t[k0:] < float(log.t[k0]) + CONTACT_SETTLE_S - 1e-12
+    return float(np.count_nonzero(~log.contact[k0:][impact]) * log.dt)
 
 
 @metric("contact_lost_s", "s", "time contact was lost for good (final contact-free stretch)",

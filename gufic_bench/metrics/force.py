@@ -45,7 +45,8 @@ def force_normal_rmse_contact_n(log) -> float:
     return math.sqrt(float(np.mean(e * e)))
 
 
-@metric("peak_force_n", "N", "largest raw F/T force magnitude", header="peak[N]", fmt=".1f",
-        order=50)  # fmt: skip
+@metric("peak_force_n", "N",
+        "largest raw F/T force magnitude (a per-step figure: on a stiff contact it grows as dt shrinks)",
+        fmt=".1f", order=50)  # fmt: skip
 def peak_force_n(log) -> float:
     return float(np.max(np.linalg.norm(log.wrench[:, :3], axis=1)))
