@@ -313,9 +313,13 @@ def fit(
     until the penetration is F/K, the damping knob until the response decays at the
     specification's rate σ = ζω (its settling time follows; where an engine's press moves a
     different mass than the robot's — PyBullet, whose rotor armature is emulated — the
-    overshoot then differs, and the report shows it). Returns the parameters and their check."""
+    overshoot then differs, and the report shows it). Where the time step does not resolve the
+    contact (ω·dt > RESOLVED_W_DT) the decay of a few steps is no measure, and the damping knob
+    keeps its first guess (the specification's damping 2ζ√(Km) shared by the pads). Returns
+    the parameters and their check."""
     m0 = measure(engine, model, None, SETTLING_FORCE).effective_mass
     target = expected(spec, m0, SETTLING_FORCE)
+    resolved = math.sqrt(spec.stiffness / m0) * scene_with(engine, model, None).dt <= RESOLVED_W_DT
     k, c = knobs.guess(spec, m0)
     hist: list[tuple[float, float, Press]] = []
     for _ in range(steps):
@@ -323,10 +327,11 @@ def fit(
         hist.append((k, c, got))
         pen_err = got.penetration / target.penetration - 1.0
         decay_err = got.decay / target.decay - 1.0
-        if abs(pen_err) < 0.005 and abs(decay_err) < 0.01:
+        if abs(pen_err) < 0.005 and (abs(decay_err) < 0.01 or not resolved):
             break
         k = _secant(hist, 0, lambda p: p.penetration, target.penetration, -1.0)
-        c = _secant(hist, 1, lambda p: p.decay, target.decay, 1.0)
+        if resolved:
+            c = _secant(hist, 1, lambda p: p.decay, target.decay, 1.0)
     params = knobs.make(k, c)
     return params, check(spec, engine, model, params)
 
