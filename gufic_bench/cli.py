@@ -72,6 +72,11 @@ def run_parser() -> argparse.ArgumentParser:
         help=f"at most N runs of one engine model stepped in lockstep (default {DEFAULT_BATCH}; "
         "1: one run at a time); the results are the same",
     )  # fmt: skip
+    ap.add_argument(
+        "--ensemble", type=int, default=1, metavar="N",
+        help="run every cell N times from seeded micro-perturbed starts (1 µm, 1e-5 rad) and "
+        "print each metric's mean ± its 95%% interval (default 1: the cell's own start)",
+    )  # fmt: skip
     ap.add_argument("--force", action="store_true", help="replace results already in --out")
     ap.add_argument("--version", action="version", version=f"gufic_bench {__version__}")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -147,14 +152,22 @@ def build_specs(args: argparse.Namespace) -> list:
         if key not in seen:
             seen.add(key)
             preflight(sp)
+    n = getattr(args, "ensemble", 1)
+    if n < 1:
+        raise BenchError("--ensemble: expected a positive integer")
+    if n > 1:  # members of a cell next to each other: lockstep batches them
+        from dataclasses import replace
+
+        specs = [replace(sp, member=k) for sp in specs for k in range(n)]
     return specs
 
 
 def main_run(argv: list[str]) -> int:
+    from gufic_bench.ensemble import is_ensemble
     from gufic_bench.outdir import ResultDir
     from gufic_bench.results import run_record, summary_frame
     from gufic_bench.suite import Progress, interruptible, run_all
-    from gufic_bench.table import paper_comparison, summary_table
+    from gufic_bench.table import cell_means, ensemble_table, paper_comparison, summary_table
 
     args = run_parser().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
@@ -197,14 +210,16 @@ def main_run(argv: list[str]) -> int:
         write_report(rd.work, plot_results(rd.work))
     out = rd.commit()
     df = summary_frame([records[sp.run_id]["summary"] for sp in specs])
-    print(summary_table(df))
-    cmp = paper_comparison(df)
+    ensemble = is_ensemble(df)
+    print(ensemble_table(df) if ensemble else summary_table(df))
+    cmp = paper_comparison(cell_means(df) if ensemble else df)
     if cmp:
         print()
         print(cmp)
     print()
     print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
-    print(f"results: {out}/ (summary.csv, manifest.json, timeseries/)")
+    print(f"results: {out}/ (summary.csv, {'ensemble.csv, ' if ensemble else ''}"
+          "manifest.json, timeseries/)")  # fmt: skip
     if args.plot:
         print(f"figures: {out}/figures/, report: {out / 'report.md'}")
     bad = [r for r in df.to_dict("records") if r["status"] != "ok"]

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from gufic_bench.ensemble import cell_columns, fmt_interval, is_ensemble, summarize
 from gufic_bench.errors import BenchError
 from gufic_bench.metrics import all_metrics
 from gufic_bench.plots import FORMATS, KINDS, load_manifest, plot_results
@@ -42,6 +43,31 @@ def _cell(value, fmt: str | None) -> str:
         except (TypeError, ValueError):
             pass
     return str(value).replace("|", "\\|")
+
+
+def ensemble_markdown(summary: pd.DataFrame) -> str:
+    """Per cell of an ensemble, every table metric as mean ± the half-width of its 95%
+    interval of the mean (gufic_bench/ensemble.py), as a Markdown table."""
+    metrics = [m for m in all_metrics() if m.header]
+    stats = summarize(summary, [m.name for m in metrics])
+    keys = [c for c in cell_columns(summary) if c in stats]
+    head = "| " + " | ".join([*keys, "ok/n", *(m.name for m in metrics)]) + " |"
+    align = "|" + "|".join([":---"] * (len(keys) + 1) + ["---:"] * len(metrics)) + "|"
+    rows = []
+    for _, g in stats.groupby(keys, dropna=False, sort=False):
+        by, r = g.set_index("metric"), g.iloc[0]
+        cells = [_cell(r[k], None) for k in keys] + [f"{int(r['ok'])}/{int(r['members'])}"]
+        for m in metrics:
+            ok = m.name in by.index
+            cells.append(
+                fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
+                if ok else _EMPTY
+            )  # fmt: skip
+        rows.append("| " + " | ".join(cells) + " |")
+    note = ("Each cell: the mean of its members that finished ok ± the half-width of the 95% "
+            "confidence interval of the mean (Student's t); every member is a row of the summary "
+            "below and of `ensemble.csv`.")  # fmt: skip
+    return "\n".join([note, "", head, align, *rows])
 
 
 def summary_markdown(summary: pd.DataFrame) -> str:
@@ -148,7 +174,10 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
     result_dir = Path(result_dir)
     manifest = load_manifest(result_dir)
     summary = pd.read_csv(result_dir / "summary.csv")
-    lines = [*_header(manifest), "## Summary", "", summary_markdown(summary), ""]
+    lines = [*_header(manifest)]
+    if is_ensemble(summary):
+        lines += ["## Ensemble", "", ensemble_markdown(summary), ""]
+    lines += ["## Summary", "", summary_markdown(summary), ""]
     if side_by_side := preset_comparison(summary):
         lines += ["## Table 1 under the published and the printed law", "",
                   "Each cell: `published / paper`. Energy the closed loop created per second, "

@@ -38,8 +38,9 @@ RUN_COLUMNS = {
     "wall_time_s": "wall time of the run [s]",
     "steps_per_s": "control steps per wall second",
 }
-#: The provenance columns at the end of a row.
-TRAILING_COLUMNS = ["preset", "engine_versions", "reason"]
+#: The provenance columns at the end of a row: the preset, the ensemble member (empty: the
+#: cell's own start), the time step, the engines' versions, the reason of a failure.
+TRAILING_COLUMNS = ["preset", "member", "dt", "engine_versions", "reason"]
 
 
 def summary_columns() -> list[str]:
@@ -134,6 +135,11 @@ def write_results(
     df = summary_frame([r["summary"] for r in records])
     # full precision (shortest round-trip repr): the same run gives the same text, bit for bit
     atomic_write(out / "summary.csv", lambda p: df.to_csv(p, index=False))
+    from gufic_bench.ensemble import is_ensemble, summarize
+
+    if is_ensemble(df):
+        stats = summarize(df, [m.name for m in all_metrics()])
+        atomic_write(out / "ensemble.csv", lambda p: stats.to_csv(p, index=False))
     manifest = {
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": ["python", "-m", "gufic_bench", *argv],

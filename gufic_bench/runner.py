@@ -22,6 +22,7 @@ import numpy as np
 from gufic_bench.backend import load_backend
 from gufic_bench.controllers import make_controller
 from gufic_bench.controllers.base import plain
+from gufic_bench.ensemble import perturb
 from gufic_bench.errors import BenchError, EngineFailure
 from gufic_bench.ik import solve_ik, start_pose
 from gufic_bench.jit import jit
@@ -41,21 +42,24 @@ PROGRESS_EVERY = 500
 
 @dataclass(frozen=True)
 class RunSpec:
-    """What to run (``preset`` None: the controller's default preset)."""
+    """What to run (``preset`` None: the controller's default preset; ``member`` None: the
+    cell's own start, k: member k of an ensemble, gufic_bench/ensemble.py)."""
 
     scenario: Scenario
     controller: str
     backend: str
     contact_model: str | None = None
     preset: str | None = None
+    member: int | None = None
 
     @property
     def run_id(self) -> str:
-        """A file-name-safe identifier: scenario__controller__backend__contact[__preset]."""
+        """A file-name-safe identifier: scenario__controller__backend__contact[__preset][__mK]."""
         spec = self.scenario.scene.contact.get(self.backend)
         cm = self.contact_model or (spec.default if spec else "default")
         suffix = "" if self.preset in (None, "published") else f"__{self.preset}"
-        return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}"
+        member = "" if self.member is None else f"__m{self.member:03d}"
+        return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}{member}"
 
 
 @dataclass(frozen=True)
@@ -97,6 +101,8 @@ class RunResult:
             "wall_time_s": self.wall_time_s,
             "steps_per_s": self.steps_per_s,
             "preset": self.preset,
+            "member": self.spec.member,
+            "dt": self.spec.scenario.dt,
             "engine_versions": ";".join(f"{k}={v}" for k, v in self.engine_versions.items()),
             "reason": self.reason,
         }
@@ -110,7 +116,7 @@ def preflight(spec: RunSpec) -> None:
     sc = spec.scenario
     backend = load_backend(spec.backend)(sc.scene, spec.contact_model)
     try:
-        q0 = _start_configuration(sc, backend)[0]
+        q0 = _start_configuration(sc, backend, spec.member)[0]
         clearance = backend.start_clearance(q0)
     finally:
         backend.close()
@@ -123,10 +129,13 @@ def preflight(spec: RunSpec) -> None:
         )
 
 
-def _start_configuration(sc: Scenario, backend) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(q0, IK residual, p0, R0) of the scenario's start pose on this backend."""
+def _start_configuration(
+    sc: Scenario, backend, member: int | None = None
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """(q0, IK residual, p0, R0) of the scenario's start pose (of ensemble member ``member``) on
+    this backend."""
     lo, hi = backend.joint_limits
-    p0, R0 = start_pose(sc.task)
+    p0, R0 = perturb(*start_pose(sc.task), member)
     try:
         q0, ik_res = solve_ik(backend.kinematics, p0, R0, np.array(sc.task.start.q_guess), (lo, hi))
     except BenchError as exc:
@@ -179,7 +188,7 @@ def prepare(spec: RunSpec, backend) -> World:
     ``backend`` (Coriolis terms switched on if the controller needs them)."""
     sc = spec.scenario
     ctrl = make_controller(spec.controller, sc, spec.preset)
-    q0, ik_res, p0, R0 = _start_configuration(sc, backend)
+    q0, ik_res, p0, R0 = _start_configuration(sc, backend, spec.member)
     if ctrl.needs_coriolis:
         try:
             backend.enable_coriolis()
@@ -187,7 +196,8 @@ def prepare(spec: RunSpec, backend) -> World:
             raise BenchError(f"preset '{ctrl.preset}': {exc}") from exc
     rec = Recorder(sc.steps, len(q0), sc.dt, ctrl)
     sn = sc.sensor
-    noise = np.random.default_rng(sn.seed) if sn.force_std_n > 0 or sn.torque_std_nm > 0 else None
+    seed = sn.seed + (spec.member or 0)  # each member its own noise (gufic_bench/ensemble.py)
+    noise = np.random.default_rng(seed) if sn.force_std_n > 0 or sn.torque_std_nm > 0 else None
     noise_std = np.array([sn.force_std_n] * 3 + [sn.torque_std_nm] * 3)
     return World(spec, ctrl, rec, q0, ik_res, p0, R0, noise, noise_std, backend.joint_limits)
 
@@ -279,6 +289,7 @@ def finish(
         "channels": ctrl.channel_info(),
         "start": {"q0": w.q0.tolist(), "ik_residual": w.ik_res, "p0": w.p0.tolist(),
                   "R0": w.R0.tolist()},
+        "member": spec.member,
     }  # fmt: skip
     return RunResult(
         spec=spec,

@@ -114,3 +114,55 @@ def preset_comparison(df: pd.DataFrame, base: str = "published", other: str = "p
         lines += ["", "| scenario | backend | contact | preset | GUFIC force RMSE < GIC's | "
                   "GUFIC tanks above bounds |", "|:---|:---|:---|:---|:---:|:---:|", *claims]  # fmt: skip
     return "\n".join(lines)
+
+
+def ensemble_table(df: pd.DataFrame) -> str:
+    """One row per cell of an ensemble summary ``df`` (gufic_bench/ensemble.py): the members ok
+    of all, and every metric with a table header as mean ± the half-width of its 95% interval."""
+    from gufic_bench.ensemble import cell_columns, fmt_interval, summarize
+
+    metrics = [m for m in all_metrics() if m.header]
+    stats = summarize(df, [m.name for m in metrics])
+    if stats.empty:
+        return ""
+    keys = [c for c in cell_columns(df, [m.name for m in metrics]) if c in stats]
+    presets = _presets(df)
+    widths = [max(len(m.header) + 1, 2 * len(format(1.0, m.fmt)) + 4) for m in metrics]
+    w = max([17, *(len(str(x)) + 1 for x in df["scenario"])])
+    head = f"{'scenario':<{w}}{'ctrl':<6}{'backend':<9}{'contact':<12}"
+    head += f"{'preset':<10}" if presets else ""
+    head += f"{'ok/n':<7}" + "".join(f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True))
+    lines = [f"ensemble: mean ± half-width of the {95}% interval of the mean per cell", head,
+             "-" * len(head)]  # fmt: skip
+    for _, g in stats.groupby(keys, dropna=False, sort=False):
+        by = g.set_index("metric")
+        r = g.iloc[0]
+        line = f"{r['scenario']:<{w}}{r['controller']:<6}{r['backend']:<9}{r['contact_model']:<12}"
+        line += f"{_preset(r.to_dict()):<10}" if presets else ""
+        line += f"{int(r['ok'])}/{int(r['members'])}".ljust(7)
+        for m, x in zip(metrics, widths, strict=True):
+            cell = "-"
+            if m.name in by.index:
+                cell = fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
+            line += f"{cell:>{x}}"
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def cell_means(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per cell: the mean of its members that finished ok (every column of ``df``; the
+    status "ok" if any member is). For the comparison with the paper on an ensemble."""
+    from gufic_bench.ensemble import cell_columns
+
+    metrics = [m.name for m in all_metrics()]
+    keys = cell_columns(df, metrics)
+    rows = []
+    for _, g in df.groupby(keys, dropna=False, sort=False):
+        ok = g[g["status"] == "ok"]
+        row = g.iloc[0].to_dict()
+        for m in metrics:
+            if m in g:
+                row[m] = float(ok[m].mean()) if len(ok) else math.nan
+        row["status"] = "ok" if len(ok) else g["status"].iloc[0]
+        rows.append(row)
+    return pd.DataFrame(rows)
