@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from gufic_bench.ensemble import cell_columns, fmt_interval, is_ensemble, summarize
 from gufic_bench.errors import BenchError
 from gufic_bench.metrics import all_metrics
 from gufic_bench.plots import FORMATS, KINDS, load_manifest, plot_results
@@ -44,6 +45,31 @@ def _cell(value, fmt: str | None) -> str:
     return str(value).replace("|", "\\|")
 
 
+def ensemble_markdown(summary: pd.DataFrame) -> str:
+    """Per cell of an ensemble, every table metric as mean ± the half-width of its 95%
+    interval of the mean (gufic_bench/ensemble.py), as a Markdown table."""
+    metrics = [m for m in all_metrics() if m.header]
+    stats = summarize(summary, [m.name for m in metrics])
+    keys = [c for c in cell_columns(summary) if c in stats]
+    head = "| " + " | ".join([*keys, "ok/n", *(m.name for m in metrics)]) + " |"
+    align = "|" + "|".join([":---"] * (len(keys) + 1) + ["---:"] * len(metrics)) + "|"
+    rows = []
+    for _, g in stats.groupby(keys, dropna=False, sort=False):
+        by, r = g.set_index("metric"), g.iloc[0]
+        cells = [_cell(r[k], None) for k in keys] + [f"{int(r['ok'])}/{int(r['members'])}"]
+        for m in metrics:
+            ok = m.name in by.index
+            cells.append(
+                fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
+                if ok else _EMPTY
+            )  # fmt: skip
+        rows.append("| " + " | ".join(cells) + " |")
+    note = ("Each cell: the mean of its members that finished ok ± the half-width of the 95% "
+            "confidence interval of the mean (Student's t); every member is a row of the summary "
+            "below and of `ensemble.csv`.")  # fmt: skip
+    return "\n".join([note, "", head, align, *rows])
+
+
 def summary_markdown(summary: pd.DataFrame) -> str:
     """The summary table (columns :func:`report_columns`) as a GitHub Markdown table."""
     columns = report_columns()
@@ -57,6 +83,46 @@ def summary_markdown(summary: pd.DataFrame) -> str:
         for _, row in df.iterrows()
     ]
     return "\n".join([head, align, *rows])
+
+
+#: The contact-physics audit's columns (gufic_bench/metrics/audit.py) and their formats.
+AUDIT_COLUMNS = {
+    "cone_exceed_frac": ".3f", "cone_ratio_max": ".3f", "force_at_distance_n": ".3g",
+    "contact_gap_max_m": ".2e", "penetration_max_m": ".2e", "friction_work_frac": ".3f",
+    "impact_impulse_ns": ".3f", "peak_force_n": ".1f", "chatter_hz": ".1f",
+    "contact_loss_frac": ".3f",
+}  # fmt: skip
+
+
+def audit_markdown(summary: pd.DataFrame, manifest: dict) -> list[str]:
+    """The contact audit of every run (a table), and the criteria each contact model breaks on
+    purpose, as its library entry declares them."""
+    cols = [c for c in AUDIT_COLUMNS if c in summary]
+    if not cols:
+        return []
+    ident = ["scenario", "controller", "backend", "contact_model", "status"]
+    head = "| " + " | ".join(ident + cols) + " |"
+    align = "|" + "|".join([":---"] * len(ident) + ["---:"] * len(cols)) + "|"
+    cells = [
+        [_cell(r[c], None) for c in ident] + [_cell(r[c], AUDIT_COLUMNS[c]) for c in cols]
+        for _, r in summary.iterrows()
+    ]
+    rows = ["| " + " | ".join(c) + " |" for c in cells]
+    declared = {}
+    for run in manifest.get("runs", []):
+        for criterion, why in (run.get("contact_declared") or {}).items():
+            declared[(run.get("backend"), run.get("contact_model"), criterion)] = why
+    notes = [f"- {b} `{m}` breaks {c} on purpose: {why}" for (b, m, c), why in declared.items()]
+    return [
+        "## Contact audit", "",
+        "From each engine's own contact data (docs/design.md, \"Contact\"): `cone_exceed_frac` the "
+        "share of loaded steps with friction beyond 1.02 μ f_n; `force_at_distance_n` the normal "
+        "force of contacts more than 0.1 mm away; `penetration_max_m` the deepest penetration; "
+        "`friction_work_frac` the share of sliding steps with friction doing positive work; "
+        "`impact_impulse_ns` the normal impulse of the first 20 ms of contact (the peak force, a "
+        "per-step figure, beside it); `chatter_hz` breaks of contact per second.", "",
+        head, align, *rows, "", *notes, *([""] if notes else []),
+    ]  # fmt: skip
 
 
 def _failures(summary: pd.DataFrame) -> list[str]:
@@ -108,7 +174,10 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
     result_dir = Path(result_dir)
     manifest = load_manifest(result_dir)
     summary = pd.read_csv(result_dir / "summary.csv")
-    lines = [*_header(manifest), "## Summary", "", summary_markdown(summary), ""]
+    lines = [*_header(manifest)]
+    if is_ensemble(summary):
+        lines += ["## Ensemble", "", ensemble_markdown(summary), ""]
+    lines += ["## Summary", "", summary_markdown(summary), ""]
     if side_by_side := preset_comparison(summary):
         lines += ["## Table 1 under the published and the printed law", "",
                   "Each cell: `published / paper`. Energy the closed loop created per second, "
@@ -117,6 +186,7 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
                   "", side_by_side, ""]  # fmt: skip
     if failures := _failures(summary):
         lines += ["Failed runs:", "", *failures, ""]
+    lines += audit_markdown(summary, manifest)
     scenarios = dict.fromkeys(r["scenario"] for r in manifest["runs"])
     for sc in scenarios:
         desc = next(
