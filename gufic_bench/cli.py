@@ -280,6 +280,10 @@ def main(argv: list[str] | None = None) -> int:
             from gufic_bench.thresholds import main_check
 
             return main_check(argv[1:])
+        if argv and argv[0] == "attribute":
+            from gufic_bench.attribute import main_attribute
+
+            return main_attribute(argv[1:])
         if argv and argv[0] == "sweep":
             from gufic_bench.sweep import main_sweep
 

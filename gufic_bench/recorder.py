@@ -139,6 +139,7 @@ class Recorder:
             touch=touch, J=J, M=M, channels={n: x[k0:k1] for n, x in self.channels.items()},
             **{name: a[name][k0:k1] for name in _FIELDS if name not in ("V", "contact_data")},
             contact_data=a["contact_data"][k0:k1] if self.has_contact_data else None,
+            bounds=dict(getattr(self.ctrl, "bounds", {}) or {}),
         )  # fmt: skip
 
     def log(self) -> RunLog:

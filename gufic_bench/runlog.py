@@ -51,6 +51,8 @@ class RunLog:
     #: Per step: the contact-only normal force exceeded CONTACT_FORCE_N (chatter is its
     #: breaks); by default the contact flag itself.
     touch: np.ndarray | None = None
+    #: (lower, upper) of the controller's bounded channels (its tanks), by channel name.
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.touch is None:
