@@ -85,10 +85,12 @@ def split_table(split: pd.DataFrame) -> str:
 def verdict_table(v: pd.DataFrame) -> str:
     if v.empty:
         return "(no claim can be judged: no physically valid model with both controllers)"
-    lines = [f"{'scenario':<17}{'claim':<52}{'verdict':<22}{'holds/fails/unresolved in':>27}", "-" * 118]
+    w = max(6, *(len(str(x)) + 1 for x in v["where"]))
+    lines = [f"{'scenario':<17}{'at':<{w}}{'claim':<52}{'verdict':<22}"
+             f"{'holds/fails/unresolved in':>27}", "-" * (118 + w)]  # fmt: skip
     for r in v.itertuples():
         n = f"{r.holds_in}/{r.fails_in}/{r.unresolved_in} of {r.models}"
-        lines.append(f"{r.scenario:<17}{r.claim:<52}{r.verdict:<22}{n:>27}")
+        lines.append(f"{r.scenario:<17}{r.where or '-':<{w}}{r.claim:<52}{r.verdict:<22}{n:>27}")
     if not v["time_step_assessed"].all():
         lines.append("(intervals without a time-step error where no convergence study was given)")
     return "\n".join(lines)
@@ -112,14 +114,14 @@ def main_attribute(argv: list[str]) -> int:
         from gufic_bench.convergence import time_step_errors
 
         dt_errors = time_step_errors(args.convergence)
-    effects = claims(df, declared_models(manifest), tank_bounds(manifest), dt_errors)
+    effects = claims(df, declared_models(manifest), tank_bounds(manifest), dt_errors, axes)
     v = verdicts(effects)
     print(split_table(split))
     print()
     print(verdict_table(v))
     each = pd.DataFrame([e.__dict__ | {"sign": e.sign} for e in effects])
     atomic_write(args.dir / "attribution.csv", lambda p: split.to_csv(p, index=False))
-    atomic_write(args.dir / "verdicts.csv",
-                 lambda p: v.merge(each, on=["scenario", "claim"], how="left").to_csv(p, index=False))  # fmt: skip
+    joined = v.merge(each, on=["scenario", "where", "claim"], how="left") if len(each) else v
+    atomic_write(args.dir / "verdicts.csv", lambda p: joined.to_csv(p, index=False))
     print(f"\nwritten: {args.dir / 'attribution.csv'}, {args.dir / 'verdicts.csv'}")
     return 0

@@ -137,6 +137,8 @@ class Effect:
     low: float
     high: float
     dt_error: float  # the time-step error of the estimate added to the interval (NaN: unknown)
+    #: The other factors' values the claim is judged at (time step, sweep axes), as text.
+    where: str = ""
 
     @property
     def sign(self) -> int:
@@ -174,15 +176,19 @@ def valid_models(df: pd.DataFrame, declared: dict[tuple[str, str], dict]) -> set
 
 def claims(
     df: pd.DataFrame, declared: dict[tuple[str, str], dict], bounds: dict[str, float],
-    dt_errors: dict | None = None,
+    dt_errors: dict | None = None, axes: list[str] | None = None,
 ) -> list[Effect]:  # fmt: skip
-    """Every claim's effect in every valid model (module docstring). ``bounds``: each tank
-    channel's lower bound (J); ``dt_errors``: (scenario, controller, backend, model, metric) ->
-    the time-step error of that cell's nominal value, where a convergence study gives one."""
+    """Every claim's effect in every valid model (module docstring), at each time step and
+    value of the sweep ``axes`` the directory holds. ``bounds``: each tank channel's lower bound
+    (J); ``dt_errors``: (scenario, controller, backend, model, metric) -> the time-step error of
+    that cell's nominal value, where a convergence study gives one."""
     dt_errors = dt_errors or {}
     valid = valid_models(df, declared)
+    at = [c for c in ["dt", *(axes or [])] if c in df and df[c].nunique() > 1]
     out = []
-    for (sc, b, m), g in df.groupby(["scenario", "backend", "contact_model"], sort=False):
+    for key, g in df.groupby(["scenario", "backend", "contact_model", *at], sort=False):
+        sc, b, m = key[:3]
+        where = ", ".join(f"{c}={v}" for c, v in zip(at, key[3:], strict=True))
         if (b, m) not in valid:
             continue
         by = {c: x for c, x in g.groupby("controller")}
@@ -197,7 +203,7 @@ def claims(
                     dt_errors.get((sc, "gufic", b, m, metric), math.nan))  # fmt: skip
                 if math.isfinite(err):
                     lo, hi = lo - err, hi + err
-                out.append(Effect(sc, f"GIC − GUFIC {metric}", b, m, d, lo, hi, err))
+                out.append(Effect(sc, f"GIC − GUFIC {metric}", b, m, d, lo, hi, err, where))
         if "gufic" in by:
             for metric, channel in (("tank_f_min_j", "tank_f"), ("tank_i_min_j", "tank_i")):
                 if metric not in g:
@@ -209,7 +215,8 @@ def claims(
                 err = abs(dt_errors.get((sc, "gufic", b, m, metric), math.nan))
                 if math.isfinite(err):
                     lo, hi = lo - err, hi + err
-                out.append(Effect(sc, f"GUFIC {metric} − lower bound", b, m, mean, lo, hi, err))
+                out.append(Effect(sc, f"GUFIC {metric} − lower bound", b, m, mean, lo, hi, err,
+                                  where))  # fmt: skip
     return out
 
 
@@ -217,10 +224,10 @@ def verdicts(effects: list[Effect]) -> pd.DataFrame:
     """Per scenario and claim: the verdict over the valid models (module docstring) and the
     models' signs."""
     rows = []
-    keyed: dict[tuple[str, str], list[Effect]] = {}
+    keyed: dict[tuple[str, str, str], list[Effect]] = {}
     for e in effects:
-        keyed.setdefault((e.scenario, e.claim), []).append(e)
-    for (sc, claim), es in keyed.items():
+        keyed.setdefault((e.scenario, e.where, e.claim), []).append(e)
+    for (sc, where, claim), es in keyed.items():
         signs = {e.sign for e in es}
         if not es:
             verdict = "no valid model"
@@ -233,7 +240,7 @@ def verdicts(effects: list[Effect]) -> pd.DataFrame:
         else:
             verdict = "not resolved"
         rows.append({
-            "scenario": sc, "claim": claim, "verdict": verdict, "models": len(es),
+            "scenario": sc, "where": where, "claim": claim, "verdict": verdict, "models": len(es),
             "holds_in": sum(e.sign == 1 for e in es), "fails_in": sum(e.sign == -1 for e in es),
             "unresolved_in": sum(e.sign == 0 for e in es),
             "time_step_assessed": all(math.isfinite(e.dt_error) for e in es),

@@ -280,6 +280,10 @@ def main(argv: list[str] | None = None) -> int:
             from gufic_bench.thresholds import main_check
 
             return main_check(argv[1:])
+        if argv and argv[0] == "converge":
+            from gufic_bench.convergence import main_converge
+
+            return main_converge(argv[1:])
         if argv and argv[0] == "attribute":
             from gufic_bench.attribute import main_attribute
 

@@ -93,3 +93,27 @@ def test_claims_leave_out_models_that_are_declared_or_suspect():
     # GIC's force is 1 N above GUFIC's in every valid model: the controller's, and it holds
     v = verdicts(effects)
     assert v.iloc[0].verdict == "controller: holds" and v.iloc[0].models == 2
+
+
+# --- time-step convergence ---------------------------------------------------------------------
+
+
+def test_richardson_recovers_a_second_order_error():
+    from gufic_bench.convergence import estimate
+
+    h = np.array([1e-3, 5e-4, 2.5e-4, 1.25e-4])
+    f = 2.0 + 3e5 * h**2  # f(1 ms) = 2.3: 15% off the limit 2
+    got = estimate(h, f, np.zeros(4))
+    assert got["order"] == pytest.approx(2.0, abs=1e-9)
+    assert got["converged_estimate"] == pytest.approx(2.0, rel=1e-9)
+    assert got["relative_error"] == pytest.approx(0.15, rel=1e-9) and not got["converged"]
+
+
+def test_differences_inside_the_noise_are_not_an_order():
+    from gufic_bench.convergence import estimate
+
+    h = np.array([1e-3, 5e-4, 2.5e-4])
+    f = np.array([1.00, 1.01, 1.005])
+    got = estimate(h, f, np.full(3, 0.01))
+    assert math.isnan(got["order"]) and "noise" in got["note"]
+    assert got["converged_estimate"] == 1.005 and got["converged"]

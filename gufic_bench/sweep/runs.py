@@ -37,7 +37,7 @@ def spec_of(task: RunTask):
     from gufic_bench.runner import RunSpec
 
     sc = parse_scenario(copy.deepcopy(task.doc), task.file)
-    return RunSpec(sc, task.controller, task.backend, task.contact_model, task.preset)
+    return RunSpec(sc, task.controller, task.backend, task.contact_model, task.preset, task.member)
 
 
 def execute_batch(job: tuple[list[RunTask], int]) -> list[dict[str, Any]]:

@@ -23,7 +23,7 @@ from gufic_bench.sweep import docpath
 #: Keys of a sweep file and of its ``[[axis]]`` tables.
 SWEEP_KEYS = (
     "name", "description", "scenario", "backends", "contact_models", "controllers", "preset",
-    "metrics", "wall_time_figure", "set", "axis",
+    "metrics", "wall_time_figure", "set", "axis", "ensemble",
 )  # fmt: skip
 AXIS_KEYS = ("key", "values", "zip")
 
@@ -58,6 +58,8 @@ class RunTask:
     doc: dict[str, Any] = field(repr=False)
     file: str = ""
     scenario_sha256: str = ""
+    #: The ensemble member this run is (gufic_bench/ensemble.py); None: the variant's own start.
+    member: int | None = None
 
 
 @dataclass(frozen=True)

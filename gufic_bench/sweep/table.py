@@ -30,12 +30,16 @@ def sweep_frame(axes: Sequence, tasks: Sequence, records: dict[str, dict]):
         }  # fmt: skip
         row |= {m: s.get(m) for m in metric_columns}
         row |= {
+            "member": getattr(t, "member", None),
             "reason": s.get("reason") or "",
             "engine_versions": s.get("engine_versions") or "",
             "run_id": t.run_id,
         }
+        if "dt" not in row:  # the time step of every run, swept or not
+            row["dt"] = s.get("dt")
         rows.append(row)
     columns = [ax.key for ax in axes] + IDENTITY_COLUMNS + metric_columns
+    columns += ["member"] + ([] if "dt" in columns else ["dt"])
     columns += ["reason", "engine_versions", "run_id"]
     df = pd.DataFrame(rows, columns=columns)
     for m in metric_columns:

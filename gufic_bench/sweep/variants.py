@@ -206,6 +206,7 @@ def load_sweep(path: str | Path) -> Sweep:
         if m not in METRIC_COLUMNS():
             raise top.fail("metrics", f"summary metrics ({', '.join(METRIC_COLUMNS())})", m)
     wall_fig = top.boolean("wall_time_figure", False)
+    members = top.integer("ensemble", 1, positive=True)  # runs per variant (gufic_bench/ensemble.py)
     fixed = fixed_of(file, data.get("set", {}), controllers)
     axes = axes_of(file, data.get("axis"), controllers)
     for ax in axes:
@@ -279,8 +280,10 @@ def load_sweep(path: str | Path) -> Sweep:
                         for c in ctrls:
                             named = pr or controller_class(c).presets[0]
                             rid = run_id(base_sc.name, combo, b, m, c, named, fixed_values)
-                            tasks.append(RunTask(rid, base_sc.name, combo, b, m, c, pr, doc,
-                                                 base_sc.file, digest))  # fmt: skip
+                            for k in range(members) if members > 1 else (None,):
+                                tid = rid if k is None else f"{rid}__m{k:03d}"
+                                tasks.append(RunTask(tid, base_sc.name, combo, b, m, c, pr, doc,
+                                                     base_sc.file, digest, k))  # fmt: skip
     ids = [t.run_id for t in tasks]
     if len(set(ids)) != len(ids):  # pragma: no cover - distinct values make distinct ids
         raise ScenarioError(file, "axis", "combinations that differ")
