@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
+
 from gufic_bench.contact import ALL, DEFAULT, RENAMED
 from gufic_bench.errors import BenchError, ScenarioError
 from gufic_bench.metrics import all_metrics
@@ -118,24 +120,27 @@ class Verdict:
     ok: bool
 
 
-def judge(limits: Iterable[Limits], rows: Mapping[str, Mapping]) -> list[Verdict]:
-    """Every limit against the summary row of its run (``rows`` by run id); a run that failed,
-    or that ``rows`` lacks, is a breach too."""
+def judge(limits: Iterable[Limits], rows: Mapping[str, Mapping | list[Mapping]]) -> list[Verdict]:
+    """Every limit against the summary row of its run (``rows`` by run id; a list: the members
+    of an ensemble, each judged); a run that failed, or that ``rows`` lacks, is a breach too."""
     out = []
     for lim in limits:
-        row = rows.get(lim.run_id)
-        if row is None:
+        found = rows.get(lim.run_id)
+        if found is None:
             out.append(Verdict(lim.run_id, "run missing", math.nan, math.nan, "missing", False))
             continue
-        if row["status"] != "ok":
-            out.append(Verdict(lim.run_id, f"status ({row.get('reason')})", math.nan, math.nan,
-                               "status", False))  # fmt: skip
-        for k, v in lim.upper.items():
-            x = _float(row.get(k))
-            out.append(Verdict(lim.run_id, k, x, v, "max", x <= v))  # NaN fails
-        for k, v in lim.lower.items():
-            x = _float(row.get(k))
-            out.append(Verdict(lim.run_id, k, x, v, "min", x >= v))
+        for row in found if isinstance(found, list) else [found]:
+            rid = lim.run_id if _float(row.get("member")) != _float(row.get("member")) else (
+                f"{lim.run_id}__m{int(_float(row['member'])):03d}")  # fmt: skip
+            if row["status"] != "ok":
+                out.append(Verdict(rid, f"status ({row.get('reason')})", math.nan, math.nan,
+                                   "status", False))  # fmt: skip
+            for k, v in lim.upper.items():
+                x = _float(row.get(k))
+                out.append(Verdict(rid, k, x, v, "max", x <= v))  # NaN fails
+            for k, v in lim.lower.items():
+                x = _float(row.get(k))
+                out.append(Verdict(rid, k, x, v, "min", x >= v))
     return out
 
 
@@ -168,23 +173,53 @@ def _round(x: float, up: bool, digits: int = 4) -> float:
     return (math.ceil if up else math.floor)(x * scale) / scale
 
 
-def new_limits(rows: Iterable[Mapping], margin: float) -> list[Limits]:
-    """Limits from summary rows: errors x (1 + margin), margins x (1 − margin), rounded
+#: Limits from an ensemble (docs/design.md, "Regression limits from data"): each metric's
+#: members' mean ± the largest of K_SPREAD standard deviations of the members, the time-step
+#: error of the cell's value where a convergence study gives one, and a floor of REL_FLOOR of
+#: the mean (ABS_FLOOR for a mean of zero). 4 standard deviations: a member of a normal spread
+#: falls outside once in 16,000; chaotic contact's spread is heavier-tailed than that.
+K_SPREAD = 4.0
+REL_FLOOR = 0.02
+ABS_FLOOR = 1e-9
+
+
+def new_limits(
+    rows: Iterable[Mapping], margin: float, dt_errors: Mapping | None = None
+) -> list[Limits]:
+    """Limits from summary rows, one entry per run (the members of an ensemble together): a run
+    alone gets errors x (1 + margin) and margins x (1 − margin); an ensemble's members get
+    mean ± the largest of K_SPREAD standard deviations, the time-step error (``dt_errors``:
+    (scenario, controller, backend, contact model, metric) -> error) and the floor. Rounded
     outward to 4 significant digits; every run must have status ok."""
     out = []
     allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
+    groups: dict[str, list[Mapping]] = {}
     for row in rows:
         if row["status"] != "ok":
             raise BenchError(
                 f"check --update: {row_id(row)} failed ({row.get('reason')}); no limits written"
             )
-        upper = {k: _round(_float(row[k]) * (1 + margin), True) for k in allowed_max
-                 if k in row and math.isfinite(_float(row[k]))}  # fmt: skip
-        lower = {k: _round(_float(row[k]) * (1 - margin), False) for k in allowed_min
-                 if k in row and math.isfinite(_float(row[k]))}  # fmt: skip
+        groups.setdefault(row_id(row), []).append(row)
+    for members in groups.values():
+        row = members[0]
+        cell = tuple(str(row[k]) for k in KEYS)
+        upper, lower = {}, {}
+        for kind, names in (("max", allowed_max), ("min", allowed_min)):
+            for k in names:
+                x = np.array([_float(m.get(k)) for m in members])
+                if not len(x) or not np.isfinite(x).all():
+                    continue
+                mean = float(np.mean(x))
+                if len(x) == 1:
+                    bound = mean * (1 + margin) if kind == "max" else mean * (1 - margin)
+                else:
+                    err = abs(float((dt_errors or {}).get((*cell, k), 0.0)))
+                    width = max(K_SPREAD * float(np.std(x, ddof=1)), err,
+                                REL_FLOOR * abs(mean), ABS_FLOOR)  # fmt: skip
+                    bound = mean + width if kind == "max" else mean - width
+                (upper if kind == "max" else lower)[k] = _round(bound, kind == "max")
         preset = row.get("preset")
-        out.append(Limits(*(str(row[k]) for k in KEYS), upper, lower,
-                          None if _default_preset(preset) else str(preset)))  # fmt: skip
+        out.append(Limits(*cell, upper, lower, None if _default_preset(preset) else str(preset)))
     return out
 
 

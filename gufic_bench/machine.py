@@ -43,3 +43,36 @@ def parallel_scaling(n: int = 2_000_000, repeat: int = 3) -> float:
         pool.submit(_spin, 1).result()  # start the workers before timing
         parallel = best(lambda: list(pool.map(_spin, [n, n])))
     return serial / parallel
+
+
+#: The instruction-set extensions that change floating-point results (fused multiply-add, the
+#: vector widths numpy, the engines and numba's compiled laws may use).
+FP_FLAGS = ("sse2", "sse4_1", "sse4_2", "avx", "avx2", "fma", "fma4", "avx512f", "avx512dq",
+            "avx512vl", "avx512bw", "neon", "asimd", "sve")  # fmt: skip
+
+
+def cpu_identity() -> dict:
+    """What a result's last digits depend on besides the code: the CPU model, its
+    floating-point-relevant instruction-set flags, and the CPU numba compiles the laws for."""
+    import platform
+
+    model, flags = "", set()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in ("model name", "Model", "cpu model") and not model:
+                    model = value.strip()
+                elif key in ("flags", "Features") and not flags:
+                    flags = set(value.split())
+    except OSError:  # not Linux: what the platform module says
+        pass
+    out = {"model": model or platform.processor() or platform.machine(), "fp_flags": sorted(f for f in FP_FLAGS if f in flags)}
+    try:
+        from llvmlite import binding
+
+        out["numba_target"] = binding.get_host_cpu_name()
+    except Exception:  # numba absent or its LLVM not loadable: nothing to record
+        pass
+    return out

@@ -22,7 +22,7 @@ import pandas as pd
 
 from gufic_bench import __version__
 from gufic_bench.atomic import atomic_write
-from gufic_bench.machine import machine_reference
+from gufic_bench.machine import cpu_identity, machine_reference
 from gufic_bench.metrics import all_metrics
 from gufic_bench.paths import REPO_ROOT
 
@@ -152,6 +152,7 @@ def write_results(
             "system": platform.system(),
             "cpu_count": os.cpu_count(),
             "speed_reference": machine_reference(),
+            "cpu": cpu_identity(),
             "python_executable": sys.executable,
         },
         "diagnostics": diagnostics or {},

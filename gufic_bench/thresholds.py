@@ -114,6 +114,11 @@ def main_check(argv: list[str]) -> int:
         "refusing; a result such as a tank drained on one contact model stays a finding, not a "
         "regression limit",
     )  # fmt: skip
+    ap.add_argument(
+        "--convergence", type=Path, action="append", default=None,
+        help="with --update on an ensemble: a convergence study's directory, whose time-step "
+        "errors widen the limits (repeatable)",
+    )  # fmt: skip
     ap.add_argument("--jobs", type=int, default=None, help="parallel runs (default: cores)")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -135,13 +140,20 @@ def main_check(argv: list[str]) -> int:
                 if r["status"] != "ok":
                     print(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
             rows = [r for r in rows if r["status"] == "ok"]
-        fresh = new_limits(rows, args.margin)
+        dt_errors: dict = {}
+        for d in args.convergence or []:
+            from gufic_bench.convergence import time_step_errors
+
+            dt_errors |= time_step_errors(d)
+        fresh = new_limits(rows, args.margin, dt_errors)
         out = merge(limits, fresh) if args.result_dir is not None else fresh
         write_thresholds(args.thresholds, out, args.margin, package_versions(versions))
         print(f"wrote {args.thresholds} ({len(fresh)} runs from "
               f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
         return 0
-    by_id = {row_id(r): r for r in rows}
+    by_id: dict[str, list] = {}
+    for r in rows:  # the members of an ensemble share their run's id: each is judged
+        by_id.setdefault(row_id(r), []).append(r)
     covered = [l for l in limits if l.run_id in by_id] if args.result_dir is not None else limits
     if not covered:
         raise BenchError(f"{args.result_dir}: none of its runs has limits in {args.thresholds}")

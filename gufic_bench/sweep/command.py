@@ -24,6 +24,7 @@ from pathlib import Path
 
 from gufic_bench.atomic import atomic_write
 from gufic_bench.errors import BenchError
+from gufic_bench.machine import cpu_identity
 from gufic_bench.results import git_commit, json_safe, package_versions
 from gufic_bench.suite import DEFAULT_BATCH, interruptible
 from gufic_bench.sweep import runs
@@ -186,6 +187,7 @@ def _main(argv: list[str]) -> int:
             "machine": platform.machine(),
             "system": platform.system(),
             "cpu_count": os.cpu_count(),
+            "cpu": cpu_identity(),
             "python_executable": sys.executable,
         },
         "counts": {
