@@ -50,7 +50,7 @@ def sweep_parser() -> argparse.ArgumentParser:
         description="Run a parameter sweep (a TOML sweep file); store each run as it finishes "
         "and resume where a previous invocation stopped; write sweep.csv, manifest.json, figures/.",
     )
-    ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/timestep.toml")
+    ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/convergence.toml")
     ap.add_argument(
         "--out", type=Path, default=None, help="result directory (default: runs/sweeps/<name>)"
     )
