@@ -210,3 +210,24 @@ def test_every_engine_reports_a_press_the_same_way(engine):
         assert 0.0 < rec[cs.DEPTH] < 1e-3
     finally:
         b.close()
+
+
+def test_compliant_surfaces_break_coulombs_cone_and_the_run_is_suspect(tmp_path):
+    """Drake's hydroelastic pads against compliant surfaces (``surface_modulus``): the contact
+    surface where two pressure fields meet tilts off the plate's normal, the force across the
+    plate exceeds what friction can give, and the audit makes the run suspect naming the cone;
+    the same run on the library's rigid surfaces is ok."""
+    pytest.importorskip("pydrake")
+    from gufic_bench.paths import SCENARIO_DIR
+    from gufic_bench.runner import RunSpec, run
+
+    text = (SCENARIO_DIR / "plane_circle.toml").read_text().replace("duration = 10.0", "duration = 2.5")
+    rigid = tmp_path / "rigid.toml"
+    rigid.write_text(text)
+    soft = tmp_path / "soft.toml"
+    soft.write_text(text + "\n[contact.drake.models.hydroelastic]\nsurface_modulus = 7.46e7\n")
+    bad = run(RunSpec(load_scenario(soft), "gufic", "drake", "hydroelastic"))
+    assert bad.status == "suspect" and "Coulomb's cone" in bad.reason, bad.reason
+    assert bad.metrics["cone_exceed_frac"] > 0.05 and bad.metrics["cone_ratio_max"] > 1.5
+    good = run(RunSpec(load_scenario(rigid), "gufic", "drake", "hydroelastic"))
+    assert good.status == "ok" and good.metrics["cone_exceed_frac"] == 0.0

@@ -10,8 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from gufic_bench.ensemble import is_ensemble
 from gufic_bench.paths import REPO_ROOT
-from gufic_bench.table import paper_comparison, summary_table
+from gufic_bench.table import cell_means, ensemble_table, paper_comparison, summary_table
 
 SKIP = {".git", ".venv", "build", "runs", "__pycache__", ".pytest_cache", ".ruff_cache"}
 TEXT = {".py", ".md", ".toml", ".txt", ".cfg", ".yml", ".yaml", ""}
@@ -68,6 +69,7 @@ def _without_speed(line: str) -> str:
 
 
 RUN_ROW = re.compile(r"^\S+\s+\S+\s+\S+\s+\S+\s+(ok|failed|suspect)\s")
+ENSEMBLE_ROW = re.compile(r"^\S+\s+\S+\s+\S+\s+\S+\s+\d+/\d+\s")
 COMPARISON_ROW = re.compile(r"^\S+\s+\S+\s+\S+\s+\S+\s+[\d.]+/[\d.]+ \(")
 
 
@@ -81,11 +83,17 @@ def test_the_quoted_tables_are_the_committed_results():
                                              ("results.md", "scenes")}  # fmt: skip
     for doc, name, lines in tables:
         committed = pd.read_csv(REPO_ROOT / "results" / SOURCES[name] / "summary.csv")
-        runs = {_without_speed(ln) for ln in summary_table(committed).splitlines()[2:]}
-        comparison = set(paper_comparison(committed).splitlines())
-        run_rows = [ln for ln in lines if RUN_ROW.match(ln)]
+        if is_ensemble(committed):  # cells as mean ± interval (no wall-clock column)
+            runs = set(ensemble_table(committed).splitlines()[3:])
+            comparison = set(paper_comparison(cell_means(committed)).splitlines())
+            run_rows = [ln for ln in lines if ENSEMBLE_ROW.match(ln)]
+            stale = [r for r in run_rows if r not in runs]
+        else:
+            runs = {_without_speed(ln) for ln in summary_table(committed).splitlines()[2:]}
+            comparison = set(paper_comparison(committed).splitlines())
+            run_rows = [ln for ln in lines if RUN_ROW.match(ln)]
+            stale = [r for r in run_rows if _without_speed(r) not in runs]
         assert run_rows, f"{doc}: table '{name}' has no rows"
-        stale = [r for r in run_rows if _without_speed(r) not in runs]
         stale += [ln for ln in lines if COMPARISON_ROW.match(ln) and ln not in comparison]
         assert not stale, f"{doc}: table '{name}' is not results/{SOURCES[name]}:\n" + "\n".join(
             stale
