@@ -24,6 +24,7 @@ from pathlib import Path
 
 from gufic_bench.atomic import atomic_write
 from gufic_bench.errors import BenchError, is_storage_full
+from gufic_bench.machine import cpu_identity
 from gufic_bench.notes import note
 from gufic_bench.results import git_commit, json_safe, package_versions
 from gufic_bench.suite import DEFAULT_BATCH, interruptible
@@ -50,7 +51,7 @@ def sweep_parser() -> argparse.ArgumentParser:
         description="Run a parameter sweep (a TOML sweep file); store each run as it finishes "
         "and resume where a previous invocation stopped; write sweep.csv, manifest.json, figures/.",
     )
-    ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/timestep.toml")
+    ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/convergence.toml")
     ap.add_argument(
         "--out", type=Path, default=None, help="result directory (default: runs/sweeps/<name>)"
     )
@@ -243,6 +244,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
             "machine": platform.machine(),
             "system": platform.system(),
             "cpu_count": os.cpu_count(),
+            "cpu": cpu_identity(),
             "python_executable": sys.executable,
         },
         "counts": {

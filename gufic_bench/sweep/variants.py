@@ -209,6 +209,7 @@ def load_sweep(path: str | Path) -> Sweep:
         if m not in METRIC_COLUMNS():
             raise top.fail("metrics", f"summary metrics ({', '.join(METRIC_COLUMNS())})", m)
     wall_fig = top.boolean("wall_time_figure", False)
+    members = top.integer("ensemble", 1, positive=True)  # runs per variant (gufic_bench/ensemble.py)
     fixed = fixed_of(file, data.get("set", {}), controllers)
     axes = axes_of(file, data.get("axis"), controllers)
     for ax in axes:
@@ -219,7 +220,7 @@ def load_sweep(path: str | Path) -> Sweep:
     models_of = [_contact_models(file, sc, backends, wanted_models) for sc, _ in bases]
     per_combo = sum(len(presets) * len(cs) * sum(len(ms[b]) for b in backends)
                     for cs, ms in zip(per_scenario, models_of, strict=True))  # fmt: skip
-    total = combination_count(axes) * per_combo
+    total = combination_count(axes) * per_combo * members
     if total > MAX_RUNS:
         raise ScenarioError(
             file, "axis", f"a sweep of at most {MAX_RUNS:,} runs (split it into several sweep "
@@ -294,9 +295,11 @@ def load_sweep(path: str | Path) -> Sweep:
                         for c in ctrls:
                             named = pr or controller_class(c).presets[0]
                             rid = run_id(base_sc.name, combo, b, m, c, named, fixed_values)
-                            ident = identity(RunSpec(sc, c, b, m, pr))
-                            tasks.append(RunTask(rid, base_sc.name, combo, b, m, c, pr, doc,
-                                                 base_sc.file, digest, ident))  # fmt: skip
+                            for k in range(members) if members > 1 else (None,):
+                                tid = rid if k is None else f"{rid}__m{k:03d}"
+                                ident = identity(RunSpec(sc, c, b, m, pr, member=k))
+                                tasks.append(RunTask(tid, base_sc.name, combo, b, m, c, pr, doc,
+                                                     base_sc.file, digest, k, ident))  # fmt: skip
     ids = [t.run_id for t in tasks]
     if len(set(ids)) != len(ids):  # pragma: no cover - distinct values make distinct ids
         raise ScenarioError(file, "axis", "combinations that differ")
