@@ -220,6 +220,10 @@ def claims(
     return out
 
 
+VERDICT_COLUMNS = ["scenario", "where", "claim", "verdict", "models", "holds_in", "fails_in",
+                   "unresolved_in", "time_step_assessed"]  # fmt: skip
+
+
 def verdicts(effects: list[Effect]) -> pd.DataFrame:
     """Per scenario and claim: the verdict over the valid models (module docstring) and the
     models' signs."""
@@ -245,4 +249,4 @@ def verdicts(effects: list[Effect]) -> pd.DataFrame:
             "unresolved_in": sum(e.sign == 0 for e in es),
             "time_step_assessed": all(math.isfinite(e.dt_error) for e in es),
         })  # fmt: skip
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=VERDICT_COLUMNS)

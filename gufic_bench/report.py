@@ -70,6 +70,80 @@ def ensemble_markdown(summary: pd.DataFrame) -> str:
     return "\n".join([note, "", head, align, *rows])
 
 
+#: Table 1 by phase: (column, metric, format).
+PHASES = (
+    ("trans approach", "trans_rmse_approach_m", ".4f"), ("trans impact", "trans_rmse_impact_m", ".4f"),
+    ("trans steady", "trans_rmse_contact_m", ".4f"), ("force whole run", "force_rmse_n", ".3f"),
+    ("force approach", "force_rmse_approach_n", ".3f"), ("force impact", "force_rmse_impact_n", ".3f"),
+    ("force steady", "force_rmse_contact_n", ".3f"),
+    ("steady normal", "force_normal_rmse_contact_n", ".3f"),
+    ("steady across", "force_tangential_rmse_contact_n", ".3f"),
+)  # fmt: skip
+
+
+def phases_markdown(summary: pd.DataFrame) -> str:
+    """Table 1 by phase (m, N): the approach, the impact transient (first 0.5 s of contact) and
+    the steady contact, the steady force error along and across F_d; mean ± half-width of the
+    95% interval per cell when the runs are ensembles."""
+    names = [m for _, m, _ in PHASES if m in summary]
+    stats = summarize(summary, names) if is_ensemble(summary) else None
+    keys = ["scenario", "controller", "backend", "contact_model"]
+    head = "| " + " | ".join([*keys, *(c for c, m, _ in PHASES if m in names)]) + " |"
+    align = "|" + "|".join([":---"] * len(keys) + ["---:"] * len(names)) + "|"
+    rows = []
+    if stats is not None:
+        for _, g in stats.groupby(["scenario", "controller", "backend", "contact_model", "preset"],
+                                  dropna=False, sort=False):  # fmt: skip
+            by, r = g.set_index("metric"), g.iloc[0]
+            cells = [str(r[k]) for k in keys]
+            cells += [fmt_interval(by.loc[m, "mean"], by.loc[m, "half_width"], f)
+                      if m in by.index else _EMPTY for _, m, f in PHASES if m in names]  # fmt: skip
+            rows.append("| " + " | ".join(cells) + " |")
+    else:
+        for _, r in summary.iterrows():
+            cells = [_cell(r[k], None) for k in keys]
+            cells += [_cell(r[m], f) for _, m, f in PHASES if m in names]
+            rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join([head, align, *rows])
+
+
+def attribution_markdown(result_dir: Path) -> list[str]:
+    """The variance split and the verdicts `attribute DIR` wrote, if it did."""
+    split_path, verdict_path = result_dir / "attribution.csv", result_dir / "verdicts.csv"
+    if not (split_path.is_file() and verdict_path.is_file()):
+        return []
+    try:
+        split, verdicts = pd.read_csv(split_path), pd.read_csv(verdict_path)
+    except pd.errors.EmptyDataError:
+        return []
+    wide = split.pivot_table(index=["scenario", "metric"], columns="factor", values="share",
+                             aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
+    cols = list(wide.columns)
+    lines = ["## Attribution", "",
+             "Each metric's variance over the runs that finished ok, split over the factors the "
+             "directory varies (`python -m gufic_bench attribute`, docs/design.md): % of the "
+             "variance each factor explains; `members` is what is left, the ensembles' spread.", "",
+             "| scenario | metric | " + " | ".join(cols) + " |",
+             "|:---|:---|" + "---:|" * len(cols)]  # fmt: skip
+    for (sc, m), r in wide.iterrows():
+        lines.append(f"| {sc} | {m} | " + " | ".join(f"{100 * r[c]:.1f}" for c in cols) + " |")
+    lines += ["", "The paper's claims, per physically valid contact model (every member ok, no "
+              "contact criterion broken or declared): the verdict, and in how many models the "
+              "95% interval of the controller effect holds the claim, fails it, or holds zero.", "",
+              "| scenario | at | claim | verdict | holds / fails / unresolved (of) |",
+              "|:---|:---|:---|:---|---:|"]  # fmt: skip
+    seen = set()
+    for r in verdicts.itertuples():
+        key = (r.scenario, r.where, r.claim)
+        if key in seen:
+            continue
+        seen.add(key)
+        at = "" if not isinstance(r.where, str) else r.where
+        lines.append(f"| {r.scenario} | {at} | {r.claim} | {r.verdict} | "
+                     f"{r.holds_in} / {r.fails_in} / {r.unresolved_in} ({r.models}) |")  # fmt: skip
+    return [*lines, ""]
+
+
 def summary_markdown(summary: pd.DataFrame) -> str:
     """The summary table (columns :func:`report_columns`) as a GitHub Markdown table."""
     columns = report_columns()
@@ -177,6 +251,13 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
     lines = [*_header(manifest)]
     if is_ensemble(summary):
         lines += ["## Ensemble", "", ensemble_markdown(summary), ""]
+    lines += ["## Table 1 by phase", "",
+              "Tracking (m) and force (N) RMSE in the approach (before first contact), the impact "
+              "(the first 0.5 s of contact) and the steady contact (from then on); the steady "
+              "force error along F_d's direction and across it (a sliding tool's friction)."
+              + (" Mean ± half-width of the 95% interval of the mean." if is_ensemble(summary) else ""),
+              "", phases_markdown(summary), ""]  # fmt: skip
+    lines += attribution_markdown(result_dir)
     lines += ["## Summary", "", summary_markdown(summary), ""]
     if side_by_side := preset_comparison(summary):
         lines += ["## Table 1 under the published and the printed law", "",
