@@ -62,6 +62,7 @@ class DrakeBackend(Backend):
 
     name: ClassVar[str] = "drake"
     surface_kinds = tuple(drake_scene.SURFACE_BUILDERS)
+    builds_convex_pieces = True
 
     def __init__(self, scene: Scene, contact_model: str | None = None) -> None:
         self.scene = scene

@@ -23,7 +23,8 @@ joint actuator per joint carrying the rotor armature as rotor inertia at gear ra
 ρ²·I_rotor to the diagonal of M), the joint limits removed (the runner stops a run at a limit, as
 on the other engines, so every constraint Drake solves is a contact), the pads the tool's only
 collision geometry. Environment: the floor (a 4 x 4 x 0.1 m box whose top face is z = 0) and the
-scene's surfaces, on the world body.
+scene's surfaces (a Drake primitive, or a ``Convex`` per convex piece), on the world body, every
+one in ``DrakeWorld.environment``.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from pydrake.geometry import (
     AddRigidHydroelasticProperties,
     Box,
     CollisionFilterDeclaration,
+    Convex,
     Cylinder,
     GeometrySet,
     ProximityProperties,
@@ -52,6 +54,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from gufic_bench.scene import Scene
 from gufic_bench.surfaces import Surface
+from gufic_bench.surfaces.geometry import checked_pieces, piece_names
 
 CONTACTS = ("point", "hydroelastic")
 SOLVERS = ("tamsi", "sap")
@@ -115,10 +118,35 @@ def _cylinder(s: Surface) -> Shape:
     return Cylinder(s.radius, 2.0 * s.half_length)  # type: ignore[attr-defined]
 
 
-#: Surface kind -> the Drake shape (its frame at the surface's centre, axes the surface's).
+#: Surface kind -> Drake's own shape (its frame at the surface's centre, axes the surface's): the
+#: fast path; any other kind is built from its convex pieces (:func:`surface_shapes`).
 SURFACE_BUILDERS: dict[str, Callable[[Surface], Shape]] = {
     "box": _box, "sphere": _sphere, "cylinder": _cylinder,
 }  # fmt: skip
+
+
+def surface_shapes(s: Surface) -> list[tuple[Shape, str]]:
+    """The Drake shapes of surface ``s`` in its own frame, with their geometry names: Drake's
+    primitive for the kinds of :data:`SURFACE_BUILDERS`, else a ``Convex`` per convex piece
+    (Drake takes the convex hull of the points), named
+    :func:`~gufic_bench.surfaces.geometry.piece_names`."""
+    if s.kind in SURFACE_BUILDERS:
+        return [(SURFACE_BUILDERS[s.kind](s), s.name)]
+    pieces = checked_pieces(s)
+    if pieces is None:
+        raise ValueError(f"surface kind '{s.kind}' gives no convex pieces for Drake to build")
+    names = piece_names(s.name, len(pieces))
+    return [(Convex(np.ascontiguousarray(p.T), n), n) for p, n in zip(pieces, names, strict=True)]
+
+
+def register_surface(plant, s: Surface, props: ProximityProperties) -> dict:
+    """Surface ``s`` on the world body of ``plant`` at its pose, each shape with ``props``:
+    geometry id -> name."""
+    X_WS = surface_pose(s)
+    out = {}
+    for shape, name in surface_shapes(s):
+        out[plant.RegisterCollisionGeometry(plant.world_body(), X_WS, shape, name, props)] = name
+    return out
 
 
 def surface_pose(s: Surface) -> RigidTransform:
@@ -207,10 +235,7 @@ def build_world(scene: Scene, robot: RobotDescription, c: DrakeContact) -> Drake
     )  # fmt: skip
     env[floor] = FLOOR_NAME
     for s in scene.surfaces:
-        gid = plant.RegisterCollisionGeometry(
-            world, surface_pose(s), SURFACE_BUILDERS[s.kind](s), s.name, proximity(c)
-        )
-        env[gid] = s.name
+        env |= register_surface(plant, s, proximity(c))
     plant.Finalize()
     # The tool pads never touch each other or the arm (the arm has no collision geometry).
     sg.collision_filter_manager().Apply(

@@ -27,7 +27,8 @@ table and exits 1 when a tolerance fails. What it checks:
 4. **Drake** (:func:`drake_rows`): its snapshot's p, R, J_b, M and bias against Pinocchio to
    1e-9 at the same random states, a 1 s free-motion rollout against MuJoCo, and the F/T sign
    of a static 10 N press.
-5. **Surfaces**: every surface kind each engine builds, at the same pose, gives the same signed
+5. **Surfaces**: every registered surface kind, built-in or third-party, and every surface of the
+   scenario, built by MuJoCo, PyBullet and Drake, at the same pose, gives the same signed
    distance as gufic_bench.surfaces (:mod:`gufic_bench.backends.surface_equivalence`).
 """
 
@@ -263,11 +264,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="rigid-body terms only (no rollouts)")
     args = ap.parse_args(argv)
     sc = load_scenario(args.scenario).scene
+    from gufic_bench.backends.drake_backend import DrakeBackend
+
+    for cls in (MujocoBackend, PybulletBackend, DrakeBackend):  # every surface builds, or exit 2
+        cls.check_scene(sc, None)
     rows = rigid_body_rows(sc, args.n, args.seed)
     if not args.quick:
         rows += rollout_rows(sc) + residual_rows(sc)
     rows += drake_rows(sc, args.n, args.seed, rollout=not args.quick)
-    rows += [Row(*r) for r in surface_rows(seed=args.seed)]
+    rows += [Row(*r) for r in surface_rows(seed=args.seed, scenario_surfaces=sc.surfaces)]
     print(format_table(rows))
     versions = {
         "mujoco": mujoco.__version__,

@@ -53,6 +53,7 @@ class MujocoBackend(Backend):
 
     name: ClassVar[str] = "mujoco"
     surface_kinds = tuple(scene.SURFACE_BUILDERS)
+    builds_convex_pieces = True
 
     def __init__(self, world: Scene, contact_model: str | None = None) -> None:
         self.scene = world
@@ -99,7 +100,8 @@ class MujocoBackend(Backend):
 
     @classmethod
     def check_scene(cls, world: Scene, contact_model: str | None) -> None:
-        """Every surface kind is one MuJoCo builds; the MuJoCo contact model is valid."""
+        """Every surface is one MuJoCo builds (a primitive or convex pieces); the MuJoCo contact
+        model is valid."""
         super().check_scene(world, contact_model)
         scene.contact_model(world, contact_model)
 

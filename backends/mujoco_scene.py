@@ -2,7 +2,8 @@
 
 The robot comes from the shared URDF (robots/<name>/, via :mod:`gufic_bench.backends.robot_model`); this
 module adds in MjSpec what URDF cannot say (rotor armature, the F/T sensor site and sensors), the
-floor and the scenario surface, the simulation options and the contact parameters.
+floor and the scenario's surfaces (world-body geoms: a primitive, or a mesh per convex piece),
+the simulation options and the contact parameters.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from gufic_bench.scene import Scene
 from gufic_bench.schema import Reader
 from gufic_bench.se3 import quat_wxyz
 from gufic_bench.surfaces import Surface
+from gufic_bench.surfaces.geometry import checked_pieces, piece_names
 
 #: Names of what this module adds to the model.
 TCP_SITE = "tcp"
@@ -148,19 +150,42 @@ def _cylinder(world: Any, s: Surface) -> Any:
     return world.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=size)
 
 
-#: Surface kind -> the MjSpec geom builder (the kinds this engine builds).
+#: Surface kind -> the MjSpec geom builder of MuJoCo's own primitive (the fast path); any other
+#: kind is built from its convex pieces (:func:`add_surface`).
 SURFACE_BUILDERS: dict[str, Callable[[Any, Surface], Any]] = {
     "box": _box, "sphere": _sphere, "cylinder": _cylinder,
 }  # fmt: skip
+#: Mesh asset names of a surface's convex pieces: ``surface:<surface name>:<k>``.
+MESH_PREFIX = "surface:"
 
 
-def add_surface(world: Any, s: Surface) -> Any:
-    """A static geom of surface ``s`` on body ``world``, at its pose, named after it."""
-    geom = SURFACE_BUILDERS[s.kind](world, s)
-    geom.name = s.name
-    geom.pos = list(s.center)
-    geom.quat = list(quat_wxyz(s.R))
-    return geom
+def add_surface(spec: mujoco.MjSpec, s: Surface) -> list[Any]:
+    """The static geoms of surface ``s`` on the world body, at its pose: one primitive geom
+    named after it for the kinds of :data:`SURFACE_BUILDERS`, else one mesh geom per convex
+    piece (MuJoCo collides a mesh by its convex hull, which is each piece), named
+    :func:`~gufic_bench.surfaces.geometry.piece_names`. MuJoCo moves a mesh's frame to its
+    centroid and principal axes and offsets the geom by the same amount, so the vertices sit
+    where the piece puts them (the equivalence report checks the compiled vertices)."""
+    world = spec.worldbody
+    if s.kind in SURFACE_BUILDERS:
+        geoms = [SURFACE_BUILDERS[s.kind](world, s)]
+        names = [s.name]
+    else:
+        pieces = checked_pieces(s)
+        if pieces is None:
+            raise ValueError(f"surface kind '{s.kind}' gives no convex pieces for MuJoCo to build")
+        names = piece_names(s.name, len(pieces))
+        geoms = []
+        for k, piece in enumerate(pieces):
+            mesh = f"{MESH_PREFIX}{s.name}:{k}"
+            spec.add_mesh(name=mesh, uservert=piece.ravel().tolist())
+            geoms.append(world.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh))
+    quat = list(quat_wxyz(s.R))
+    for geom, name in zip(geoms, names, strict=True):
+        geom.name = name
+        geom.pos = list(s.center)
+        geom.quat = quat
+    return geoms
 
 
 def build_spec(scene: Scene, robot: RobotDescription, contact: MujocoContact) -> mujoco.MjSpec:
@@ -221,12 +246,12 @@ def build_spec(scene: Scene, robot: RobotDescription, contact: MujocoContact) ->
     floor.contype, floor.conaffinity = _ENV_BITS
     _contact_params(floor, contact.other_solref, contact.other_solimp)
     for s in scene.surfaces:
-        surface = add_surface(world, s)
-        surface.contype, surface.conaffinity = _ENV_BITS
-        _contact_params(surface, contact.tool_solref, contact.tool_solimp)
-        surface.margin = contact.tool_margin
-        surface.condim = contact.tool_condim
-        surface.friction = list(contact.tool_friction)
+        for surface in add_surface(spec, s):
+            surface.contype, surface.conaffinity = _ENV_BITS
+            _contact_params(surface, contact.tool_solref, contact.tool_solimp)
+            surface.margin = contact.tool_margin
+            surface.condim = contact.tool_condim
+            surface.friction = list(contact.tool_friction)
     return spec
 
 

@@ -5,7 +5,8 @@ docs/engines.md explains every choice below, with what was measured and what els
 Scene: the robot as one Bullet multibody built from Pinocchio's model of the shared URDF
 (:mod:`gufic_bench.backends.pybullet_robot`), fixed base, the tool pads its only collision shapes; the
 velocity motors, link damping and Bullet's joint damping switched off (−Dq̇ is applied in
-:meth:`PybulletBackend.step`); floor and surfaces static bodies (:data:`SURFACE_BUILDERS`); a
+:meth:`PybulletBackend.step`); floor and surfaces static bodies (:func:`add_surface`: a
+primitive, or a convex hull per convex piece; ids in ``env``, names in ``env_names``); a
 private DIRECT physics client per backend.
 
 Step: PyBullet has no rotor armature, so the torque is pre-shaped with Pinocchio (one ABA):
@@ -58,6 +59,7 @@ from gufic_bench.linalg import solve6
 from gufic_bench.scene import Scene
 from gufic_bench.se3 import quat_wxyz
 from gufic_bench.surfaces import Surface
+from gufic_bench.surfaces.geometry import checked_pieces, piece_names
 
 # ---------------------------------------------------------------------------------------------
 
@@ -86,15 +88,32 @@ def _cylinder(c: BulletClient, s: Surface) -> int:
     )
 
 
-#: Surface kind -> the collision shape builder (the kinds this engine builds).
+#: Surface kind -> the collision shape builder of Bullet's own primitive (the fast path); any
+#: other kind is built from its convex pieces (:func:`add_surface`).
 SURFACE_BUILDERS = {"box": _box, "sphere": _sphere, "cylinder": _cylinder}
 
 
-def add_surface(c: BulletClient, s: Surface) -> int:
-    """A static body of surface ``s`` at its pose (Bullet quaternions are (x, y, z, w))."""
+def add_surface(c: BulletClient, s: Surface) -> list[tuple[int, str]]:
+    """The static bodies of surface ``s`` at its pose (Bullet quaternions are (x, y, z, w)),
+    with their names: one body of Bullet's primitive for the kinds of :data:`SURFACE_BUILDERS`,
+    else one convex hull body per convex piece, named
+    :func:`~gufic_bench.surfaces.geometry.piece_names`. A hull's collision margin is set to 0:
+    Bullet's default (1 mm) inflates a hull by that much (measured: every distance 1.000 mm
+    short), while its primitives keep their margin inside the shape."""
     w, x, y, z = quat_wxyz(s.R)
-    shape = SURFACE_BUILDERS[s.kind](c, s)
-    return c.createMultiBody(0.0, shape, basePosition=list(s.center), baseOrientation=[x, y, z, w])
+    pose = {"basePosition": list(s.center), "baseOrientation": [x, y, z, w]}
+    if s.kind in SURFACE_BUILDERS:
+        return [(c.createMultiBody(0.0, SURFACE_BUILDERS[s.kind](c, s), **pose), s.name)]
+    pieces = checked_pieces(s)
+    if pieces is None:
+        raise ValueError(f"surface kind '{s.kind}' gives no convex pieces for PyBullet to build")
+    out = []
+    for piece, name in zip(pieces, piece_names(s.name, len(pieces)), strict=True):
+        shape = c.createCollisionShape(pybullet.GEOM_MESH, vertices=piece.tolist())
+        body = c.createMultiBody(0.0, shape, **pose)
+        c.changeDynamics(body, -1, collisionMargin=0.0)
+        out.append((body, name))
+    return out
 
 
 class PybulletBackend(Backend):
@@ -103,6 +122,7 @@ class PybulletBackend(Backend):
 
     name: ClassVar[str] = "pybullet"
     surface_kinds = tuple(SURFACE_BUILDERS)
+    builds_convex_pieces = True
 
     def __init__(
         self,
@@ -145,7 +165,7 @@ class PybulletBackend(Backend):
         self.body = build_multibody(self.client._client, self.robot, model, shapes)
         self.tool_links = sorted({s.joint - 1 for s in shapes})
         self._configure_robot()
-        self.env = self._build_environment()
+        self.env, self.env_names = self._build_environment()
         self._configure_world()
         self._bind_calls()
         self._coriolis = False
@@ -193,12 +213,15 @@ class PybulletBackend(Backend):
                 contactDamping=0.5 * k.contact_damping,
             )  # fmt: skip
 
-    def _build_environment(self) -> tuple[int, ...]:
-        """The floor (plane z = 0) and every surface of the scene, static bodies."""
+    def _build_environment(self) -> tuple[tuple[int, ...], tuple[str, ...]]:
+        """The floor (plane z = 0) and every surface of the scene, static bodies: (their ids,
+        their names: ``floor``, then each surface's, one per body)."""
         c = self.client
         plane = c.createCollisionShape(pybullet.GEOM_PLANE)
-        bodies = [c.createMultiBody(0.0, plane, basePosition=[0, 0, 0])]
-        bodies += [add_surface(c, s) for s in self.scene.surfaces]
+        built = [(c.createMultiBody(0.0, plane, basePosition=[0, 0, 0]), "floor")]
+        for s in self.scene.surfaces:
+            built += add_surface(c, s)
+        bodies, names = zip(*built, strict=True)
         for env in bodies:
             # Neutral elements of Bullet's combination rules (module docstring).
             c.changeDynamics(
@@ -206,7 +229,7 @@ class PybulletBackend(Backend):
                 restitution=1.0,
             )  # fmt: skip
             self._set_compliance(env, -1)
-        return tuple(bodies)
+        return tuple(bodies), tuple(names)
 
     def _configure_world(self) -> None:
         c, k = self.client, self.contact
@@ -352,10 +375,9 @@ class PybulletBackend(Backend):
         held = [(s[0], s[1]) for s in c.getJointStates(b, self.joints)]
         for j, qj in zip(self.joints, q, strict=True):
             c.resetJointState(b, j, float(qj), 0.0)
-        names = ["floor", *(s.name for s in self.scene.surfaces)]
         best = (np.inf, "", "")
         for link in self.tool_links:
-            for env, name in zip(self.env, names, strict=True):
+            for env, name in zip(self.env, self.env_names, strict=True):
                 for cp in c.getClosestPoints(b, env, 1.0, linkIndexA=link):
                     if cp[8] < best[0]:
                         best = (float(cp[8]), f"tool link {link}", name)

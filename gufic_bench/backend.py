@@ -20,8 +20,10 @@ definition in every engine:
   the last step: the audit books the energy they take out.
 
 New engines register under the entry point group ``gufic_bench.backends``; the core never
-imports an engine. Each engine builds the surface kinds it lists in ``surface_kinds`` and
-refuses the others in :meth:`Backend.check_scene`, before anything runs.
+imports an engine. Each engine builds the surface kinds it lists in ``surface_kinds`` from
+primitives of its own and, if ``builds_convex_pieces``, any other kind from the kind's convex
+pieces (gufic_bench.surfaces.geometry); it refuses the others in :meth:`Backend.check_scene`,
+before anything runs.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from gufic_bench.errors import ScenarioError
 from gufic_bench.registry import BACKENDS
 from gufic_bench.schema import words
 from gufic_bench.snapshot import RobotState
+from gufic_bench.surfaces.geometry import GeometryError, checked_pieces
 
 if TYPE_CHECKING:
     from gufic_bench.batch import Worlds
@@ -45,8 +48,12 @@ class Backend(ABC):
     """A physics engine running one scenario. Subclasses hold no control law."""
 
     name: ClassVar[str]
-    #: Surface kinds this engine builds (gufic_bench.surfaces); others are refused up front.
+    #: Surface kinds this engine builds from primitives of its own (gufic_bench.surfaces).
     surface_kinds: ClassVar[tuple[str, ...]] = ()
+    #: Whether it builds any other kind from the kind's convex pieces
+    #: (:meth:`gufic_bench.surfaces.base.Surface.convex_pieces`); kinds it cannot build are
+    #: refused up front.
+    builds_convex_pieces: ClassVar[bool] = False
 
     @abstractmethod
     def __init__(self, scene: Scene, contact_model: str | None = None) -> None:
@@ -80,11 +87,24 @@ class Backend(ABC):
         builds every surface kind, and its contact model's parameters; raise
         :class:`~gufic_bench.errors.ScenarioError`. The CLI calls it for every run before the
         first run starts. Subclasses extend it with their contact-model check."""
+        many = len(scene.surfaces) > 1
         for i, s in enumerate(scene.surfaces):
-            if s.kind not in cls.surface_kinds:
+            where = f"surface[{i}]" if many else "surface"
+            if s.kind in cls.surface_kinds:
+                continue
+            try:
+                pieces = checked_pieces(s) if cls.builds_convex_pieces else None
+            except GeometryError as exc:
                 raise ScenarioError(
-                    scene.file, f"surface[{i}].kind" if len(scene.surfaces) > 1 else "surface.kind",
-                    f"a surface kind the {cls.name} backend builds ({words(cls.surface_kinds)})", s.kind,
+                    scene.file, where, f"convex pieces of surface kind '{s.kind}' that span a "
+                    f"solid ({exc})", s.name,
+                ) from None  # fmt: skip
+            if pieces is None:
+                also = ", or a kind that gives convex_pieces()" if cls.builds_convex_pieces else ""
+                raise ScenarioError(
+                    scene.file, f"{where}.kind",
+                    f"a surface kind the {cls.name} backend builds ({words(cls.surface_kinds)}{also})",
+                    s.kind,
                 )  # fmt: skip
         scene.contact_params(cls.name, contact_model)
 

@@ -2,10 +2,12 @@
 
 A surface is static environment geometry the tool presses on. Its pose g_s = (p_s, R_s) maps the
 surface's own frame into the world frame (the orientation convention of every file: see
-:func:`read_pose`). A kind is one module under ``gufic_bench/surfaces/`` registered under the
-entry-point group ``gufic_bench.surfaces``; it says which size keys it reads and its signed
-distance in its own frame. Engines build the kinds they support and refuse the others before
-anything runs (``Backend.check_scene``).
+:func:`read_pose`). A kind is a module registered under the entry-point group
+``gufic_bench.surfaces`` (the built-ins live under ``gufic_bench/surfaces/``); it says which size
+keys it reads, its signed distance in its own frame, and the same solid in the form every engine
+builds, convex pieces (:meth:`Surface.convex_pieces`, :mod:`gufic_bench.surfaces.geometry`).
+Engines build a kind from a primitive of their own (box, sphere, cylinder) or from its convex
+pieces, and refuse a kind that gives neither before anything runs (``Backend.check_scene``).
 """
 
 from __future__ import annotations
@@ -60,6 +62,10 @@ class Surface(ABC):
     """
 
     kind: ClassVar[str]
+    #: How far (m) the convex pieces may lie from the zero level set of the signed distance: 0
+    #: for a kind whose pieces are its solid exactly (polytopes), the tessellation error for one
+    #: that approximates a curved solid. The contract tests and the equivalence report allow it.
+    geometry_tolerance: ClassVar[float] = 0.0
 
     name: str
     center: tuple[float, float, float]
@@ -75,6 +81,14 @@ class Surface(ABC):
     @abstractmethod
     def local_signed_distance(self, x: np.ndarray) -> np.ndarray:
         """Signed distance (m; negative inside) of points ``x`` (n, 3) given in the surface frame."""
+
+    def convex_pieces(self) -> tuple[np.ndarray, ...] | None:
+        """The solid as a union of convex polytopes, for engines to build: each piece the
+        vertices (n, 3) of its convex hull, in the surface's own frame (the frame of
+        :meth:`local_signed_distance`). A non-convex solid is several pieces (an engine
+        collides each piece by its convex hull). None: the kind gives no geometry, and runs
+        only on engines with a primitive of their own for it. Pieces may overlap."""
+        return None
 
     @classmethod
     def example(cls) -> Surface:

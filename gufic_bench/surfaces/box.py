@@ -9,6 +9,7 @@ import numpy as np
 from gufic_bench.schema import Reader
 from gufic_bench.se3 import rotation_zyx_deg
 from gufic_bench.surfaces.base import Surface
+from gufic_bench.surfaces.geometry import box_vertices
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,6 +27,10 @@ class Box(Surface):
         return cls(
             "surface", (0.5, 0.05, 0.1), rotation_zyx_deg(25.0, 15.0, -10.0), (0.2, 0.15, 0.03)
         )
+
+    def convex_pieces(self) -> tuple[np.ndarray, ...]:
+        """One piece, the 8 corners (engines with a box primitive use that instead)."""
+        return (box_vertices(self.half_size),)
 
     def local_signed_distance(self, x: np.ndarray) -> np.ndarray:
         """‖max(q, 0)‖ + min(max_i q_i, 0) with q = |x| − h."""
