@@ -119,6 +119,18 @@ def run_record(result: RunResult, timeseries: str | None) -> dict:
     }
 
 
+def plugins_of_runs(records: list[dict]) -> list[dict]:
+    """The third-party plug-in distributions the runs of ``records`` (manifest entries) used
+    (gufic_bench.provenance)."""
+    from gufic_bench.provenance import entries_used, plugins_used
+
+    return plugins_used(
+        e for r in records
+        for e in entries_used(r.get("scenario_config") or {},
+                              (r.get("controller") or {}).get("controller", ""), r.get("backend", ""))
+    )  # fmt: skip
+
+
 def write_results(
     out: Path,
     records: list[dict],
@@ -149,6 +161,7 @@ def write_results(
             "python_executable": sys.executable,
         },
         "diagnostics": diagnostics or {},
+        "plugins": plugins_of_runs(records),
         "runs": records,
     }
     atomic_write(

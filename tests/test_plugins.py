@@ -5,8 +5,10 @@ points), and run through the suite, the table, summary.csv, the figures, the rep
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -16,6 +18,7 @@ from gufic_bench.cli import main
 from gufic_bench.controllers import Channel, Controller
 from gufic_bench.metrics import metric
 from gufic_bench.paths import SCENARIO_DIR
+from gufic_bench.provenance import code_sha256
 from gufic_bench.registry import CONTROLLERS, METRICS, SURFACES
 from gufic_bench.schema import Reader
 from gufic_bench.se3 import vee_skew
@@ -131,6 +134,16 @@ def test_a_third_party_controller_runs_through_suite_table_plots_and_check(third
     assert {"e_pos_0", "e_pos_1", "e_pos_2"} <= set(ts.columns)  # its channel, by name
     assert (out / "figures" / "plane_regulation_position.png").is_file()
     assert "push" in (out / "report.md").read_text()
+    # the manifest names the plug-in distribution behind the controller and the metric
+    (dist,) = json.loads((out / "manifest.json").read_text())["plugins"]
+    assert dist["name"] == "third-party-bench" and dist["version"] == "0.1"
+    assert dist["entries"] == {
+        "controllers": ["push = tests.test_plugins:PushImpedance"],
+        "metrics": ["final_position_error_m = tests.test_plugins:final_position_error_m"],
+    }
+    assert Path(dist["location"]) == Path(__file__).parent  # the code that ran: this package
+    assert dist["code_sha256"] == code_sha256("tests.test_plugins") and dist["code_files"] > 1
+    assert dist["vcs"] is None or len(dist["vcs"]["commit"]) == 40  # a checkout, or none
 
     limits = third_party / "thresholds.toml"
     limits.write_text(
@@ -160,6 +173,9 @@ def test_a_sweep_finds_the_third_party_controller_and_metric_by_name(third_party
     # a stiffer spring holds the set-point closer against the same desired wrench
     assert df.loc[1600.0, "final_position_error_m"] < df.loc[400.0, "final_position_error_m"]
     assert (out / "figures" / "final_position_error_m_vs_controllers.push.stiffness.png").is_file()
+    (dist,) = json.loads((out / "manifest.json").read_text())["plugins"]
+    assert (dist["name"], dist["version"]) == ("third-party-bench", "0.1")
+    assert set(dist["entries"]) == {"controllers", "metrics"} and dist["code_sha256"]
 
 
 def test_an_engine_refuses_a_surface_kind_it_cannot_build(third_party, capsys):
@@ -181,3 +197,58 @@ def test_unknown_controllers_are_refused_naming_the_registered_ones(capsys):
     assert main(["--controller", "push", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "push" in err and "gufic" in err and "gic" in err
+
+
+def test_the_code_hash_follows_every_module_of_the_plugin_package(tmp_path, monkeypatch):
+    pkg = tmp_path / "mypkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "law.py").write_text("K = 1.0\n")
+    (pkg / "helpers.py").write_text("def f():\n    return 2\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = code_sha256("mypkg.law")
+    assert code_sha256("mypkg.helpers") == before  # one hash per top-level package
+    (pkg / "__pycache__").mkdir()
+    (pkg / "__pycache__" / "law.cpython-311.pyc").write_bytes(b"junk")
+    assert code_sha256("mypkg.law") == before  # compiled caches are not code
+    (pkg / "helpers.py").write_text("def f():\n    return 3\n")
+    assert code_sha256("mypkg.law") != before  # a helper module changed
+
+
+def test_the_vcs_commit_comes_from_direct_url_or_the_checkout(tmp_path, monkeypatch):
+    import subprocess
+
+    from gufic_bench.provenance import plugins_used
+
+    code = tmp_path / "src"
+    (code / "vcspkg").mkdir(parents=True)
+    (code / "vcspkg" / "__init__.py").write_text(
+        "from gufic_bench.metrics import metric\n\n"
+        "@metric('always_one', '', 'one', limit=None)\ndef always_one(log):\n    return 1.0\n"
+    )
+    site = tmp_path / "site"
+    dist = site / "vcs_bench-2.3.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: vcs-bench\nVersion: 2.3\n")
+    (dist / "entry_points.txt").write_text(
+        "[gufic_bench.metrics]\nalways_one = vcspkg:always_one\n"
+    )
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.syspath_prepend(str(code))
+    (rec,) = plugins_used([("metrics", "always_one"), ("controllers", "gic")])  # gic: our own
+    assert (rec["name"], rec["version"], rec["vcs"]) == ("vcs-bench", "2.3", None)
+    run = {"cwd": code, "check": True, "capture_output": True}
+    subprocess.run(["git", "init", "-q"], **run)
+    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q",
+                    "--allow-empty", "-m", "x"], **run)  # fmt: skip
+    head = subprocess.run(["git", "rev-parse", "HEAD"], text=True, **run).stdout.strip()
+    from gufic_bench import provenance
+
+    provenance._git.cache_clear()
+    (rec,) = plugins_used([("metrics", "always_one")])
+    assert rec["vcs"] == {"vcs": "git", "commit": head, "dirty": True, "from": "checkout"}
+    (dist / "direct_url.json").write_text(json.dumps(
+        {"url": "https://example.org/vcs-bench.git",
+         "vcs_info": {"vcs": "git", "commit_id": "ab" * 20}}))  # fmt: skip
+    (rec,) = plugins_used([("metrics", "always_one")])
+    assert rec["vcs"]["commit"] == "ab" * 20 and rec["vcs"]["from"] == "direct_url.json"

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from gufic_bench.atomic import atomic_write
 from gufic_bench.errors import BenchError
+from gufic_bench.provenance import entries_used, plugins_used
 from gufic_bench.results import git_commit, json_safe, package_versions
 from gufic_bench.suite import DEFAULT_BATCH, interruptible
 from gufic_bench.sweep import runs
@@ -175,6 +176,9 @@ def _main(argv: list[str]) -> int:
         "set": json_safe(sweep.fixed),
         "versions": package_versions(engine_versions | extra_versions),
         "git": git_commit(),
+        "plugins": plugins_used(
+            e for t in sweep.tasks for e in entries_used(t.doc, t.controller, t.backend)
+        ),
         "execution": {
             "scheduler": args.scheduler,
             "jobs": None if args.scheduler else (args.jobs or default_jobs()),
