@@ -4,7 +4,12 @@
 limit for each metric registered with ``limit = "max"`` (errors) and a lower limit for each with
 ``limit = "min"`` (margins such as tank minima), with the engine versions the limits were set
 on. A limit file may cover any subset of the metrics; one that names a metric nobody registers
-is refused, naming the file and the key.
+is refused, naming the file and the key. A ``[[run]]`` may name its scenario's file
+(``scenario_file``, relative to the thresholds file) for a scenario that is not built in, and
+may carry no limits at all (``check --update`` fills them in).
+
+The file is rewritten with tomlkit (:func:`write_thresholds`): comments and the order of the
+runs already in it are kept, only the limits, the runs added and ``[meta]`` change.
 """
 
 from __future__ import annotations
@@ -16,7 +21,11 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+import tomlkit
+import tomlkit.items
+
 from gufic_bench.contact import ALL, DEFAULT, RENAMED
+from gufic_bench.controllers import is_default_preset
 from gufic_bench.errors import BenchError, ScenarioError
 from gufic_bench.metrics import all_metrics
 from gufic_bench.schema import Reader, words
@@ -39,24 +48,23 @@ class Limits:
     contact_model: str
     upper: dict[str, float] = field(default_factory=dict)
     lower: dict[str, float] = field(default_factory=dict)
-    #: The controller's preset; None: its default (``published``).
+    #: The controller's preset; None: its default (its first preset).
     preset: str | None = None
+    #: The scenario's file as the thresholds file names it (relative to that file), for a
+    #: scenario that is not built in; None: the built-in scenario ``scenario``.
+    scenario_file: str | None = None
 
     @property
     def run_id(self) -> str:
         base = f"{self.scenario}__{self.controller}__{self.backend}__{self.contact_model}"
-        return base if _default_preset(self.preset) else f"{base}__{self.preset}"
-
-
-def _default_preset(x) -> bool:
-    return x is None or x == "published" or (isinstance(x, float) and math.isnan(x))
+        return base if is_default_preset(self.controller, self.preset) else f"{base}__{self.preset}"
 
 
 def row_id(row: Mapping) -> str:
     """The run id of a summary row (as :attr:`Limits.run_id` names it)."""
     base = "__".join(str(row[k]) for k in KEYS)
     preset = row.get("preset")
-    return base if _default_preset(preset) else f"{base}__{preset}"
+    return base if is_default_preset(str(row["controller"]), preset) else f"{base}__{preset}"
 
 
 def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
@@ -82,11 +90,14 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
         r = Reader(file, raw, f"run[{i}]")
         ident = [r.string(k) for k in KEYS]
         _model_name(r, ident[3])
-        preset = r.string("preset", "published")
+        preset = r.string("preset", "") or None
+        scenario_file = r.string("scenario_file", "") or None
         upper = _limits(r.table("max", {}), allowed_max)
         lower = _limits(r.table("min", {}), allowed_min)
         r.done()
-        out.append(Limits(*ident, upper, lower, None if _default_preset(preset) else preset))
+        if is_default_preset(ident[1], preset):
+            preset = None
+        out.append(Limits(*ident, upper, lower, preset, scenario_file))
     return meta, out
 
 
@@ -168,9 +179,13 @@ def _round(x: float, up: bool, digits: int = 4) -> float:
     return (math.ceil if up else math.floor)(x * scale) / scale
 
 
-def new_limits(rows: Iterable[Mapping], margin: float) -> list[Limits]:
+def new_limits(
+    rows: Iterable[Mapping], margin: float, scenario_files: Mapping[str, str] | None = None
+) -> list[Limits]:
     """Limits from summary rows: errors x (1 + margin), margins x (1 − margin), rounded
-    outward to 4 significant digits; every run must have status ok."""
+    outward to 4 significant digits; every run must have status ok. ``scenario_files``: the
+    file to name for a scenario that is not built in (scenario name -> path)."""
+    files = scenario_files or {}
     out = []
     allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
     for row in rows:
@@ -183,8 +198,9 @@ def new_limits(rows: Iterable[Mapping], margin: float) -> list[Limits]:
         lower = {k: _round(_float(row[k]) * (1 - margin), False) for k in allowed_min
                  if k in row and math.isfinite(_float(row[k]))}  # fmt: skip
         preset = row.get("preset")
+        default = is_default_preset(str(row["controller"]), preset)
         out.append(Limits(*(str(row[k]) for k in KEYS), upper, lower,
-                          None if _default_preset(preset) else str(preset)))  # fmt: skip
+                          None if default else str(preset), files.get(str(row["scenario"]))))  # fmt: skip
     return out
 
 
@@ -195,34 +211,87 @@ def merge(old: list[Limits], new: list[Limits]) -> list[Limits]:
     return out + list(by_id.values())
 
 
+#: The comment a new thresholds file starts with.
+HEADER = """\
+Regression limits for `python -m gufic_bench check` (gufic_bench/limits.py, docs/plugins.md).
+Upper limits on errors, lower limits on margins (tank minima), per scenario x controller x
+backend x contact model (x preset, when not the controller's default). Rewrite from fresh runs:
+check --thresholds FILE --update; from a result directory: check DIR --thresholds FILE --update
+(its runs replace or join the ones here). Comments in this file are kept on rewrite."""
+
+
+def _inline(d: Mapping, comment: str = "") -> tomlkit.items.InlineTable:
+    t = tomlkit.inline_table()
+    t.update(dict(d))
+    if comment:
+        t.comment(comment)
+    return t
+
+
+def _run_table(l: Limits, old: tomlkit.items.Table | None) -> tomlkit.items.Table:
+    """``l`` as a ``[[run]]`` table: ``old`` updated in place (its comments and key order
+    kept), or a new one."""
+    t = old if old is not None else tomlkit.table()
+    for k in KEYS:
+        t[k] = getattr(l, k)
+    for key, value in (("preset", l.preset), ("scenario_file", l.scenario_file)):
+        if value is not None:
+            t[key] = value
+        elif key in t and key == "preset":
+            del t[key]
+    for key, limits in (("max", l.upper), ("min", l.lower)):
+        was = t.get(key)
+        note = was.trivia.comment.lstrip("#").strip() if was is not None else ""
+        if limits or key == "max":
+            t[key] = _inline(limits, note)
+        elif key in t:
+            del t[key]
+    return t
+
+
 def write_thresholds(
-    path: Path, limits: list[Limits], margin: float, versions: dict[str, str]
+    path: Path,
+    limits: list[Limits],
+    margin: float,
+    versions: dict[str, str],
+    plugins: Mapping[str, str] | None = None,
 ) -> None:
-    """The thresholds file (plain TOML, written by hand: no TOML writer dependency)."""
-
-    def table(d: dict[str, float]) -> str:
-        return "{ " + ", ".join(f"{k} = {v!r}" for k, v in d.items()) + " }"
-
-    lines = [
-        "# Regression limits for `python -m gufic_bench check` (gufic_bench/limits.py).",
-        "# Upper limits on errors, lower limits on margins (tank minima), per scenario x",
-        "# controller x backend x contact model (x preset, when not the default). Rewrite from",
-        "# fresh runs: check --update; from a result directory: check DIR --update (its runs",
-        "# replace or join the ones here).",
-        "",
-        "[meta]",
-        f"margin = {margin!r}",
-        f'created_utc = "{datetime.now(UTC).isoformat(timespec="seconds")}"',
-        "versions = { " + ", ".join(f'{k} = "{v}"' for k, v in versions.items()) + " }",
-    ]
+    """The thresholds file ``path`` with exactly the runs ``limits``, in that order: an existing
+    file is rewritten in place with tomlkit, so its comments (the header, a note above or beside
+    a run) stay; ``[meta]`` gets the margin, the time and the versions the limits were set on
+    (``plugins``: third-party plug-in distribution -> version). Written atomically."""
+    doc = tomlkit.parse(path.read_text(encoding="utf-8")) if path.is_file() else None
+    if doc is None:
+        doc = tomlkit.document()
+        for line in HEADER.splitlines():
+            doc.add(tomlkit.comment(line))
+        doc.add(tomlkit.nl())
+    meta = doc.get("meta")
+    if not isinstance(meta, tomlkit.items.Table):
+        meta = tomlkit.table()
+        doc["meta"] = meta
+    meta["margin"] = margin
+    meta["created_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
+    meta["versions"] = _inline(versions)
+    if plugins:
+        meta["plugins"] = _inline(plugins)
+    elif "plugins" in meta:
+        del meta["plugins"]
+    old = {}
+    existing = doc.get("run")
+    for t in existing if isinstance(existing, tomlkit.items.AoT) else []:
+        try:
+            key = Limits(*(str(t[k]) for k in KEYS), preset=t.get("preset")).run_id
+        except KeyError:
+            continue
+        old.setdefault(key, t)
+    runs = tomlkit.aot()
     for l in limits:
-        lines += ["", "[[run]]"]
-        lines += [f'{k} = "{getattr(l, k)}"' for k in KEYS]
-        if l.preset is not None:
-            lines.append(f'preset = "{l.preset}"')
-        lines.append(f"max = {table(l.upper)}")
-        if l.lower:
-            lines.append(f"min = {table(l.lower)}")
+        runs.append(_run_table(l, old.get(l.run_id)))
+    if "run" in doc:
+        del doc["run"]
+    doc["run"] = runs
+    text = tomlkit.dumps(doc)
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
     tmp.replace(path)

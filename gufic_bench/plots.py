@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
+from gufic_bench.controllers import is_default_preset
 from gufic_bench.errors import BenchError
 
 #: Figure kinds, in report order: file stem suffix -> caption.
@@ -81,7 +82,7 @@ class Run:
         """Legend text: backend/contact/CONTROLLER, plus the preset and status when unusual."""
         backend, contact, preset = self.variant
         text = f"{backend}/{contact}/{self.controller.upper()}"
-        if preset != "published":
+        if not is_default_preset(self.controller, preset):
             text += f" [{preset}]"
         if self.entry.get("status", "ok") != "ok":
             text += f" ({self.entry['status']})"

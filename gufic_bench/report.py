@@ -14,7 +14,7 @@ import pandas as pd
 from gufic_bench.errors import BenchError
 from gufic_bench.metrics import all_metrics
 from gufic_bench.plots import FORMATS, KINDS, load_manifest, plot_results
-from gufic_bench.table import preset_comparison
+from gufic_bench.table import preset_comparison, presets_differ
 
 _EMPTY = "—"
 
@@ -47,8 +47,8 @@ def _cell(value, fmt: str | None) -> str:
 def summary_markdown(summary: pd.DataFrame) -> str:
     """The summary table (columns :func:`report_columns`) as a GitHub Markdown table."""
     columns = report_columns()
-    if not ("preset" in summary and summary["preset"].fillna("published").nunique() > 1):
-        del columns["preset"]  # one preset: no column
+    if not presets_differ(summary):
+        del columns["preset"]  # every run under its controller's default preset: no column
     df = summary.reindex(columns=list(columns))
     head = "| " + " | ".join(columns) + " |"
     align = "|" + "|".join("---:" if f else ":---" for f in columns.values()) + "|"

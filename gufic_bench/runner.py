@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from gufic_bench.backend import load_backend
-from gufic_bench.controllers import make_controller
+from gufic_bench.controllers import is_default_preset, make_controller
 from gufic_bench.controllers.base import plain
 from gufic_bench.errors import BenchError, EngineFailure
 from gufic_bench.ik import solve_ik, start_pose
@@ -51,10 +51,11 @@ class RunSpec:
 
     @property
     def run_id(self) -> str:
-        """A file-name-safe identifier: scenario__controller__backend__contact[__preset]."""
+        """A file-name-safe identifier: scenario__controller__backend__contact[__preset], the
+        preset only when it is not the controller's default (its first)."""
         spec = self.scenario.scene.contact.get(self.backend)
         cm = self.contact_model or (spec.default if spec else "default")
-        suffix = "" if self.preset in (None, "published") else f"__{self.preset}"
+        suffix = "" if is_default_preset(self.controller, self.preset) else f"__{self.preset}"
         return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}"
 
 

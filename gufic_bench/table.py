@@ -6,6 +6,7 @@ import math
 
 import pandas as pd
 
+from gufic_bench.controllers import is_default_preset
 from gufic_bench.metrics import all_metrics
 from gufic_bench.reference import PAPER_TABLE1
 
@@ -14,9 +15,12 @@ def _fmt(x: float | None, spec: str) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
-def _presets(df: pd.DataFrame) -> bool:
-    """Whether the rows hold more than one preset (then the tables show a preset column)."""
-    return "preset" in df and df["preset"].fillna("published").nunique() > 1
+def presets_differ(df: pd.DataFrame) -> bool:
+    """Whether some row ran a preset other than its controller's default (then the tables show
+    a preset column)."""
+    return "preset" in df and not all(
+        is_default_preset(c, p) for c, p in zip(df["controller"], df["preset"], strict=True)
+    )
 
 
 def summary_table(df: pd.DataFrame) -> str:
@@ -25,7 +29,7 @@ def summary_table(df: pd.DataFrame) -> str:
     metrics = [m for m in all_metrics() if m.header]
     widths = [max(len(m.header) + 1, 9) for m in metrics]
     w = max([17, *(len(str(x)) + 1 for x in df["scenario"])]) if len(df) else 17
-    presets = _presets(df)
+    presets = presets_differ(df)
     head = f"{'scenario':<{w}}{'ctrl':<6}{'backend':<9}{'contact':<10}"
     head += f"{'preset':<10}" if presets else ""
     head += f"{'status':<7}"
@@ -57,7 +61,7 @@ def paper_comparison(df: pd.DataFrame) -> str:
     rows = [r for r in df.itertuples() if (r.scenario, r.controller) in PAPER_TABLE1]
     if not rows:
         return ""
-    presets = _presets(df)
+    presets = presets_differ(df)
     head = f"{'scenario':<14}{'ctrl':<6}{'backend':<9}{'contact':<10}"
     head += f"{'preset':<10}" if presets else ""
     head += f"{'trans ours/paper':>22}{'rot ours/paper':>22}{'force ours/paper':>22}"

@@ -1,4 +1,5 @@
-"""``python -m gufic_bench check [DIR] [--thresholds PATH] [--update [--margin M]]``.
+"""``python -m gufic_bench check [DIR] [--thresholds PATH] [--update [--margin M]]
+[--controller NAMES] [--scenario NAMES]``.
 
 ``check`` runs exactly what the thresholds file covers (gufic_bench/limits.py), prints every
 metric beside its limit and exits 1 naming each breach (a failed run is a breach too).
@@ -6,13 +7,18 @@ metric beside its limit and exits 1 naming each breach (a failed run is a breach
 the limits of the runs DIR holds. ``--update`` rewrites limits instead of judging them, from
 fresh runs (``check --update``) or from DIR's rows (``check DIR --update``, which replaces or
 adds those runs' limits and keeps the others): upper = value·(1 + margin), lower =
-value·(1 − margin).
+value·(1 − margin). A thresholds file that does not exist yet is created by ``--update``: with
+DIR, for the runs DIR holds; without, for the runs of ``--scenario`` (default: the paper suite)
+on every engine. ``--controller`` and ``--scenario`` keep only those runs, in every mode. The
+package's own limits file is rewritten only from a checkout of the repository; an installed
+package names the file to write (``--thresholds MINE.toml``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -30,7 +36,7 @@ from gufic_bench.limits import (
     row_id,
     write_thresholds,
 )
-from gufic_bench.paths import THRESHOLDS
+from gufic_bench.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
 from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
@@ -40,28 +46,36 @@ DEFAULT_PATH = THRESHOLDS
 
 
 def specs_for(path: Path, limits: list[Limits]) -> list[RunSpec]:
-    """The runs a thresholds file covers (a run's preset, or the controller's default)."""
+    """The runs a thresholds file covers (a run's preset, or the controller's default); a
+    ``scenario_file`` is read relative to the thresholds file."""
     scenarios = {}
     for i, l in enumerate(limits):
-        if l.scenario not in scenarios:
+        where = l.scenario_file or l.scenario
+        if where not in scenarios:
+            key = f"run[{i}].scenario_file" if l.scenario_file else f"run[{i}].scenario"
+            source = path.parent / l.scenario_file if l.scenario_file else l.scenario
             try:
-                scenarios[l.scenario] = load_scenario(l.scenario)
+                sc = scenarios[where] = load_scenario(source)
             except ScenarioError as exc:
                 if exc.key != "<file>":
                     raise
-                raise ScenarioError(str(path), f"run[{i}].scenario", f"a scenario ({exc.expected})",
-                                    l.scenario) from exc  # fmt: skip
+                raise ScenarioError(str(path), key, f"a scenario ({exc.expected})", where) from exc
+            if sc.name != l.scenario:
+                raise ScenarioError(str(path), key, f"the file of scenario '{l.scenario}' "
+                                    f"(it holds '{sc.name}')", where)  # fmt: skip
     return [
-        RunSpec(scenarios[l.scenario], l.controller, l.backend, l.contact_model, l.preset)
+        RunSpec(scenarios[l.scenario_file or l.scenario], l.controller, l.backend,
+                l.contact_model, l.preset)
         for l in limits
-    ]
+    ]  # fmt: skip
 
 
-def default_specs() -> list[RunSpec]:
-    """With no thresholds file yet: the paper suite, every controller each scenario configures,
-    every registered backend and every contact model the scenario has for it."""
+def default_specs(scenarios: list[str] | None = None) -> list[RunSpec]:
+    """With no thresholds file yet: the scenarios named (default: the paper suite), every
+    controller each configures, every registered backend and every contact model the scenario
+    has for it."""
     specs = []
-    for name in PAPER_SUITE:
+    for name in scenarios or PAPER_SUITE:
         sc = load_scenario(name)
         for backend in sorted(available_backends()):
             if backend not in sc.scene.contact:
@@ -69,6 +83,59 @@ def default_specs() -> list[RunSpec]:
             for model in sc.scene.contact[backend].models:
                 specs += [RunSpec(sc, c, backend, model) for c in sc.controllers]
     return specs
+
+
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _scenario_names(wanted: list[str] | None) -> set[str] | None:
+    """The scenario names a --scenario list means (a path is a scenario file: its name)."""
+    if wanted is None:
+        return None
+    out = set()
+    for w in wanted:
+        p = Path(w)
+        out.add(load_scenario(w).name if p.suffix == ".toml" or "/" in w else w)
+    return out
+
+
+def _scenario_files(result_dir: Path, thresholds: Path) -> dict[str, str]:
+    """Scenario name -> its file relative to the thresholds file's folder, for the runs of a
+    result directory whose scenario is not built in (from its manifest)."""
+    from gufic_bench.paths import SCENARIO_DIR
+
+    try:
+        runs = json.loads((result_dir / "manifest.json").read_text()).get("runs", [])
+    except (OSError, ValueError):
+        return {}
+    out = {}
+    for r in runs:
+        f = r.get("scenario_file") if isinstance(r, dict) else None
+        if not f or Path(f).resolve().parent == SCENARIO_DIR.resolve():
+            continue
+        try:
+            rel = os.path.relpath(Path(f).resolve(), thresholds.resolve().parent)
+        except ValueError:  # another drive
+            rel = str(Path(f).resolve())
+        out[str(r.get("scenario"))] = Path(rel).as_posix()
+    return out
+
+
+def _plugin_versions(result_dir: Path | None, specs: list[RunSpec]) -> dict[str, str]:
+    """Third-party plug-in distribution -> version, of a result directory's manifest or of
+    the runs about to run (gufic_bench.provenance)."""
+    if result_dir is not None:
+        try:
+            plugins = json.loads((result_dir / "manifest.json").read_text()).get("plugins", [])
+        except (OSError, ValueError):
+            plugins = []
+    else:
+        from gufic_bench.provenance import entries_used, plugins_used
+
+        plugins = plugins_used(e for sp in specs for e in entries_used(
+            dict(sp.scenario.raw), sp.controller, sp.backend))  # fmt: skip
+    return {str(p.get("name")): str(p.get("version")) for p in plugins if isinstance(p, dict)}
 
 
 def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict], dict[str, str]]:
@@ -114,34 +181,83 @@ def main_check(argv: list[str]) -> int:
         "refusing; a result such as a tank drained on one contact model stays a finding, not a "
         "regression limit",
     )  # fmt: skip
+    ap.add_argument("--controller", default=None,
+                    help="comma list: only the runs of these controllers")  # fmt: skip
+    ap.add_argument("--scenario", default=None,
+                    help="comma list of scenario names or files: only their runs (with --update "
+                    "and no thresholds file yet: the scenarios to run)")  # fmt: skip
     ap.add_argument("--jobs", type=int, default=None, help="parallel runs (default: cores)")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     if not 0 <= args.margin < 1:
         raise BenchError("--margin: expected a number in [0, 1)")
-    exists = args.thresholds.exists()
-    meta, limits = load_thresholds(args.thresholds) if exists or not args.update else ({}, [])
-    jobs = args.jobs or default_jobs()
-    if args.result_dir is not None:
-        rows, versions = _directory_rows(args.result_dir)
-    else:
-        specs = specs_for(args.thresholds, limits) if limits else default_specs()
-        rows, versions = _fresh_rows(specs, jobs, args.quiet)
     if args.skip_failed and not args.update:
         raise BenchError("--skip-failed: only with --update")
+    if args.update and args.thresholds == DEFAULT_PATH and not (REPO_ROOT / ".git").exists():
+        raise BenchError(
+            "check --update: the package's own limits are not rewritten in an installed package; "
+            "name your own file: --thresholds MINE.toml (created if missing)"
+        )
+    controllers, scenarios = _names(args.controller), _names(args.scenario)
+    names = _scenario_names(scenarios)
+
+    def kept(scenario: str, controller: str) -> bool:
+        return (names is None or scenario in names) and (
+            controllers is None or controller in controllers
+        )
+
+    exists = args.thresholds.exists()
+    meta, limits = load_thresholds(args.thresholds) if exists or not args.update else ({}, [])
+    chosen = [l for l in limits if kept(l.scenario, l.controller)]
+    jobs = args.jobs or default_jobs()
+    specs: list[RunSpec] = []
+    if args.result_dir is not None:
+        rows, versions = _directory_rows(args.result_dir)
+        rows = [r for r in rows if kept(str(r["scenario"]), str(r["controller"]))]
+        if not rows:
+            raise BenchError(
+                f"{args.result_dir}: no run of it is selected by --scenario/--controller"
+            )
+    else:
+        if limits:
+            specs = specs_for(args.thresholds, chosen)
+        else:
+            specs = [sp for sp in default_specs(scenarios) if kept(sp.scenario.name, sp.controller)]
+        if not specs:
+            raise BenchError(
+                f"{args.thresholds}: no run of it is selected by --scenario/--controller"
+            )
+        rows, versions = _fresh_rows(specs, jobs, args.quiet)
     if args.update:
+        skipped: set[str] = set()
         if args.skip_failed:
             for r in rows:
                 if r["status"] != "ok":
                     print(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
+                    skipped.add(row_id(r))
             rows = [r for r in rows if r["status"] == "ok"]
-        fresh = new_limits(rows, args.margin)
-        out = merge(limits, fresh) if args.result_dir is not None else fresh
-        write_thresholds(args.thresholds, out, args.margin, package_versions(versions))
-        print(f"wrote {args.thresholds} ({len(fresh)} runs from "
+        files = _scenario_files(args.result_dir, args.thresholds) if args.result_dir else {}
+        if args.result_dir is None:
+            files = {l.scenario: l.scenario_file for l in chosen if l.scenario_file}
+            for sp in specs:
+                f = Path(sp.scenario.file)
+                if sp.scenario.name not in files and f.resolve().parent != SCENARIO_DIR.resolve():
+                    files[sp.scenario.name] = os.path.relpath(
+                        f.resolve(), args.thresholds.resolve().parent
+                    )
+        fresh = new_limits(rows, args.margin, files)
+        # DIR's runs replace or join the file's; fresh runs replace theirs, and a fresh run left
+        # without limits by --skip-failed leaves the file
+        if args.result_dir is None:
+            limits = [l for l in limits if l.run_id not in skipped]
+        out = merge(limits, fresh)
+        plugins = _plugin_versions(args.result_dir, specs)
+        write_thresholds(args.thresholds, out, args.margin, package_versions(versions), plugins)
+        print(f"{'wrote' if exists else 'created'} {args.thresholds} ({len(fresh)} runs from "
               f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
         return 0
     by_id = {row_id(r): r for r in rows}
+    limits = chosen
     covered = [l for l in limits if l.run_id in by_id] if args.result_dir is not None else limits
     if not covered:
         raise BenchError(f"{args.result_dir}: none of its runs has limits in {args.thresholds}")

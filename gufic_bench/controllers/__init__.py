@@ -3,12 +3,20 @@
 
 from __future__ import annotations
 
-from gufic_bench.controllers.base import Channel, Controller
+from gufic_bench.controllers.base import Channel, Controller, joint_torque
 from gufic_bench.errors import BenchError
 from gufic_bench.registry import CONTROLLERS
 from gufic_bench.schema import words
 
-__all__ = ["Channel", "Controller", "controller_class", "make_controller"]
+__all__ = [
+    "Channel",
+    "Controller",
+    "controller_class",
+    "default_preset",
+    "is_default_preset",
+    "joint_torque",
+    "make_controller",
+]
 
 
 def controller_class(name: str) -> type[Controller]:
@@ -25,3 +33,24 @@ def make_controller(name: str, scenario, preset: str | None = None) -> Controlle
             f"controller '{name}' has no preset '{preset}' (its presets: {words(cls.presets)})"
         )
     return cls(scenario.task, scenario.controller_config(name), scenario.dt, preset)
+
+
+#: The preset assumed for a controller that cannot be loaded (the built-ins' first preset).
+FALLBACK_PRESET = "published"
+
+
+def default_preset(name: str) -> str:
+    """Controller ``name``'s default preset, its first; ``published`` if it cannot be loaded
+    (a result directory read where its plug-in is not installed)."""
+    try:
+        return controller_class(name).presets[0]
+    except (BenchError, ImportError, AttributeError, IndexError):
+        return FALLBACK_PRESET
+
+
+def is_default_preset(name: str, preset) -> bool:
+    """Whether ``preset`` (None or NaN: not given) is controller ``name``'s default: run ids,
+    thresholds and tables name only presets that are not."""
+    if preset is None or (isinstance(preset, float) and preset != preset) or preset == "":
+        return True
+    return preset == default_preset(name)
