@@ -157,7 +157,7 @@ def run_lockstep(
 def compiled_law(ws: list[World]) -> bool:
     """Whether every world runs the same controller class with a compiled batched law."""
     cls = type(ws[0].ctrl)
-    return cls.batch_kernel is not None and all(type(w.ctrl) is cls for w in ws)
+    return cls.has_batch_law() and all(type(w.ctrl) is cls for w in ws)
 
 
 def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
@@ -211,12 +211,12 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
 
 def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
     """:func:`_loop` with the law of every world in one compiled call per step
-    (:attr:`~gufic_bench.controllers.base.Controller.batch_kernel`), the F/T filters in another
+    (:meth:`~gufic_bench.controllers.base.Controller.batch_law`), the F/T filters in another
     and the record written for all worlds at once; each world's controller is reset as in a
     serial run, and g_d(t) is its own trajectory's."""
     n = len(ws)
     cls = type(ws[0].ctrl)
-    kernel, values = cls.batch_kernel, cls.batch_values
+    law, values = cls.batch_law, cls.batch_values
     channels = ["ch:" + c.name for c in cls.channels]
     lengths = np.array([w.spec.scenario.steps for w in ws])
     lo, hi = worlds.joint_limits
@@ -256,8 +256,7 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
                     if i in running:
                         w = ws[i]
                         wrench[i] = wrench[i] + w.noise.normal(0.0, w.noise_std)
-            kernel(st.R, st.p, st.J_b, st.qd, st.M, st.bias, Rd, pd, Vd, dVd, f_m, fdot,
-                   P, S, O, active, taus)  # fmt: skip
+            law(st, Rd, pd, Vd, dVd, f_m, fdot, P, S, O, active, taus)
             zoh_batch(phi, gamma, Y, YD, wrench, active)
             _record(A, channels, values(S, O), rows, k, st, wrench, taus, Rd, pd, f_m)
             if (k + 1) % CHUNK == 0:

@@ -179,6 +179,19 @@ class Controller(ABC):
         self.filter.update(state.wrench)
         return tau
 
+    @classmethod
+    def has_batch_law(cls) -> bool:
+        """Whether the lockstep runner can run this law over a batch compiled (:meth:`batch_law`)."""
+        return cls.batch_kernel is not None
+
+    @classmethod
+    def batch_law(cls, st, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau) -> None:
+        """The law over the worlds ``ids`` of batch snapshot ``st`` (gufic_bench.batch), writing
+        each world's torque into ``tau[i]``; default: :attr:`batch_kernel` on the snapshot's
+        fields (gufic_bench.compiled.CompiledController builds its own)."""
+        cls.batch_kernel(st.R, st.p, st.J_b, st.qd, st.M, st.bias, R_d, p_d, V_d, dV_d, f_m,
+                         fdot, P, S, O, ids, tau)  # fmt: skip
+
     def law_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The parameter, state and output arrays :attr:`batch_kernel` reads and writes for
         this controller (after :meth:`reset`)."""

@@ -1,0 +1,234 @@
+"""The public compiled path (gufic_bench/compiled.py, docs/compiled.md): a parallel
+force/position controller written here, in the test file, as one compiled step with declared
+parameters, state and outputs, registered as an installed distribution registers it. It runs
+serially and in lockstep with the same results bit for bit, its compiled step equals the same
+step run as plain Python, its kernels come from numba's cache in a second process, and a step
+whose arguments do not match its declarations is refused when the class is defined."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gufic_bench.compiled import (
+    Channel,
+    CompiledController,
+    Field,
+    jit,
+    lu,
+    lu_solve,
+    matvec,
+    tmatvec,
+    velocity_field,
+)
+from gufic_bench.registry import CONTROLLERS
+from gufic_bench.scenario import load_scenario
+
+# --- the third party's code ------------------------------------------------------------------
+
+
+@jit
+def pfc_step(x, K_p, K_R, K_d, k_f, k_i, integral, e_pos, F_cmd):
+    """Parallel force/position control on SE(3): F = −K e_G − K_d e_V + F_d + k_f(F_d − f_m) +
+    k_i ∫(F_d − f_m) dt along the force axes (where F_d ≠ 0; the integral runs only while the
+    sensor reads a contact force, so the approach does not wind it up), τ = M J_b⁻¹V̇_d* +
+    J_bᵀF + bias, with V_d* GIC's reference twist (the velocity field with gain 0)."""
+    V = matvec(x.J, x.qd)
+    Vs, dVs, e = velocity_field(x.R, x.p, V, x.R_d, x.p_d, x.V_d, x.dV_d, 0.0)
+    F = -K_d * (V - Vs)
+    F[:3] -= K_p * e[:3]
+    F[3:] -= K_R * e[3:]
+    for i in range(6):
+        if x.F_d[i] != 0.0:  # a force axis: the force loop on top of the soft position loop
+            err = x.F_d[i] - x.f_m[i]
+            if abs(x.f_m[i]) > 0.5:  # in contact, by the sensor
+                integral[i] += err * x.dt
+            F[i] += x.F_d[i] + k_f * err + k_i * integral[i]
+    e_pos[:] = e[:3]
+    F_cmd[:] = F
+    LU, order = lu(x.J)
+    return matvec(x.M, lu_solve(LU, order, dVs)) + tmatvec(x.J, F) + x.bias
+
+
+class PFC(CompiledController):
+    name = "pfc"
+    presets = ("stock",)
+    parameters = (
+        Field("K_p", 3, default=(2000.0, 2000.0, 100.0), positive=True),
+        Field("K_R", 3, default=(2000.0, 2000.0, 2000.0), positive=True),
+        Field("K_d", 6, default=(500.0, 500.0, 250.0, 500.0, 500.0, 500.0), positive=True),
+        Field("k_f", default=1.0),
+        Field("k_i", default=4.0),
+    )
+    state = (Field("integral", 6),)
+    channels = (
+        Channel("e_pos", (3,), "m", "position error in the TCP frame"),
+        Channel("F_cmd", (6,), "N, N·m", "the commanded wrench"),
+    )
+    step = pfc_step
+
+
+ENTRY_POINTS = "[gufic_bench.controllers]\npfc = tests.test_compiled_plugin:PFC\n"
+
+
+@pytest.fixture
+def pfc(tmp_path, monkeypatch):
+    site = tmp_path / "site"
+    dist = site / "pfc_bench-0.3.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: pfc-bench\nVersion: 0.3\n")
+    (dist / "entry_points.txt").write_text(ENTRY_POINTS)
+    monkeypatch.syspath_prepend(str(site))
+    assert "pfc" in CONTROLLERS
+    return tmp_path
+
+
+def _scenario(duration: float, seed: int = 0, gains: dict | None = None):
+    sc = load_scenario("plane_regulation")
+    st = dataclasses.replace(sc.task.start, seed=seed, perturb_position_m=0.002 * (seed > 0),
+                             perturb_rotation_deg=1.0 * (seed > 0))  # fmt: skip
+    sc = dataclasses.replace(sc, duration=duration, task=dataclasses.replace(sc.task, start=st))
+    if gains:
+        raw = dict(sc.raw)
+        raw["controllers"] = dict(raw.get("controllers", {})) | {"pfc": gains}
+        from gufic_bench.scenario import parse_scenario
+
+        sc = dataclasses.replace(parse_scenario(raw, sc.file), duration=duration,
+                                 task=dataclasses.replace(sc.task, start=st))  # fmt: skip
+    return sc
+
+
+# --- the tests ---------------------------------------------------------------------------------
+
+
+def test_the_compiled_plugin_runs_and_presses(pfc):
+    from gufic_bench.runner import RunSpec, run
+
+    r = run(RunSpec(_scenario(3.0), "pfc", "mujoco"))
+    assert r.status == "ok", r.reason
+    assert r.metrics["first_contact_s"] < 1.5
+    assert r.metrics["force_normal_rmse_contact_n"] < 2.0  # the force loop holds 10 N
+    assert r.config["controller"]["config"]["K_p"] == [2000.0, 2000.0, 100.0]  # the defaults
+    assert set(r.config["channels"]) == {"e_pos", "F_cmd"}
+
+
+@pytest.mark.slow
+def test_lockstep_equals_serial_bit_for_bit(pfc, tmp_path):
+    """Four worlds (two start perturbations, two gain sets, unequal lengths) against the same
+    four runs one by one: statuses, metrics and every channel of the time series, bit for bit."""
+    import pandas as pd
+
+    from gufic_bench.lockstep import compiled_law, run_lockstep
+    from gufic_bench.runner import RunSpec, run
+
+    specs = [RunSpec(_scenario(d, seed, g), "pfc", "mujoco")
+             for d, seed, g in ((1.5, 0, None), (1.2, 3, None), (1.5, 5, {"k_f": 2.0}),
+                                (1.0, 7, {"K_p": [1500.0, 1500.0, 50.0]}))]  # fmt: skip
+    paths = [tmp_path / f"b{i}.parquet" for i in range(len(specs))]
+    batched = run_lockstep(specs, paths)
+    assert all(r.config["lockstep"]["compiled_batch_law"] for r in batched)
+    for i, (spec, b) in enumerate(zip(specs, batched, strict=True)):
+        a = run(spec, timeseries_path=tmp_path / f"s{i}.parquet")
+        assert (a.status, a.steps) == (b.status, b.steps) == ("ok", spec.scenario.steps)
+        for k, v in a.metrics.items():
+            assert (np.isnan(v) and np.isnan(b.metrics[k])) or v == b.metrics[k], k
+        sa, sb = pd.read_parquet(tmp_path / f"s{i}.parquet"), pd.read_parquet(paths[i])
+        pd.testing.assert_frame_equal(sa, sb, check_exact=True)
+        assert {"e_pos_0", "F_cmd_5"} <= set(sa.columns)
+    assert compiled_law
+
+
+REPLAY = """
+import sys
+import numpy as np
+from gufic_bench import jit
+from gufic_bench.backend import RobotState
+from gufic_bench.scenario import load_scenario
+from gufic_bench.schema import Reader
+from tests.test_compiled_plugin import PFC
+assert jit.COMPILED == (sys.argv[3] == "compiled")
+sc = load_scenario("plane_regulation")
+ctrl = PFC(sc.task, PFC.read_config(Reader("x", {})), sc.dt)
+with np.load(sys.argv[1]) as f:
+    d = {k: f[k] for k in f.files}
+taus = []
+for k in range(len(d["t"])):
+    s = RobotState(float(d["t"][k]), d["q"][k], d["qd"][k], d["p"][k], d["R"][k], d["J_b"][k],
+                   d["M"][k], d["bias"][k], d["wrench"][k], True, None)
+    if k == 0:
+        ctrl.reset(s)
+    taus.append(ctrl(s))
+np.save(sys.argv[2], np.array(taus))
+if jit.COMPILED:
+    print("cache hits", sum(PFC.kernels().serial.stats.cache_hits.values()))
+"""
+
+
+@pytest.mark.slow
+def test_the_compiled_step_equals_the_plain_python_step_and_is_cached(pfc, tmp_path):
+    """Snapshots of a MuJoCo run replayed through the controller compiled and with numba
+    disabled: the same torques (≤ 1e-12 of their size). The compiled replay runs twice in fresh
+    interpreters: the second loads the generated kernels from numba's cache."""
+    from gufic_bench.backends.mujoco_backend import MujocoBackend
+
+    from gufic_bench.controllers import make_controller
+    from gufic_bench.runner import _start_configuration
+
+    sc = _scenario(2.0)
+    backend = MujocoBackend(sc.scene)
+    ctrl = make_controller("pfc", sc)
+    s = backend.reset(_start_configuration(sc, backend)[0])
+    ctrl.reset(s)
+    rows: dict[str, list] = {
+        k: [] for k in ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench")
+    }
+    contact = False
+    for _ in range(sc.steps):
+        contact |= s.in_contact
+        for k in rows:
+            rows[k].append(getattr(s, k))
+        s = backend.step(ctrl(s))
+    assert contact
+    states = tmp_path / "states.npz"
+    np.savez(states, **{k: np.array(v) for k, v in rows.items()})
+    root = os.path.dirname(os.path.dirname(__file__))
+    out = {}
+    for mode, disable in (("plain", "1"), ("compiled", "0"), ("again", "0")):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable, PYTHONPATH=root)
+        res = subprocess.run([sys.executable, "-c", REPLAY, str(states), str(tmp_path / mode),
+                              "plain" if disable == "1" else "compiled"],
+                             env=env, capture_output=True, text=True, cwd=root)  # fmt: skip
+        assert res.returncode == 0, res.stderr[-2000:]
+        out[mode] = (np.load(tmp_path / f"{mode}.npy"), res.stdout)
+    plain, compiled = out["plain"][0], out["compiled"][0]
+    scale = np.maximum(1.0, np.abs(compiled).max(axis=1, keepdims=True))
+    assert np.all(np.abs(plain - compiled) <= 1e-12 * scale)
+    assert np.array_equal(out["again"][0], compiled)
+    assert "cache hits 1" in out["again"][1], out["again"][1]
+
+
+def test_a_step_that_does_not_match_its_declarations_is_refused():
+    @jit
+    def bad_step(x, K, state, out):  # declared: K, then e (state), then y (output)
+        return x.bias
+
+    with pytest.raises(TypeError, match=r"\['K', 'e', 'y'\]; it takes \['K', 'state', 'out'\]"):
+
+        class Bad(CompiledController):
+            name = "bad"
+            parameters = (Field("K", 6, default=(1.0,) * 6),)
+            state = (Field("e", 3),)
+            channels = (Channel("y", (3,)),)
+            step = bad_step
+
+
+def test_the_contract_holds_for_the_compiled_plugin(pfc):
+    """The kit's controller contract (every preset builds, finite torque, its channels)."""
+    from gufic_bench.testing.contracts import check_controller
+
+    check_controller("pfc")
