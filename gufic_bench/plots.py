@@ -4,7 +4,9 @@ Per scenario, the paper's figures are rebuilt from the time series of every run 
 (every backend x contact model x controller overlaid): the TCP position against the desired one,
 the filtered force along the tool axis against the desired force, the energy tanks of every
 controller that logs tank channels (with their bounds), and the passivity audit. They go to
-``DIR/figures/<scenario>_<kind>.<format>``.
+``DIR/figures/<scenario>_<kind>.<format>``. Then, per controller, its other declared channels
+over time (``<scenario>_channels_<controller>``) and the figures it contributes itself
+(``<scenario>_<controller>_<name>``; gufic_bench/channel_figures.py).
 
 Colours name a (backend, contact model, preset) variant and stay the same in every figure of the
 directory; the line style names the controller (in order of appearance: solid, dash-dotted,
@@ -54,10 +56,23 @@ OPTIONAL_COLUMNS = ["passivity_gap_j"]
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a result directory: its manifest entry and its (downsampled) time series."""
+    """One run of a result directory: its manifest entry and its (downsampled) time series:
+    the columns the figures read and the controller's channels (:meth:`columns` reads others)."""
 
     entry: dict
     data: pd.DataFrame
+    path: Path | None = None
+    step: int = DOWNSAMPLE
+
+    def columns(self, names: list[str]) -> pd.DataFrame:
+        """More time-series columns of this run (every ``step``-th sample, as :attr:`data`)."""
+        if self.path is None:
+            raise BenchError(f"run {self.entry.get('run_id')}: no time-series file")
+        return (
+            pd.read_parquet(self.path, columns=list(names))
+            .iloc[:: self.step]
+            .reset_index(drop=True)
+        )
 
     @property
     def scenario(self) -> str:
@@ -125,14 +140,17 @@ def load_runs(result_dir: Path, manifest: dict, step: int = DOWNSAMPLE) -> list[
     for entry in manifest["runs"]:
         path = Path(result_dir) / entry["timeseries"]
         tanks = [n for n, c in entry.get("channels", {}).items() if c.get("kind") == "tank"]
+        channel_columns = [col for c in entry.get("channels", {}).values()
+                           if c.get("kind") != "tank" for col in c.get("columns", [])]  # fmt: skip
         names = pq.read_schema(path).names
-        optional = [c for c in [*OPTIONAL_COLUMNS, *tanks] if c in names]
+        wanted = dict.fromkeys([*OPTIONAL_COLUMNS, *tanks, *channel_columns])
+        optional = [c for c in wanted if c in names and c not in COLUMNS]
         df = pd.read_parquet(path, columns=COLUMNS + optional)
         if "passivity_gap_j" in df:  # energy created since the last minimum, at full rate
             gap = df["passivity_gap_j"]
             df["energy_created_j"] = gap - gap.cummin()
         df = df.iloc[::step].reset_index(drop=True)
-        runs.append(Run(entry, df.replace([math.inf, -math.inf], math.nan)))
+        runs.append(Run(entry, df.replace([math.inf, -math.inf], math.nan), path, step))
     return runs
 
 
@@ -345,4 +363,31 @@ def plot_results(result_dir: Path, formats=("png", "svg")) -> list[Path]:
             written += _save(
                 figure_tanks(scenario, with_tanks, styles), out / f"{scenario}_tanks", formats
             )
+        written += _controller_figures(scenario, group, styles, out, formats)
+    return written
+
+
+def _controller_figures(
+    scenario: str, group: list[Run], styles: Styles, out: Path, formats: tuple[str, ...]
+) -> list[Path]:
+    """Per controller of the scenario: its channels, and the figures it contributes (when its
+    class is installed; gufic_bench/channel_figures.py)."""
+    from gufic_bench.channel_figures import figure_channels, own_figures
+    from gufic_bench.registry import CONTROLLERS
+
+    duration = _duration(group)
+
+    def finish(fig, axes, title):
+        _finish(fig, axes, title, duration)
+
+    written: list[Path] = []
+    for name in dict.fromkeys(r.controller for r in group):
+        runs = [r for r in group if r.controller == name]
+        fig = figure_channels(scenario, name, runs, styles.line, finish)
+        if fig is not None:
+            written += _save(fig, out / f"{scenario}_channels_{name}", formats)
+        if name in CONTROLLERS:
+            cls = CONTROLLERS.load(name)
+            for fig_name, own in own_figures(cls, scenario, name, runs, styles.line).items():
+                written += _save(own, out / f"{scenario}_{name}_{fig_name}", formats)
     return written

@@ -70,18 +70,27 @@ def _failures(summary: pd.DataFrame) -> list[str]:
     ]
 
 
-def _figure_links(result_dir: Path, scenario: str, figures: list[Path]) -> list[str]:
-    """Image links of a scenario's figures that exist (PNG preferred, else SVG)."""
+def _figure_links(
+    result_dir: Path, scenario: str, figures: list[Path], controllers: list[str] = ()
+) -> list[str]:
+    """Image links of a scenario's figures that exist (PNG preferred, else SVG): the paper's
+    kinds, then each controller's channels and own figures (``controllers``: the scenario's)."""
+    from gufic_bench.channel_figures import caption
+
     by_stem: dict[str, dict[str, Path]] = {}
     for f in figures:
         by_stem.setdefault(Path(f).stem, {})[Path(f).suffix.lstrip(".")] = Path(f)
+    captions = {f"{scenario}_{kind}": (text, f"{scenario} {kind}") for kind, text in KINDS.items()}
+    for stem in by_stem:
+        if stem not in captions and (text := caption(stem, scenario, list(controllers))):
+            captions[stem] = (text, stem)
     lines = []
-    for kind, caption in KINDS.items():
-        files = by_stem.get(f"{scenario}_{kind}", {})
+    for stem, (text, alt) in captions.items():
+        files = by_stem.get(stem, {})
         path = next((files[x] for x in ("png", "svg") if x in files and files[x].is_file()), None)
         if path is not None:
             rel = path.resolve().relative_to(result_dir.resolve()).as_posix()
-            lines += [f"**{caption}**", "", f"![{scenario} {kind}]({rel})", ""]
+            lines += [f"**{text}**", "", f"![{alt}]({rel})", ""]
     return lines
 
 
@@ -128,7 +137,9 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
             None,
         )
         lines += [f"## {sc}", ""] + ([desc, ""] if desc else [])
-        lines += _figure_links(result_dir, sc, figures) or ["(no figures)", ""]
+        ctrls = list(dict.fromkeys(r["controller"]["controller"] for r in manifest["runs"]
+                                   if r["scenario"] == sc))  # fmt: skip
+        lines += _figure_links(result_dir, sc, figures, ctrls) or ["(no figures)", ""]
     path = result_dir / "report.md"
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path

@@ -68,11 +68,13 @@ def _links(report_text: str) -> list[str]:
 
 def test_figures_written(suite):
     out, figures, _ = suite
-    scenarios = pd.read_csv(out / "summary.csv").scenario.unique()
-    for sc in scenarios:
-        for kind in KINDS:
+    summary = pd.read_csv(out / "summary.csv")
+    for sc in summary.scenario.unique():
+        stems = [f"{sc}_{kind}" for kind in KINDS]
+        stems += [f"{sc}_channels_{c}" for c in summary.controller.unique()]  # each has channels
+        for stem in stems:
             for fmt in ("png", "svg"):
-                f = out / "figures" / f"{sc}_{kind}.{fmt}"
+                f = out / "figures" / f"{stem}.{fmt}"
                 assert f in figures and f.is_file() and f.stat().st_size > 0, f
     for f in figures:
         if f.suffix == ".png":
@@ -160,6 +162,25 @@ def test_forces_agg_without_display(small, mplbackend):
     assert proc.returncode == 0, proc.stderr
     # without matplotlib.use("Agg") in the module, MPLBACKEND=TkAgg would still be selected here
     backend, n = proc.stdout.split()
-    assert (
-        backend.lower() == "agg" and int(n) == 8
-    )  # 2 scenarios x position, force, tanks, passivity
+    # 2 scenarios x (position, force, tanks, passivity, the channels of GUFIC, GIC and UFIC)
+    assert backend.lower() == "agg" and int(n) == 14
+
+
+def test_every_declared_channel_is_drawn(suite):
+    """The channels figure of each controller has a panel per channel that is not a tank, and
+    report.md links it."""
+    import matplotlib.image as mpimg
+
+    from gufic_bench.channel_figures import channel_panels
+
+    out, _, report = suite
+    runs = load_runs(out, load_manifest(out))
+    gufic = [r for r in runs if r.controller == "gufic"]
+    names = [n for n, _ in channel_panels(gufic)]
+    declared = [n for n, c in gufic[0].entry["channels"].items() if c["kind"] != "tank"]
+    assert names == declared and "V_ref" in names and "tank_f" not in names
+    for r in gufic:  # the data of every panel was read
+        assert {col for n in names for col in r.entry["channels"][n]["columns"]} <= set(r.data)
+    png = out / "figures" / f"{gufic[0].scenario}_channels_gufic.png"
+    assert mpimg.imread(png).shape[0] > 2.0 * len(names) * 100  # a panel per channel
+    assert f"figures/{png.name}" in report.read_text() and "Channels of GUFIC" in report.read_text()

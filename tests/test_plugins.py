@@ -55,6 +55,18 @@ class PushImpedance(Controller):
         super().__init__(task, config, dt, preset)
         self.e_pos = np.zeros(3)
 
+    @classmethod
+    def figures(cls, scenario, runs, line):
+        """Its own figure: the distance from the desired position, from the channel."""
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots()
+        for r in runs:
+            e = r.data[["e_pos_0", "e_pos_1", "e_pos_2"]].to_numpy()
+            ax.plot(r.data["t"], np.linalg.norm(e, axis=1), **line(r))
+        ax.set_ylabel("|e_pos| [m]")
+        return {"error_norm": fig}
+
     def control(self, s) -> np.ndarray:
         c, d = self.config, self.des
         e_p = s.R.T @ (s.p - d.p)
@@ -133,7 +145,11 @@ def test_a_third_party_controller_runs_through_suite_table_plots_and_check(third
     ts = pd.read_parquet(out / "timeseries" / "plane_regulation__push__mujoco__published.parquet")
     assert {"e_pos_0", "e_pos_1", "e_pos_2"} <= set(ts.columns)  # its channel, by name
     assert (out / "figures" / "plane_regulation_position.png").is_file()
-    assert "push" in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert "push" in report
+    # its channel is drawn, and the figure it contributes is written and linked
+    assert (out / "figures" / "plane_regulation_channels_push.png").is_file()
+    assert "figures/plane_regulation_push_error_norm.png" in report and "PUSH: error norm" in report
     # the manifest names the plug-in distribution behind the controller and the metric
     (dist,) = json.loads((out / "manifest.json").read_text())["plugins"]
     assert dist["name"] == "third-party-bench" and dist["version"] == "0.1"

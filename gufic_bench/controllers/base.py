@@ -225,6 +225,17 @@ class Controller(ABC):
         return out
 
     @classmethod
+    def figures(cls, scenario: str, runs: list, line) -> Mapping[str, Any]:
+        """Figures of your own for ``plot DIR``: ``{name: matplotlib Figure}`` drawn from this
+        controller's runs of ``scenario`` in the directory (each a
+        :class:`gufic_bench.plots.Run`: ``entry`` its manifest entry, ``data`` its time series
+        downsampled with its channels, ``columns(names)`` other columns, ``label``), every
+        variant in the directory's colour and line style (``line(run)``: plot keywords).
+        Written as ``<scenario>_<controller>_<name>.<format>`` and linked in report.md.
+        Default: none (every declared channel is drawn anyway)."""
+        return {}
+
+    @classmethod
     def option_names(cls) -> tuple[str, ...]:
         """Names a scenario may set under ``[controllers.<name>.options]`` (sweeps address them
         as ``options.<name>``)."""
