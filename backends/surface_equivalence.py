@@ -25,8 +25,7 @@ from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
-from gufic_bench.backends import mujoco_scene, pybullet_backend
-from gufic_bench.backends.bullet import connect, pybullet
+from gufic_bench.backends import mujoco_scene
 
 from gufic_bench.registry import SURFACES
 from gufic_bench.surfaces import Surface
@@ -109,6 +108,9 @@ def mujoco_distances(s: Surface, points: list[np.ndarray]) -> tuple[float, list[
 def pybullet_distances(s: Surface, points: list[np.ndarray]) -> tuple[float, list[float]]:
     """(pose error of the built bodies, distances Bullet's getClosestPoints gives to the probe:
     the smallest over the surface's bodies)."""
+    from gufic_bench.backends import pybullet_backend
+    from gufic_bench.backends.bullet import connect, pybullet
+
     c = connect()
     try:
         bodies = [b for b, _ in pybullet_backend.add_surface(c, s)]
@@ -161,18 +163,26 @@ def drake_distances(s: Surface, points: list[np.ndarray]) -> tuple[float, list[f
     return pose, out
 
 
-#: Engine -> (the backend's primitive builders, its distance probe).
+def _primitives(module: str) -> Callable[[], tuple[str, ...]]:
+    """The kinds the adapter module ``module`` builds from primitives (imported when asked)."""
+
+    def kinds() -> tuple[str, ...]:
+        import importlib
+
+        return tuple(importlib.import_module(f"gufic_bench.backends.{module}").SURFACE_BUILDERS)
+
+    return kinds
+
+
+#: Engine -> (the backend's primitive builders, its distance probe); PyBullet's and Drake's
+#: packages are imported only when their rows are made.
 ENGINES: dict[str, tuple[Callable[[], Sequence[str]], Callable]] = {
-    "MuJoCo": (lambda: tuple(mujoco_scene.SURFACE_BUILDERS), mujoco_distances),
-    "PyBullet": (lambda: tuple(pybullet_backend.SURFACE_BUILDERS), pybullet_distances),
-    "Drake": (lambda: _drake_primitives(), drake_distances),
+    "MuJoCo": (_primitives("mujoco_scene"), mujoco_distances),
+    "PyBullet": (_primitives("pybullet_backend"), pybullet_distances),
+    "Drake": (_primitives("drake_scene"), drake_distances),
 }
-
-
-def _drake_primitives() -> tuple[str, ...]:
-    from gufic_bench.backends import drake_scene
-
-    return tuple(drake_scene.SURFACE_BUILDERS)
+#: The Python package each engine's rows need.
+ENGINE_PACKAGES = {"MuJoCo": "mujoco", "PyBullet": "pybullet", "Drake": "pydrake"}
 
 
 def build_path(s: Surface, primitives: Sequence[str]) -> str | None:

@@ -77,7 +77,8 @@ def test_the_compiled_law_equals_the_plain_python_law(tmp_path, controller, pres
 
 #: The paper's identities and the oracle comparisons, which must hold for the plain-Python law too.
 IDENTITY_TESTS = ("test_se3.py", "test_trajectories_fields.py", "test_tanks_filters.py",
-                  "test_controllers.py", "test_left_invariance.py")  # fmt: skip
+                  "test_controllers.py", "test_left_invariance.py",
+                  "test_contracts.py::test_controllers_that_claim_left_invariance_have_it")  # fmt: skip
 
 
 @pytest.mark.slow

@@ -17,10 +17,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gufic_bench.backend import RobotState
 from gufic_bench.controllers import make_controller
 from gufic_bench.scenario import load_scenario
-from gufic_bench.se3 import exp_so3
+from gufic_bench.testing.contracts import snapshots
 from tests.oracle import PAPER, PUBLISHED, OracleGIC, OracleGUFIC, homogeneous
 
 #: The paper's F/T filter as printed (Sec. IV): 2nd order, 5 Hz cutoff, read as Butterworth.
@@ -52,23 +51,6 @@ def with_tanks(g, tanks):
 
     spec = TankSpec(*tanks)
     return replace(g, force_tank=spec, impedance_tank=spec)
-
-
-def snapshots(sc, n, seed):
-    """Synthetic snapshots near the desired trajectory, with contact-like wrenches."""
-    rng = np.random.default_rng(seed)
-    for k in range(n):
-        t = k * sc.dt * 50
-        des = sc.task.trajectory(t)
-        R = des.R @ exp_so3(rng.normal(0, 0.05, 3))
-        p = des.p + rng.normal(0, 0.02, 3)
-        J = np.eye(6) + 0.3 * rng.normal(size=(6, 6))
-        A = rng.normal(size=(6, 6))
-        M = A @ A.T + 6 * np.eye(6)
-        wrench = np.array([0, 0, 10, 0, 0, 0]) + rng.normal(0, 3, 6)
-        yield RobotState(t, rng.normal(size=6), rng.normal(0, 0.2, 6), p, R, J, M,
-                         rng.normal(size=6), wrench, True, None, rng.normal(size=(6, 6)),
-                         0.3 * rng.normal(size=(6, 6)))  # fmt: skip
 
 
 def desired(sc, t):

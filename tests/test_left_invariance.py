@@ -1,9 +1,10 @@
 """Left invariance of the control laws, without an engine: moving the world frame by any g_l
 (the robot's pose g → g_l g and the desired trajectory g_d → g_l g_d, with the body-frame
 quantities J_b, M, the bias and the wrench unchanged) must not change the torque of a law that
-claims it (paper Sec. III-F). Run over every registered controller that claims it; UFIC, whose
-Cartesian stiffness lives in the base frame, does not claim it and is shown not to have it,
-unless its stiffness is expressed in its set-point's frame."""
+claims it (paper Sec. III-F). Every registered controller that claims it is held to it by the
+testing kit (gufic_bench/testing/contracts.py, check_left_invariance, run by tests/test_contracts.py);
+here: UFIC, whose Cartesian stiffness lives in the base frame, does not claim it and is shown not
+to have it, unless its stiffness is expressed in its set-point's frame."""
 
 from __future__ import annotations
 
@@ -11,14 +12,12 @@ from dataclasses import replace
 from types import MappingProxyType
 
 import numpy as np
-import pytest
 
-from gufic_bench.controllers import controller_class, make_controller
-from gufic_bench.registry import CONTROLLERS
+from gufic_bench.controllers import make_controller
 from gufic_bench.scenario import load_scenario
 from gufic_bench.se3 import exp_so3
+from gufic_bench.testing.contracts import snapshots
 from gufic_bench.trajectories import DesiredState
-from tests.test_controllers import snapshots
 
 
 class Turned:
@@ -49,16 +48,6 @@ def turns():
     rng = np.random.default_rng(9)
     for _ in range(3):
         yield exp_so3(rng.normal(size=3)), rng.normal(size=3)
-
-
-@pytest.mark.parametrize(
-    "name", [n for n in CONTROLLERS.names() if controller_class(n).left_invariant]
-)
-def test_controllers_that_claim_left_invariance_have_it(name):
-    sc = load_scenario("sphere_line")
-    ref = torques(name, sc)
-    for R_l, p_l in turns():
-        assert np.allclose(torques(name, sc, R_l, p_l), ref, rtol=1e-9, atol=1e-7), name
 
 
 def test_ufic_is_not_left_invariant_unless_its_stiffness_follows_the_set_point():

@@ -1,0 +1,118 @@
+"""The contracts of every registered plug-in (gufic_bench/testing/contracts.py), parametrised
+over the registries: ``python -m pytest --pyargs gufic_bench.testing`` from an installed
+gufic_bench tests whatever is installed beside it; ``GUFIC_BENCH_TEST_ONLY=DIST[,DIST]`` keeps
+the entries of those distributions. A row on an engine whose Python package is not installed is
+skipped, saying which package; nothing else is."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import pytest
+
+from gufic_bench.errors import EntryUnavailable
+from gufic_bench.registry import BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES
+from gufic_bench.testing import ONLY, distributions_seen, entries, wanted_distributions
+from gufic_bench.testing.contracts import (
+    check_controller,
+    check_engine,
+    check_left_invariance,
+    check_metric,
+    check_refuses_unknown_keys,
+    check_surface_geometry,
+    check_surface_kind,
+    check_surface_on_engine,
+    check_trajectory,
+)
+
+REGISTRIES = [BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES]
+#: Engines the equivalence report builds surfaces in, and the package each needs.
+SURFACE_ENGINES = {"MuJoCo": "mujoco", "PyBullet": "pybullet", "Drake": "pydrake"}
+
+
+def test_the_distributions_asked_for_register_something():
+    wanted = wanted_distributions()
+    if wanted is None:
+        assert any(r.names() for r in REGISTRIES)
+        return
+    missing = set(wanted) - distributions_seen(REGISTRIES)
+    assert not missing, f"{ONLY} names distributions with no registered entry: {sorted(missing)}"
+
+
+@pytest.mark.parametrize("name", entries(CONTROLLERS))
+def test_controller_contract(name):
+    check_controller(name)
+
+
+@pytest.mark.parametrize("name", entries(CONTROLLERS))
+def test_controller_refuses_unknown_keys_naming_file_and_key(name):
+    check_refuses_unknown_keys(name)
+
+
+def _claims_left_invariance(name: str) -> bool:
+    return bool(CONTROLLERS.load(name).left_invariant)
+
+
+@pytest.mark.parametrize("name", [n for n in entries(CONTROLLERS) if _claims_left_invariance(n)])
+def test_controllers_that_claim_left_invariance_have_it(name):
+    check_left_invariance(name)
+
+
+@pytest.mark.parametrize("kind", entries(SURFACES))
+def test_surface_kind_contract(kind):
+    check_surface_kind(kind)
+
+
+def _installed_engines() -> list:
+    out = []
+    for name in BACKENDS.names():
+        try:
+            out.append(BACKENDS.load(name))
+        except EntryUnavailable:
+            pass
+    return out
+
+
+@pytest.mark.parametrize("kind", entries(SURFACES))
+def test_surface_pieces_are_the_solid_of_the_signed_distance(kind):
+    if not check_surface_geometry(kind):  # no pieces: every installed engine needs a primitive
+        missing = [e.name for e in _installed_engines() if kind not in e.surface_kinds]
+        assert not missing, (
+            f"surface kind '{kind}' gives no convex_pieces(), and {missing} have no primitive "
+            "for it: they cannot build it"
+        )
+
+
+@pytest.mark.parametrize("engine", list(SURFACE_ENGINES))
+@pytest.mark.parametrize("kind", entries(SURFACES))
+def test_surface_kind_on_every_engine(kind, engine):
+    package = SURFACE_ENGINES[engine]
+    if importlib.util.find_spec(package) is None:
+        pytest.skip(f"{engine}'s Python package '{package}' is not installed")
+    check_surface_on_engine(kind, engine)
+
+
+@pytest.mark.parametrize("name", entries(METRICS))
+def test_metric_contract(name):
+    check_metric(name)
+
+
+def test_metric_names_are_unique_and_ordered():
+    from gufic_bench.metrics import all_metrics
+
+    names = [m.name for m in all_metrics()]
+    assert len(names) == len(set(names)) == len(METRICS.names())
+
+
+@pytest.mark.parametrize("kind", entries(TRAJECTORIES))
+def test_trajectory_contract(kind):
+    check_trajectory(kind)
+
+
+@pytest.mark.parametrize("name", entries(BACKENDS))
+def test_engine_contract(name):
+    try:
+        BACKENDS.load(name)
+    except EntryUnavailable as exc:
+        pytest.skip(str(exc))
+    check_engine(name)
