@@ -120,3 +120,67 @@ def test_the_installed_wheel_runs_from_an_empty_directory(installed, tmp_path):
     (out,) = (tmp_path / "runs").iterdir()
     assert {p.name for p in out.iterdir()} == {"summary.csv", "manifest.json", "timeseries"}
     assert sorted(os.listdir(tmp_path)) == ["runs"]  # nothing written anywhere else
+
+
+def test_the_testing_kit_runs_from_the_wheel(installed, tmp_path):
+    """``python -m pytest --pyargs gufic_bench.testing`` from an empty directory, against the
+    installed wheel: every registered entry's contract, engines included."""
+    kit = _python(installed, tmp_path, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider",
+                  "--pyargs", "gufic_bench.testing")  # fmt: skip
+    assert kit.returncode == 0, kit.stdout[-3000:] + kit.stderr[-2000:]
+    assert re.search(r"\d+ passed", kit.stdout) and "failed" not in kit.stdout
+    # with python -S, Pinocchio (which cmeel puts on the path with a .pth file) cannot import:
+    # PyBullet's rows say so and are skipped; nothing else is
+    skipped = re.findall(r"SKIPPED \[\d+\] (.*)", kit.stdout)
+    assert all("'pinocchio'" in s for s in skipped), skipped
+    assert set(os.listdir(tmp_path)) <= {".benchmarks"}  # nothing but pytest-benchmark's folder
+
+
+def test_the_testing_kit_keeps_one_distribution_and_refuses_a_name_with_nothing(
+    installed, tmp_path
+):
+    site = tmp_path / "site"
+    (site / "tinykind").mkdir(parents=True)
+    (site / "tinykind" / "__init__.py").write_text(
+        "from dataclasses import dataclass\nimport numpy as np\n"
+        "from gufic_bench.surfaces.base import Surface\n"
+        "from gufic_bench.surfaces.geometry import box_vertices\n\n"
+        "@dataclass(frozen=True, eq=False)\nclass Cube(Surface):\n    kind = 'cube'\n"
+        "    half: float = 0.0\n\n    @classmethod\n    def read(cls, r, name, center, R):\n"
+        "        return cls(name, center, R, r.number('half', positive=True))\n\n"
+        "    @classmethod\n    def example(cls):\n"
+        "        return cls('surface', (0.5, 0.0, 0.1), np.eye(3), 0.05)\n\n"
+        "    def local_signed_distance(self, x):\n        q = np.abs(x) - self.half\n"
+        "        return np.linalg.norm(np.maximum(q, 0), axis=1) + np.minimum(q.max(axis=1), 0)\n\n"
+        "    def convex_pieces(self):\n        return (box_vertices((self.half,) * 3),)\n"
+    )
+    dist = site / "tiny_kind-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: tiny-kind\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[gufic_bench.surfaces]\ncube = tinykind:Cube\n")
+    path = os.pathsep.join([str(site), str(installed), *site_packages()])
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"PYTHONPATH": path}
+    cmd = [sys.executable, "-S", "-m", "pytest", "-q", "-p", "no:cacheprovider", "--pyargs",
+           "gufic_bench.testing", "-rA"]  # fmt: skip
+    mine = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
+                          env=env | {"GUFIC_BENCH_TEST_ONLY": "tiny-kind"})  # fmt: skip
+    assert mine.returncode == 0, mine.stdout[-3000:]
+    ran = re.findall(r"PASSED \S+::(\S+)", mine.stdout)
+    assert ran and all("cube" in r or r.startswith("test_the_distributions") or
+                       r.startswith("test_metric_names") for r in ran), ran  # fmt: skip
+    assert {
+        "test_surface_kind_on_every_engine[cube-MuJoCo]",
+        "test_surface_kind_on_every_engine[cube-Drake]",
+    } <= set(ran)
+    typo = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
+                          env=env | {"GUFIC_BENCH_TEST_ONLY": "tiny-knd"})  # fmt: skip
+    assert typo.returncode == 1 and "tiny-knd" in typo.stdout
+
+
+def test_an_installed_package_does_not_rewrite_its_own_limits(installed, tmp_path):
+    res = _python(installed, tmp_path, "-m", "gufic_bench", "check", "--update", "--quiet")
+    assert res.returncode == 2 and "--thresholds MINE.toml" in res.stderr, res.stderr
+
+
+def site_packages() -> list[str]:
+    return site.getsitepackages()

@@ -197,7 +197,9 @@ def check_surface_on_engine(kind: str, engine: str, n: int = 60, seed: int = 0) 
     "PyBullet", "Drake"): every checked row within its tolerance; returns the rows."""
     from gufic_bench.backends.surface_equivalence import surface_rows
 
-    rows = [r for r in surface_rows(n, seed, engines=(engine,)) if r[0] == f"{engine} surface '{kind}'"]
+    rows = [
+        r for r in surface_rows(n, seed, engines=(engine,)) if r[0] == f"{engine} surface '{kind}'"
+    ]
     assert rows, f"no rows for '{kind}' on {engine}"
     for check, quantity, value, tol in rows:
         assert tol is None or value <= tol, f"{check}: {quantity} = {value:.3g} > {tol:.0e}"

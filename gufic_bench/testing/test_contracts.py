@@ -6,7 +6,7 @@ skipped, saying which package; nothing else is."""
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 
 import pytest
 
@@ -26,8 +26,17 @@ from gufic_bench.testing.contracts import (
 )
 
 REGISTRIES = [BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES]
-#: Engines the equivalence report builds surfaces in, and the package each needs.
-SURFACE_ENGINES = {"MuJoCo": "mujoco", "PyBullet": "pybullet", "Drake": "pydrake"}
+#: Engines the equivalence report builds surfaces in, and their adapter's scene module.
+SURFACE_ENGINES = {"MuJoCo": "mujoco_scene", "PyBullet": "pybullet_backend", "Drake": "drake_scene"}
+
+
+def _missing_package(engine: str) -> str | None:
+    """The Python package an engine's adapter needs and cannot import, or None."""
+    try:
+        importlib.import_module(f"gufic_bench.backends.{SURFACE_ENGINES[engine]}")
+    except ModuleNotFoundError as exc:
+        return exc.name
+    return None
 
 
 def test_the_distributions_asked_for_register_something():
@@ -86,9 +95,9 @@ def test_surface_pieces_are_the_solid_of_the_signed_distance(kind):
 @pytest.mark.parametrize("engine", list(SURFACE_ENGINES))
 @pytest.mark.parametrize("kind", entries(SURFACES))
 def test_surface_kind_on_every_engine(kind, engine):
-    package = SURFACE_ENGINES[engine]
-    if importlib.util.find_spec(package) is None:
-        pytest.skip(f"{engine}'s Python package '{package}' is not installed")
+    missing = _missing_package(engine)
+    if missing is not None:
+        pytest.skip(f"{engine}'s adapter needs the Python package '{missing}', not installed")
     check_surface_on_engine(kind, engine)
 
 
