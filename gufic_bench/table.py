@@ -6,7 +6,7 @@ import math
 
 import pandas as pd
 
-from gufic_bench.controllers import is_default_preset
+from gufic_bench.controllers import default_preset, is_default_preset
 from gufic_bench.metrics import all_metrics
 from gufic_bench.reference import PAPER_TABLE1
 
@@ -23,22 +23,38 @@ def presets_differ(df: pd.DataFrame) -> bool:
     )
 
 
+def _width(values, minimum: int) -> int:
+    """A column as wide as its widest value plus a space, at least ``minimum``."""
+    return max([minimum, *(len(str(v)) + 1 for v in values)])
+
+
+def _identity_widths(df: pd.DataFrame, scenario_min: int) -> tuple[int, int, int, int, int]:
+    """Widths of the scenario, controller, backend, contact-model and preset columns."""
+    if not len(df):
+        return scenario_min, 6, 9, 10, 10
+    presets = [_preset(r) for r in df.to_dict("records")] if "preset" in df else []
+    return (_width(df["scenario"], scenario_min), _width(df["controller"], 6),
+            _width(df["backend"], 9), _width(df["contact_model"], 10), _width(presets, 10))  # fmt: skip
+
+
 def summary_table(df: pd.DataFrame) -> str:
     """A Table-1-style table, one row per run: identity (the preset too when the rows have
-    several), every metric with a table header (gufic_bench.metrics), and steps per second."""
+    several), every metric with a table header (gufic_bench.metrics), and steps per second.
+    The identity columns are as wide as their widest value."""
     metrics = [m for m in all_metrics() if m.header]
     widths = [max(len(m.header) + 1, 9) for m in metrics]
-    w = max([17, *(len(str(x)) + 1 for x in df["scenario"])]) if len(df) else 17
+    w, wc, wb, wm, wp = _identity_widths(df, 17)
     presets = presets_differ(df)
-    head = f"{'scenario':<{w}}{'ctrl':<6}{'backend':<9}{'contact':<10}"
-    head += f"{'preset':<10}" if presets else ""
+    head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
+    head += f"{'preset':<{wp}}" if presets else ""
     head += f"{'status':<7}"
     head += "".join(f"{m.header:>{w}}" for m, w in zip(metrics, widths, strict=True))
     head += f"{'steps/s':>9}"
     lines = [head, "-" * len(head)]
     for r in df.to_dict("records"):
-        line = f"{r['scenario']:<{w}}{r['controller']:<6}{r['backend']:<9}{r['contact_model']:<10}"
-        line += f"{_preset(r):<10}" if presets else ""
+        line = (f"{r['scenario']:<{w}}{r['controller']:<{wc}}{r['backend']:<{wb}}"
+                f"{r['contact_model']:<{wm}}")  # fmt: skip
+        line += f"{_preset(r):<{wp}}" if presets else ""
         line += f"{r['status']:<7}"
         line += "".join(
             f"{_fmt(r.get(m.name), m.fmt):>{w}}" for m, w in zip(metrics, widths, strict=True)
@@ -51,30 +67,40 @@ def summary_table(df: pd.DataFrame) -> str:
 
 
 def _preset(r) -> str:
+    """A row's preset, its controller's default when not given."""
     x = r.get("preset") if isinstance(r, dict) else getattr(r, "preset", None)
-    return "published" if x is None or (isinstance(x, float) and math.isnan(x)) else str(x)
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        c = r.get("controller") if isinstance(r, dict) else getattr(r, "controller", None)
+        return default_preset(str(c)) if c is not None else "published"
+    return str(x)
 
 
 def paper_comparison(df: pd.DataFrame) -> str:
     """Our figures beside the paper's Table 1, with the relative difference (a preset column
-    when the rows hold several presets)."""
+    when the rows hold several presets); columns as wide as their widest value."""
     rows = [r for r in df.itertuples() if (r.scenario, r.controller) in PAPER_TABLE1]
     if not rows:
         return ""
     presets = presets_differ(df)
-    head = f"{'scenario':<14}{'ctrl':<6}{'backend':<9}{'contact':<10}"
-    head += f"{'preset':<10}" if presets else ""
-    head += f"{'trans ours/paper':>22}{'rot ours/paper':>22}{'force ours/paper':>22}"
-    lines = ["vs paper Table 1 (relative difference in brackets)", head, "-" * len(head)]
+    picked = pd.DataFrame([r._asdict() for r in rows])
+    w, wc, wb, wm, wp = _identity_widths(picked, 14)
+    cells = []
     for r in rows:
         ref = PAPER_TABLE1[(r.scenario, r.controller)]
-        cells = []
+        row = []
         for ours, paper in zip((r.trans_rmse_m, r.rot_rmse, r.force_rmse_n), ref, strict=True):
             d = (ours - paper) / paper * 100 if math.isfinite(ours) else math.nan
-            cells.append(f"{_fmt(ours, '.4f')}/{paper:.4f} ({_fmt(d, '+.0f')}%)")
-        line = f"{r.scenario:<14}{r.controller:<6}{r.backend:<9}{r.contact_model:<10}"
-        line += f"{_preset(r):<10}" if presets else ""
-        lines.append(line + "".join(f"{c:>22}" for c in cells))
+            row.append(f"{_fmt(ours, '.4f')}/{paper:.4f} ({_fmt(d, '+.0f')}%)")
+        cells.append(row)
+    wf = _width([c for row in cells for c in row], 22)
+    head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
+    head += f"{'preset':<{wp}}" if presets else ""
+    head += f"{'trans ours/paper':>{wf}}{'rot ours/paper':>{wf}}{'force ours/paper':>{wf}}"
+    lines = ["vs paper Table 1 (relative difference in brackets)", head, "-" * len(head)]
+    for r, row in zip(rows, cells, strict=True):
+        line = f"{r.scenario:<{w}}{r.controller:<{wc}}{r.backend:<{wb}}{r.contact_model:<{wm}}"
+        line += f"{_preset(r):<{wp}}" if presets else ""
+        lines.append(line + "".join(f"{c:>{wf}}" for c in row))
     return "\n".join(lines)
 
 

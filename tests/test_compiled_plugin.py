@@ -232,3 +232,26 @@ def test_the_contract_holds_for_the_compiled_plugin(pfc):
     from gufic_bench.testing.contracts import check_controller
 
     check_controller("pfc")
+
+
+@pytest.mark.slow
+def test_a_sweep_of_a_gain_element_with_only_a_python_default_says_to_set_it_first(pfc, capsys):
+    from gufic_bench.sweep import main_sweep
+
+    sweep = pfc / "kp.toml"
+    text = ('name = "kp"\nscenario = "plane_regulation"\ncontrollers = ["pfc"]\n'
+            '[[axis]]\nkey = "controllers.pfc.K_p[2]"\nvalues = [50.0, 100.0]\n')  # fmt: skip
+    sweep.write_text(text)
+    assert main_sweep([str(sweep), "--out", str(pfc / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "'axis[0].key'" in err and "[set]" in err
+    assert "controllers.pfc.K_p = [2000.0, 2000.0, 100.0]" in err  # what to write, with the default
+    # doing what it says works
+    sweep.write_text(
+        text.replace("[[axis]]", '[set]\n"controllers.pfc.K_p" = [2000.0, 2000.0, 100.0]\n[[axis]]')
+    )
+    assert main_sweep([str(sweep), "--out", str(pfc / "out"), "--quiet", "--jobs", "2"]) == 0
+    import pandas as pd
+
+    df = pd.read_csv(pfc / "out" / "sweep.csv")
+    assert sorted(df["controllers.pfc.K_p[2]"]) == [50.0, 100.0] and set(df.status) == {"ok"}

@@ -63,8 +63,10 @@ def _quoted_tables() -> list[tuple[str, str, list[str]]]:
     return out
 
 
-def _without_speed(line: str) -> str:
-    return line.rsplit(maxsplit=1)[0].rstrip()
+def _without_speed(line: str) -> tuple[str, ...]:
+    """A table row's cells but its last (steps/s), whatever the column widths (the terminal
+    table sizes its identity columns to the rows it shows)."""
+    return tuple(line.split()[:-1])
 
 
 RUN_ROW = re.compile(r"^\S+\s+\S+\s+\S+\s+\S+\s+(ok|failed|suspect)\s")
@@ -82,11 +84,17 @@ def test_the_quoted_tables_are_the_committed_results():
     for doc, name, lines in tables:
         committed = pd.read_csv(REPO_ROOT / "results" / SOURCES[name] / "summary.csv")
         runs = {_without_speed(ln) for ln in summary_table(committed).splitlines()[2:]}
-        comparison = set(paper_comparison(committed).splitlines())
+        comparison = {tuple(ln.split()) for ln in paper_comparison(committed).splitlines()}
         run_rows = [ln for ln in lines if RUN_ROW.match(ln)]
         assert run_rows, f"{doc}: table '{name}' has no rows"
+        assert len(run_rows) == len([ln for ln in lines if re.match(r"^\S+\s+\S+\s+\S+\s+", ln)
+                                     and not ln.startswith(("scenario", "-", "vs ", "versions"))
+                                     and not COMPARISON_ROW.match(ln)]), f"{doc}: '{name}': a row "  \
+            "whose status is not a column of its own"  # fmt: skip
         stale = [r for r in run_rows if _without_speed(r) not in runs]
-        stale += [ln for ln in lines if COMPARISON_ROW.match(ln) and ln not in comparison]
+        stale += [
+            ln for ln in lines if COMPARISON_ROW.match(ln) and tuple(ln.split()) not in comparison
+        ]
         assert not stale, f"{doc}: table '{name}' is not results/{SOURCES[name]}:\n" + "\n".join(
             stale
         )

@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import re
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from gufic_bench.contact import select
@@ -112,10 +112,32 @@ def _apply(
         try:
             existed &= set_path(doc, path, value)
         except Missing:
+            hint = _default_hint(base_sc, path)
             raise ScenarioError(
-                file, key_where, f"a key of scenario '{base_sc.name}' ({base_sc.file})", where
+                file, key_where, f"a key of scenario '{base_sc.name}' ({base_sc.file}){hint}", where
             ) from None
     return existed
+
+
+def _default_hint(sc: Scenario, path) -> str:
+    """For an element of a controller's gain that the scenario file does not hold (it has only
+    the controller's default): what to ``[set]`` first, with the default's value."""
+    if len(path) < 4 or path[0] != "controllers" or not isinstance(path[2], str):
+        return ""
+    if not any(isinstance(p, int) for p in path[3:]):
+        return ""
+    controller, key = str(path[1]), path[2]
+    try:
+        config = sc.controller_config(controller)
+        value = config[key] if isinstance(config, Mapping) else getattr(config, key)
+    except (BenchError, KeyError, AttributeError, TypeError):
+        return ""
+    if isinstance(value, tuple):
+        value = list(value)
+    shown = docpath.dotted(path[:3])
+    return (f"; '{shown}' is not in the scenario file, only the controller's default "
+            f"{value!r}: set it in the sweep's [set] table first ({shown} = {value!r}), then "
+            "vary its elements")
 
 
 def _explain(
