@@ -29,6 +29,7 @@ one in ``DrakeWorld.environment``.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -55,6 +56,18 @@ from pydrake.systems.framework import DiagramBuilder
 from gufic_bench.scene import Scene
 from gufic_bench.surfaces import Surface
 from gufic_bench.surfaces.geometry import checked_pieces, piece_names
+
+
+class _TamsiDeprecation(logging.Filter):
+    """Drops Drake's "The TAMSI solver is deprecated" warning, which it printed on every command
+    that built a TAMSI plant (docs/engines.md, "Drake": the models point_tamsi and hydroelastic
+    are kept, fitted and committed with TAMSI; the removal date is recorded there)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "TAMSI solver is deprecated" not in record.getMessage()
+
+
+logging.getLogger("drake").addFilter(_TamsiDeprecation())
 
 CONTACTS = ("point", "hydroelastic")
 SOLVERS = ("tamsi", "sap")

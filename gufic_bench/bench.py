@@ -147,9 +147,11 @@ def measure(
 
 
 def format_rows(rows: list[BenchRow]) -> str:
+    """The bench table; the backend and controller columns as wide as their longest name."""
     width = max([10, *(len(r.backend) + 2 for r in rows)])
+    cw = max([11, *(len(r.controller) + 2 for r in rows)])
     head = (
-        f"{'backend':<{width}}{'controller':<11}{'closed loop [steps/s]':>22}{'median':>9}"
+        f"{'backend':<{width}}{'controller':<{cw}}{'closed loop [steps/s]':>22}{'median':>9}"
         f"{'controller [µs]':>16}"
         f"{'adapter step [µs]':>19}{'of it engine':>14}{'bare engine [µs]':>18}"
         f"{'bare/closed':>12}"
@@ -157,7 +159,7 @@ def format_rows(rows: list[BenchRow]) -> str:
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
-            f"{r.backend:<{width}}{r.controller:<11}{r.closed_loop_steps_per_s:>22,.0f}"
+            f"{r.backend:<{width}}{r.controller:<{cw}}{r.closed_loop_steps_per_s:>22,.0f}"
             f"{r.closed_loop_median:>9,.0f}"
             f"{r.controller_us:>16.1f}{r.adapter_us:>19.1f}{r.engine_in_loop_us:>14.1f}"
             f"{r.engine_us:>18.1f}{r.ratio:>12.1f}"

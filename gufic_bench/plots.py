@@ -9,8 +9,9 @@ over time (``<scenario>_channels_<controller>``) and the figures it contributes 
 (``<scenario>_<controller>_<name>``; gufic_bench/channel_figures.py).
 
 Colours name a (backend, contact model, preset) variant and stay the same in every figure of the
-directory; the line style names the controller (in order of appearance: solid, dash-dotted,
-dashed, dotted); desired values are black and dashed.
+directory, each variant a little thinner than the one drawn before it (so engines that agree do
+not hide each other); the line style names the controller (in order of appearance: solid,
+dash-dotted, dashed, dotted); desired values are black and dashed.
 """
 
 from __future__ import annotations
@@ -182,23 +183,37 @@ def _scenarios(runs: list[Run]) -> dict[str, list[Run]]:
 # --- figures -------------------------------------------------------------------------------------
 
 
+#: Line width of the first variant drawn, the step down to the next, and the thinnest.
+WIDEST, WIDTH_STEP, THINNEST = 2.6, 0.45, 0.8
+
+
+def variant_widths(runs: list[Run]) -> dict[tuple[str, str, str], float]:
+    """One line width per variant, widest for the first drawn (variants are drawn in sorted
+    order), so that a variant whose line lies on an earlier one's (engines that agree) leaves
+    the earlier one visible around it."""
+    variants = sorted({r.variant for r in runs})
+    return {v: max(THINNEST, WIDEST - WIDTH_STEP * i) for i, v in enumerate(variants)}
+
+
 @dataclass(frozen=True)
 class Styles:
-    """The colour of each variant and the line style of each controller of a directory."""
+    """The colour and line width of each variant and the line style of each controller of a
+    directory."""
 
     colours: dict[tuple[str, str, str], str]
     lines: dict[str, str]
+    widths: dict[tuple[str, str, str], float] | None = None
 
     @classmethod
     def of_runs(cls, runs: list[Run]) -> Styles:
-        return cls(variant_colours(runs), controller_styles(runs))
+        return cls(variant_colours(runs), controller_styles(runs), variant_widths(runs))
 
     def line(self, run: Run) -> dict:
         """Plot keywords of ``run``'s line."""
         return {
             "color": self.colours[run.variant],
             "linestyle": self.lines[run.controller],
-            "linewidth": 1.3,
+            "linewidth": (self.widths or {}).get(run.variant, 1.3),
             "label": run.label,
         }
 

@@ -5,6 +5,7 @@ figures come from ``python -m gufic_bench bench``."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -88,3 +89,18 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
         return
     assert ct is not None and ct.compile_s > 1.0, ct
     assert ct.cache_load_s < 1.0 and ct.cached_run_s < ct.first_run_s, ct
+
+
+def test_the_bench_table_aligns_every_column_with_its_header():
+    from gufic_bench.bench import BenchRow
+
+    rows = [BenchRow("drake/hydroelastic_sap", "a_long_plugin_name", 5432.1, 5000.0, 18.25,
+                     40.0, 30.0, 25.0),
+            BenchRow("mujoco", "gic", 12000.0, 11000.0, 17.7, 39.4, 13.4, 11.9)]  # fmt: skip
+    head, _, *lines = format_rows(rows).splitlines()
+    ends = [m.end() for m in re.finditer(r"\S+(?: \S+)*(?=\s{2,}|$)", head)]
+    for line in lines:
+        cells = [m.end() for m in re.finditer(r"\S+", line)]
+        # every number ends where its header ends (right-aligned), names start where theirs do
+        assert set(ends[2:]) <= set(cells), (head, line)
+        assert line.index(line.split()[1]) == head.index("controller")

@@ -184,3 +184,13 @@ def test_every_declared_channel_is_drawn(suite):
     png = out / "figures" / f"{gufic[0].scenario}_channels_gufic.png"
     assert mpimg.imread(png).shape[0] > 2.0 * len(names) * 100  # a panel per channel
     assert f"figures/{png.name}" in report.read_text() and "Channels of GUFIC" in report.read_text()
+
+
+def test_a_variant_drawn_later_is_thinner_so_agreeing_engines_stay_visible(small):
+    from gufic_bench.plots import Styles
+
+    runs = load_runs(small, load_manifest(small))
+    styles = Styles.of_runs(runs)
+    first = next(r for r in runs if r.variant[0] == "mujoco")
+    later = next(r for r in runs if r.variant[0] == "otherengine")
+    assert styles.line(first)["linewidth"] > styles.line(later)["linewidth"]

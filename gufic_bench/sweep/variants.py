@@ -135,9 +135,11 @@ def _default_hint(sc: Scenario, path) -> str:
     if isinstance(value, tuple):
         value = list(value)
     shown = docpath.dotted(path[:3])
-    return (f"; '{shown}' is not in the scenario file, only the controller's default "
-            f"{value!r}: set it in the sweep's [set] table first ({shown} = {value!r}), then "
-            "vary its elements")
+    return (
+        f"; '{shown}' is not in the scenario file, only the controller's default "
+        f"{value!r}: set it in the sweep's [set] table first ({shown} = {value!r}), then "
+        "vary its elements"
+    )
 
 
 def _explain(
