@@ -40,10 +40,12 @@ TOL_VERTICES = 1e-7
 #: examples (docs/engines.md, "Surfaces in every engine"). Primitives: MuJoCo's, Drake's and
 #: Bullet's box and sphere agree to 1e-16; Bullet's cylinder is a convex shape whose distance
 #: GJK finds iteratively (9e-6 m off on the example's side face). Convex pieces: MuJoCo's mesh
-#: vertices are single precision (6e-9 m); Bullet's hulls (margin 0) and Drake's agree to 1e-16.
+#: vertices are single precision (7e-9 m); Bullet's hulls (margin 0) agree to 1e-16 when they
+#: are boxes, and GJK's iteration leaves 3-6e-6 m on other polytopes (a ramp's slope, at 15-60
+#: degrees); Drake's point query is exact (1e-16).
 TOL_DISTANCE = {
     ("MuJoCo", "primitive"): 1e-9, ("MuJoCo", "pieces"): 1e-7,
-    ("PyBullet", "primitive"): 2e-5, ("PyBullet", "pieces"): 1e-9,
+    ("PyBullet", "primitive"): 2e-5, ("PyBullet", "pieces"): 2e-5,
     ("Drake", "primitive"): 1e-9, ("Drake", "pieces"): 1e-9,
 }  # fmt: skip
 

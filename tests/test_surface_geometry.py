@@ -25,6 +25,7 @@ from gufic_bench.surfaces.geometry import (
     checked_pieces,
     inside_pieces,
     piece_names,
+    prism_vertices,
     surface_of,
 )
 
@@ -111,19 +112,7 @@ class Step(Surface):
     def local_signed_distance(self, x):
         """The profile's exact 2-D signed distance extruded along y:
         min(max(d₂, d_y), 0) + ‖max((d₂, d_y), 0)‖, d_y = |y| − half_width."""
-        xz = x[:, [0, 2]]
-        poly = self._profile()
-        d2 = np.full(len(x), np.inf)
-        inside = np.zeros(len(x), dtype=bool)
-        for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
-            e, w = b - a, xz - a
-            t = np.clip((w @ e) / (e @ e), 0.0, 1.0)
-            d2 = np.minimum(d2, np.linalg.norm(w - t[:, None] * e, axis=1))
-            crosses = (a[1] > xz[:, 1]) != (b[1] > xz[:, 1])
-            at = a[0] + (xz[:, 1] - a[1]) * e[0] / np.where(e[1] == 0, 1.0, e[1])
-            inside ^= crosses & (xz[:, 0] < at)
-        d = np.stack((np.where(inside, -d2, d2), np.abs(x[:, 1]) - self.half_width), axis=1)
-        return np.minimum(d.max(axis=1), 0.0) + np.linalg.norm(np.maximum(d, 0.0), axis=1)
+        return _extruded(self._profile(), self.half_width, x)
 
     def convex_pieces(self):
         a, w, h, t = self.length, self.half_width, self.rise, self.depth
@@ -132,10 +121,60 @@ class Step(Surface):
         return (lower, upper)
 
 
+@dataclass(frozen=True, eq=False)
+class Wedge(Surface):
+    """A wedge: a right triangle in x-z (base 2·length, height ``height`` at x = length) swept
+    over y ∈ ±half_width (one convex piece that is not a box: Bullet's GJK has work to do)."""
+
+    kind = "wedge"
+    length: float = 0.0
+    height: float = 0.0
+    half_width: float = 0.0
+
+    @classmethod
+    def read(cls, r, name, center, R) -> Wedge:
+        return cls(name, center, R, *(r.number(k, positive=True)
+                                     for k in ("length", "height", "half_width")))  # fmt: skip
+
+    @classmethod
+    def example(cls) -> Wedge:
+        return cls("surface", (0.5, 0.0, 0.05), rotation_zyx_deg(-30.0, 10.0, 5.0), 0.15, 0.05, 0.1)
+
+    def _triangle(self) -> np.ndarray:
+        """The cross-section, its frame's origin inside: the base at z = −height/3."""
+        a, h = self.length, self.height
+        return np.array([(-a, -h / 3), (a, -h / 3), (a, 2 * h / 3)])
+
+    def local_signed_distance(self, x):
+        """The triangle's exact 2-D signed distance extruded along y (as the step's)."""
+        return _extruded(self._triangle(), self.half_width, x)
+
+    def convex_pieces(self):
+        return (prism_vertices(self._triangle(), self.half_width),)
+
+
+def _extruded(poly: np.ndarray, half_width: float, x: np.ndarray) -> np.ndarray:
+    """The exact signed distance of the polygon ``poly`` (x-z, any winding) swept over
+    y ∈ ±half_width."""
+    xz = x[:, [0, 2]]
+    d2 = np.full(len(x), np.inf)
+    inside = np.zeros(len(x), dtype=bool)
+    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+        e, w = b - a, xz - a
+        t = np.clip((w @ e) / (e @ e), 0.0, 1.0)
+        d2 = np.minimum(d2, np.linalg.norm(w - t[:, None] * e, axis=1))
+        crosses = (a[1] > xz[:, 1]) != (b[1] > xz[:, 1])
+        at = a[0] + (xz[:, 1] - a[1]) * e[0] / np.where(e[1] == 0, 1.0, e[1])
+        inside ^= crosses & (xz[:, 0] < at)
+    d = np.stack((np.where(inside, -d2, d2), np.abs(x[:, 1]) - half_width), axis=1)
+    return np.minimum(d.max(axis=1), 0.0) + np.linalg.norm(np.maximum(d, 0.0), axis=1)
+
+
 ENTRY_POINTS = """\
 [gufic_bench.surfaces]
 slab = tests.test_surface_geometry:InclinedSlab
 step = tests.test_surface_geometry:Step
+wedge = tests.test_surface_geometry:Wedge
 """
 
 
@@ -148,7 +187,7 @@ def kinds(tmp_path, monkeypatch):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: shapes-bench\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text(ENTRY_POINTS)
     monkeypatch.syspath_prepend(str(site))
-    assert "slab" in SURFACES and "step" in SURFACES
+    assert "slab" in SURFACES and "step" in SURFACES and "wedge" in SURFACES
     return tmp_path
 
 
@@ -185,7 +224,7 @@ def _scenario(tmp_path, base: str, surface: str, duration: float):
 # --- the tests ---------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("kind", ["slab", "step"])
+@pytest.mark.parametrize("kind", ["slab", "step", "wedge"])
 def test_the_pieces_and_the_signed_distance_are_one_solid(kinds, kind):
     s = SURFACES.load(kind).example()
     pieces = checked_pieces(s)
@@ -197,6 +236,14 @@ def test_the_pieces_and_the_signed_distance_are_one_solid(kinds, kind):
     d, hull = s.local_signed_distance(x), inside_pieces(pieces, x)
     far = np.abs(d) > 1e-9
     assert np.array_equal(d[far] < 0, hull[far] < 0)  # inside one form iff inside the other
+
+
+@pytest.mark.parametrize("kind", ["slab", "step", "wedge"])
+def test_the_third_party_kinds_keep_the_testing_kits_contract(kinds, kind):
+    from gufic_bench.testing.contracts import check_surface_geometry, check_surface_kind
+
+    check_surface_kind(kind)
+    assert check_surface_geometry(kind)
 
 
 def test_the_step_is_not_its_convex_hull():
@@ -227,7 +274,7 @@ def test_equivalence_covers_the_third_party_kinds_on_all_three_engines(kinds):
 
     rows = surface_rows(n=60, seed=3)
     for engine in ("MuJoCo", "PyBullet", "Drake"):
-        for kind in ("slab", "step", "box", "sphere", "cylinder"):
+        for kind in ("slab", "step", "wedge", "box", "sphere", "cylinder"):
             mine = [r for r in rows if r[0] == f"{engine} surface '{kind}'"]
             checked = [r for r in mine if r[3] is not None]
             assert any("face points" in r[1] for r in checked), (engine, kind, mine)
