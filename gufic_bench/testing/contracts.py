@@ -7,8 +7,8 @@ plug-in author may call them from a test file of their own):
   exactly the channels it declares, and its record is JSON; unknown keys of its table are
   refused naming file and key (:func:`check_refuses_unknown_keys`); if it claims left invariance,
   moving the world frame does not change its torque (:func:`check_left_invariance`);
-* a surface kind (:func:`check_surface_kind`): the example's signed distance is negative at its
-  centre, zero at the closest point of an outside point, grows by t along the outward normal and
+* a surface kind (:func:`check_surface_kind`): the example's signed distance is negative inside
+  (at the centroid of a convex piece, or at the frame's origin), zero at the closest point of an outside point, grows by t along the outward normal and
   moves with the pose; its convex pieces, if it gives them, are the same solid
   (:func:`check_surface_geometry`); and each engine builds it at the same pose with the same
   signed distance (:func:`check_surface_on_engine`, the equivalence report's rows);
@@ -149,7 +149,10 @@ def check_surface_kind(kind: str) -> None:
     """The signed-distance contract of the kind's example (module docstring)."""
     s = SURFACES.load(kind).example()
     assert s.kind == kind, (kind, s.kind)
-    assert s.signed_distance(np.array([s.center]))[0] < 0, f"'{kind}': centre not inside"
+    pieces = checked_pieces(s)
+    # a point inside: the centroid of a piece's vertices, or (no pieces) the frame's origin
+    inner = np.mean(pieces[0], axis=0) if pieces else np.zeros(3)
+    assert s.local_signed_distance(inner[None])[0] < 0, f"'{kind}': {inner} is not inside"
     rng = np.random.default_rng(0)
     for _ in range(20):
         x = np.asarray(s.center) + rng.normal(size=3) * 0.4
