@@ -237,11 +237,14 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
 
 
 def format_table(rows: Sequence[Row]) -> str:
-    lines = [f"{'check':<38}{'quantity':<28}{'value':>12}{'tolerance':>12}  status"]
+    """The report; the check and quantity columns as wide as their longest text."""
+    wc = max([38, *(len(r.check) + 2 for r in rows)])
+    wq = max([28, *(len(r.quantity) + 2 for r in rows)])
+    lines = [f"{'check':<{wc}}{'quantity':<{wq}}{'value':>12}{'tolerance':>12}  status"]
     for r in rows:
         tol = f"{r.tol:.0e}" if r.tol is not None else "-"
         status = "info" if r.tol is None else ("ok" if r.ok else "FAIL")
-        lines.append(f"{r.check:<38}{r.quantity:<28}{r.value:>12.3e}{tol:>12}  {status}")
+        lines.append(f"{r.check:<{wc}}{r.quantity:<{wq}}{r.value:>12.3e}{tol:>12}  {status}")
     return "\n".join(lines)
 
 

@@ -219,7 +219,7 @@ def surface_rows(
     every surface of ``scenario_surfaces``, on every engine of ``engines``. A kind no engine
     can build (no convex pieces, no primitive) or without an example is a reported row."""
     cases: list[tuple[str, Surface | None]] = [(f"'{k}'", s) for k, s in examples()]
-    cases += [(f"'{s.kind}' {s.name} (scenario)", s) for s in scenario_surfaces]
+    cases += [(f"'{s.kind}' (scenario: {s.name})", s) for s in scenario_surfaces]
     rows: list[tuple[str, str, float, float | None]] = []
     for engine in engines:
         primitives, fn = ENGINES[engine]

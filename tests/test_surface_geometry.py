@@ -7,6 +7,7 @@ distance), and a run on it has status ok on all three engines."""
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 
@@ -368,8 +369,10 @@ def test_equivalence_with_a_scenario_on_a_third_party_kind(kinds, tmp_path, caps
     assert main(["equivalence", "--quick", "--n", "5", "--scenario", str(path)]) == 0
     out = capsys.readouterr().out
     for engine in ("MuJoCo", "PyBullet", "Drake"):
-        assert f"{engine} surface 'step' surface (scenario)" in out
+        assert f"{engine} surface 'step' (scenario: surface)" in out
         assert f"{engine} surface 'slab'" in out
+    for line in out.splitlines()[1:]:  # every row's columns apart
+        assert line.startswith("versions:") or re.search(r"\S  +\S", line), line
 
 
 def test_the_slab_scenario_is_the_tilted_box(kinds, tmp_path):
