@@ -371,8 +371,8 @@ def test_equivalence_with_a_scenario_on_a_third_party_kind(kinds, tmp_path, caps
     for engine in ("MuJoCo", "PyBullet", "Drake"):
         assert f"{engine} surface 'step' (scenario: surface)" in out
         assert f"{engine} surface 'slab'" in out
-    for line in out.splitlines()[1:]:  # every row's columns apart
-        assert line.startswith("versions:") or re.search(r"\S  +\S", line), line
+    for line in out.splitlines():  # check, quantity, value, tolerance, status: apart
+        assert line.startswith("versions:") or len(re.split(r"\s{2,}", line.strip())) == 5, line
 
 
 def test_the_slab_scenario_is_the_tilted_box(kinds, tmp_path):
