@@ -52,14 +52,12 @@ from gufic_bench.backends.pybullet_robot import (
     subtree_inertia,
     tool_collision_shapes,
 )
+from gufic_bench.backends.pybullet_surfaces import SURFACE_BUILDERS, add_surface
 from gufic_bench.backends.robot_model import RobotDescription, load_robot
 
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.linalg import solve6
 from gufic_bench.scene import Scene
-from gufic_bench.se3 import quat_wxyz
-from gufic_bench.surfaces import Surface
-from gufic_bench.surfaces.geometry import checked_pieces, piece_names
 
 # ---------------------------------------------------------------------------------------------
 
@@ -70,50 +68,6 @@ _ZERO6.flags.writeable = False
 #: in free motion (≤ 1.1e-12 N·m over the paper scenarios) and the weakest contact step of the
 #: paper scenarios gives 3e-4 N·m (measured): four orders of magnitude either side.
 CONTACT_TORQUE_FLOOR = 1e-8
-
-
-def _box(c: BulletClient, s: Surface) -> int:
-    return c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(s.half_size))  # type: ignore[attr-defined]
-
-
-def _sphere(c: BulletClient, s: Surface) -> int:
-    return c.createCollisionShape(pybullet.GEOM_SPHERE, radius=s.radius)  # type: ignore[attr-defined]
-
-
-def _cylinder(c: BulletClient, s: Surface) -> int:
-    return c.createCollisionShape(
-        pybullet.GEOM_CYLINDER,
-        radius=s.radius,
-        height=2.0 * s.half_length,  # type: ignore[attr-defined]
-    )
-
-
-#: Surface kind -> the collision shape builder of Bullet's own primitive (the fast path); any
-#: other kind is built from its convex pieces (:func:`add_surface`).
-SURFACE_BUILDERS = {"box": _box, "sphere": _sphere, "cylinder": _cylinder}
-
-
-def add_surface(c: BulletClient, s: Surface) -> list[tuple[int, str]]:
-    """The static bodies of surface ``s`` at its pose (Bullet quaternions are (x, y, z, w)),
-    with their names: one body of Bullet's primitive for the kinds of :data:`SURFACE_BUILDERS`,
-    else one convex hull body per convex piece, named
-    :func:`~gufic_bench.surfaces.geometry.piece_names`. A hull's collision margin is set to 0:
-    Bullet's default (1 mm) inflates a hull by that much (measured: every distance 1.000 mm
-    short), while its primitives keep their margin inside the shape."""
-    w, x, y, z = quat_wxyz(s.R)
-    pose = {"basePosition": list(s.center), "baseOrientation": [x, y, z, w]}
-    if s.kind in SURFACE_BUILDERS:
-        return [(c.createMultiBody(0.0, SURFACE_BUILDERS[s.kind](c, s), **pose), s.name)]
-    pieces = checked_pieces(s)
-    if pieces is None:
-        raise ValueError(f"surface kind '{s.kind}' gives no convex pieces for PyBullet to build")
-    out = []
-    for piece, name in zip(pieces, piece_names(s.name, len(pieces)), strict=True):
-        shape = c.createCollisionShape(pybullet.GEOM_MESH, vertices=piece.tolist())
-        body = c.createMultiBody(0.0, shape, **pose)
-        c.changeDynamics(body, -1, collisionMargin=0.0)
-        out.append((body, name))
-    return out
 
 
 class PybulletBackend(Backend):

@@ -120,3 +120,24 @@ def caption(stem: str, scenario: str, controllers: list[str]) -> str | None:
         if stem.startswith(prefix):
             return f"{c.upper()}: {stem[len(prefix) :].replace('_', ' ')}"
     return None
+
+
+def controller_figures(
+    scenario: str, group: list[Run], line: Callable[[Run], dict], finish: Callable,
+    save: Callable[[Figure, str], list],
+) -> list:  # fmt: skip
+    """Per controller of the scenario's runs ``group``: its channels, and the figures it
+    contributes when its class is installed; ``save(fig, stem)`` writes one, returning paths."""
+    from gufic_bench.registry import CONTROLLERS
+
+    written: list = []
+    for name in dict.fromkeys(r.controller for r in group):
+        runs = [r for r in group if r.controller == name]
+        fig = figure_channels(scenario, name, runs, line, finish)
+        if fig is not None:
+            written += save(fig, f"{scenario}_channels_{name}")
+        if name in CONTROLLERS:
+            cls = CONTROLLERS.load(name)
+            for fig_name, own in own_figures(cls, scenario, name, runs, line).items():
+                written += save(own, f"{scenario}_{name}_{fig_name}")
+    return written

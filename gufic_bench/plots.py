@@ -385,24 +385,14 @@ def plot_results(result_dir: Path, formats=("png", "svg")) -> list[Path]:
 def _controller_figures(
     scenario: str, group: list[Run], styles: Styles, out: Path, formats: tuple[str, ...]
 ) -> list[Path]:
-    """Per controller of the scenario: its channels, and the figures it contributes (when its
-    class is installed; gufic_bench/channel_figures.py)."""
-    from gufic_bench.channel_figures import figure_channels, own_figures
-    from gufic_bench.registry import CONTROLLERS
+    """Per controller: its channels and its own figures (gufic_bench/channel_figures.py)."""
+    from gufic_bench.channel_figures import controller_figures
 
     duration = _duration(group)
-
-    def finish(fig, axes, title):
-        _finish(fig, axes, title, duration)
-
-    written: list[Path] = []
-    for name in dict.fromkeys(r.controller for r in group):
-        runs = [r for r in group if r.controller == name]
-        fig = figure_channels(scenario, name, runs, styles.line, finish)
-        if fig is not None:
-            written += _save(fig, out / f"{scenario}_channels_{name}", formats)
-        if name in CONTROLLERS:
-            cls = CONTROLLERS.load(name)
-            for fig_name, own in own_figures(cls, scenario, name, runs, styles.line).items():
-                written += _save(own, out / f"{scenario}_{name}_{fig_name}", formats)
-    return written
+    return controller_figures(
+        scenario,
+        group,
+        styles.line,
+        lambda fig, axes, title: _finish(fig, axes, title, duration),
+        lambda fig, stem: _save(fig, out / stem, formats),
+    )
