@@ -5,7 +5,8 @@ docs/engines.md explains every choice below, with what was measured and what els
 Scene: the robot as one Bullet multibody built from Pinocchio's model of the shared URDF
 (:mod:`gufic_bench.backends.pybullet_robot`), fixed base, the tool pads its only collision shapes; the
 velocity motors, link damping and Bullet's joint damping switched off (−Dq̇ is applied in
-:meth:`PybulletBackend.step`); floor and surfaces static bodies (:data:`SURFACE_BUILDERS`); a
+:meth:`PybulletBackend.step`); floor and surfaces static bodies (:func:`add_surface`: a
+primitive, or a convex hull per convex piece; ids in ``env``, names in ``env_names``); a
 private DIRECT physics client per backend.
 
 Step: PyBullet has no rotor armature, so the torque is pre-shaped with Pinocchio (one ABA):
@@ -61,14 +62,13 @@ from gufic_bench.backends.pybullet_robot import (
     subtree_inertia,
     tool_collision_shapes,
 )
+from gufic_bench.backends.pybullet_surfaces import SURFACE_BUILDERS, add_surface
 from gufic_bench.backends.robot_model import RobotDescription, load_robot
 
 from gufic_bench import contact_summary
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.linalg import solve6
 from gufic_bench.scene import Scene
-from gufic_bench.se3 import quat_wxyz
-from gufic_bench.surfaces import Surface
 
 # ---------------------------------------------------------------------------------------------
 
@@ -81,39 +81,13 @@ _ZERO6.flags.writeable = False
 CONTACT_TORQUE_FLOOR = 1e-8
 
 
-def _box(c: BulletClient, s: Surface) -> int:
-    return c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(s.half_size))  # type: ignore[attr-defined]
-
-
-def _sphere(c: BulletClient, s: Surface) -> int:
-    return c.createCollisionShape(pybullet.GEOM_SPHERE, radius=s.radius)  # type: ignore[attr-defined]
-
-
-def _cylinder(c: BulletClient, s: Surface) -> int:
-    return c.createCollisionShape(
-        pybullet.GEOM_CYLINDER,
-        radius=s.radius,
-        height=2.0 * s.half_length,  # type: ignore[attr-defined]
-    )
-
-
-#: Surface kind -> the collision shape builder (the kinds this engine builds).
-SURFACE_BUILDERS = {"box": _box, "sphere": _sphere, "cylinder": _cylinder}
-
-
-def add_surface(c: BulletClient, s: Surface) -> int:
-    """A static body of surface ``s`` at its pose (Bullet quaternions are (x, y, z, w))."""
-    w, x, y, z = quat_wxyz(s.R)
-    shape = SURFACE_BUILDERS[s.kind](c, s)
-    return c.createMultiBody(0.0, shape, basePosition=list(s.center), baseOrientation=[x, y, z, w])
-
-
 class PybulletBackend(Backend):
     """A scenario simulated by PyBullet (one private physics world), with Pinocchio for M, bias
     and the TCP kinematics. Holds no control law."""
 
     name: ClassVar[str] = "pybullet"
     surface_kinds = tuple(SURFACE_BUILDERS)
+    builds_convex_pieces = True
 
     def __init__(
         self,
@@ -156,7 +130,7 @@ class PybulletBackend(Backend):
         self.body = build_multibody(self.client._client, self.robot, model, shapes)
         self.tool_links = sorted({s.joint - 1 for s in shapes})
         self._configure_robot()
-        self.env = self._build_environment()
+        self.env, self.env_names = self._build_environment()
         self._configure_world()
         self._bind_calls()
         self._coriolis = False
@@ -204,12 +178,15 @@ class PybulletBackend(Backend):
                 contactDamping=0.5 * k.contact_damping,
             )  # fmt: skip
 
-    def _build_environment(self) -> tuple[int, ...]:
-        """The floor (plane z = 0) and every surface of the scene, static bodies."""
+    def _build_environment(self) -> tuple[tuple[int, ...], tuple[str, ...]]:
+        """The floor (plane z = 0) and every surface of the scene, static bodies: (their ids,
+        their names: ``floor``, then each surface's, one per body)."""
         c = self.client
         plane = c.createCollisionShape(pybullet.GEOM_PLANE)
-        bodies = [c.createMultiBody(0.0, plane, basePosition=[0, 0, 0])]
-        bodies += [add_surface(c, s) for s in self.scene.surfaces]
+        built = [(c.createMultiBody(0.0, plane, basePosition=[0, 0, 0]), "floor")]
+        for s in self.scene.surfaces:
+            built += add_surface(c, s)
+        bodies, names = zip(*built, strict=True)
         for env in bodies:
             # Neutral elements of Bullet's combination rules (module docstring).
             c.changeDynamics(
@@ -217,7 +194,7 @@ class PybulletBackend(Backend):
                 restitution=1.0,
             )  # fmt: skip
             self._set_compliance(env, -1)
-        return tuple(bodies)
+        return tuple(bodies), tuple(names)
 
     def _configure_world(self) -> None:
         c, k = self.client, self.contact
@@ -374,10 +351,9 @@ class PybulletBackend(Backend):
         held = [(s[0], s[1]) for s in c.getJointStates(b, self.joints)]
         for j, qj in zip(self.joints, q, strict=True):
             c.resetJointState(b, j, float(qj), 0.0)
-        names = ["floor", *(s.name for s in self.scene.surfaces)]
         best = (np.inf, "", "")
         for link in self.tool_links:
-            for env, name in zip(self.env, names, strict=True):
+            for env, name in zip(self.env, self.env_names, strict=True):
                 for cp in c.getClosestPoints(b, env, 1.0, linkIndexA=link):
                     if cp[8] < best[0]:
                         best = (float(cp[8]), f"tool link {link}", name)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from gufic_bench.backend import load_backend
-from gufic_bench.controllers import make_controller
+from gufic_bench.controllers import is_default_preset, make_controller
 from gufic_bench.controllers.base import plain
 from gufic_bench.ensemble import perturb
 from gufic_bench.errors import BenchError, EngineFailure
@@ -54,10 +54,11 @@ class RunSpec:
 
     @property
     def run_id(self) -> str:
-        """A file-name-safe identifier: scenario__controller__backend__contact[__preset][__mK]."""
+        """A file-name-safe identifier: scenario__controller__backend__contact[__preset][__mK],
+        the preset only when it is not the controller's default (its first)."""
         spec = self.scenario.scene.contact.get(self.backend)
         cm = self.contact_model or (spec.default if spec else "default")
-        suffix = "" if self.preset in (None, "published") else f"__{self.preset}"
+        suffix = "" if is_default_preset(self.controller, self.preset) else f"__{self.preset}"
         member = "" if self.member is None else f"__m{self.member:03d}"
         return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}{member}"
 
