@@ -4,11 +4,14 @@ Per scenario, the paper's figures are rebuilt from the time series of every run 
 (every backend x contact model x controller overlaid): the TCP position against the desired one,
 the filtered force along the tool axis against the desired force, the energy tanks of every
 controller that logs tank channels (with their bounds), and the passivity audit. They go to
-``DIR/figures/<scenario>_<kind>.<format>``.
+``DIR/figures/<scenario>_<kind>.<format>``. Then, per controller, its other declared channels
+over time (``<scenario>_channels_<controller>``) and the figures it contributes itself
+(``<scenario>_<controller>_<name>``; gufic_bench/channel_figures.py).
 
 Colours name a (backend, contact model, preset) variant and stay the same in every figure of the
-directory; the line style names the controller (in order of appearance: solid, dash-dotted,
-dashed, dotted); desired values are black and dashed.
+directory, each variant a little thinner than the one drawn before it (so engines that agree do
+not hide each other); the line style names the controller (in order of appearance: solid,
+dash-dotted, dashed, dotted); desired values are black and dashed.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import pyarrow.parquet as pq
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
+from gufic_bench.controllers import is_default_preset
 from gufic_bench.errors import BenchError
 
 #: Figure kinds, in report order: file stem suffix -> caption.
@@ -53,10 +57,23 @@ OPTIONAL_COLUMNS = ["passivity_gap_j"]
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a result directory: its manifest entry and its (downsampled) time series."""
+    """One run of a result directory: its manifest entry and its (downsampled) time series:
+    the columns the figures read and the controller's channels (:meth:`columns` reads others)."""
 
     entry: dict
     data: pd.DataFrame
+    path: Path | None = None
+    step: int = DOWNSAMPLE
+
+    def columns(self, names: list[str]) -> pd.DataFrame:
+        """More time-series columns of this run (every ``step``-th sample, as :attr:`data`)."""
+        if self.path is None:
+            raise BenchError(f"run {self.entry.get('run_id')}: no time-series file")
+        return (
+            pd.read_parquet(self.path, columns=list(names))
+            .iloc[:: self.step]
+            .reset_index(drop=True)
+        )
 
     @property
     def scenario(self) -> str:
@@ -81,7 +98,7 @@ class Run:
         """Legend text: backend/contact/CONTROLLER, plus the preset and status when unusual."""
         backend, contact, preset = self.variant
         text = f"{backend}/{contact}/{self.controller.upper()}"
-        if preset != "published":
+        if not is_default_preset(self.controller, preset):
             text += f" [{preset}]"
         if self.entry.get("status", "ok") != "ok":
             text += f" ({self.entry['status']})"
@@ -128,14 +145,17 @@ def load_runs(result_dir: Path, manifest: dict, step: int = DOWNSAMPLE) -> list[
             continue
         path = Path(result_dir) / entry["timeseries"]
         tanks = [n for n, c in entry.get("channels", {}).items() if c.get("kind") == "tank"]
+        channel_columns = [col for c in entry.get("channels", {}).values()
+                           if c.get("kind") != "tank" for col in c.get("columns", [])]  # fmt: skip
         names = pq.read_schema(path).names
-        optional = [c for c in [*OPTIONAL_COLUMNS, *tanks] if c in names]
+        wanted = dict.fromkeys([*OPTIONAL_COLUMNS, *tanks, *channel_columns])
+        optional = [c for c in wanted if c in names and c not in COLUMNS]
         df = pd.read_parquet(path, columns=COLUMNS + optional)
         if "passivity_gap_j" in df:  # energy created since the last minimum, at full rate
             gap = df["passivity_gap_j"]
             df["energy_created_j"] = gap - gap.cummin()
         df = df.iloc[::step].reset_index(drop=True)
-        runs.append(Run(entry, df.replace([math.inf, -math.inf], math.nan)))
+        runs.append(Run(entry, df.replace([math.inf, -math.inf], math.nan), path, step))
     return runs
 
 
@@ -167,23 +187,37 @@ def _scenarios(runs: list[Run]) -> dict[str, list[Run]]:
 # --- figures -------------------------------------------------------------------------------------
 
 
+#: Line width of the first variant drawn, the step down to the next, and the thinnest.
+WIDEST, WIDTH_STEP, THINNEST = 2.6, 0.45, 0.8
+
+
+def variant_widths(runs: list[Run]) -> dict[tuple[str, str, str], float]:
+    """One line width per variant, widest for the first drawn (variants are drawn in sorted
+    order), so that a variant whose line lies on an earlier one's (engines that agree) leaves
+    the earlier one visible around it."""
+    variants = sorted({r.variant for r in runs})
+    return {v: max(THINNEST, WIDEST - WIDTH_STEP * i) for i, v in enumerate(variants)}
+
+
 @dataclass(frozen=True)
 class Styles:
-    """The colour of each variant and the line style of each controller of a directory."""
+    """The colour and line width of each variant and the line style of each controller of a
+    directory."""
 
     colours: dict[tuple[str, str, str], str]
     lines: dict[str, str]
+    widths: dict[tuple[str, str, str], float] | None = None
 
     @classmethod
     def of_runs(cls, runs: list[Run]) -> Styles:
-        return cls(variant_colours(runs), controller_styles(runs))
+        return cls(variant_colours(runs), controller_styles(runs), variant_widths(runs))
 
     def line(self, run: Run) -> dict:
         """Plot keywords of ``run``'s line."""
         return {
             "color": self.colours[run.variant],
             "linestyle": self.lines[run.controller],
-            "linewidth": 1.3,
+            "linewidth": (self.widths or {}).get(run.variant, 1.3),
             "label": run.label,
         }
 
@@ -348,4 +382,21 @@ def plot_results(result_dir: Path, formats=("png", "svg")) -> list[Path]:
             written += _save(
                 figure_tanks(scenario, with_tanks, styles), out / f"{scenario}_tanks", formats
             )
+        written += _controller_figures(scenario, group, styles, out, formats)
     return written
+
+
+def _controller_figures(
+    scenario: str, group: list[Run], styles: Styles, out: Path, formats: tuple[str, ...]
+) -> list[Path]:
+    """Per controller: its channels and its own figures (gufic_bench/channel_figures.py)."""
+    from gufic_bench.channel_figures import controller_figures
+
+    duration = _duration(group)
+    return controller_figures(
+        scenario,
+        group,
+        styles.line,
+        lambda fig, axes, title: _finish(fig, axes, title, duration),
+        lambda fig, stem: _save(fig, out / stem, formats),
+    )

@@ -6,6 +6,7 @@ import math
 
 import pandas as pd
 
+from gufic_bench.controllers import default_preset, is_default_preset
 from gufic_bench.metrics import all_metrics
 from gufic_bench.reference import PAPER_TABLE1
 
@@ -14,27 +15,46 @@ def _fmt(x: float | None, spec: str) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
-def _presets(df: pd.DataFrame) -> bool:
-    """Whether the rows hold more than one preset (then the tables show a preset column)."""
-    return "preset" in df and df["preset"].fillna("published").nunique() > 1
+def presets_differ(df: pd.DataFrame) -> bool:
+    """Whether some row ran a preset other than its controller's default (then the tables show
+    a preset column)."""
+    return "preset" in df and not all(
+        is_default_preset(c, p) for c, p in zip(df["controller"], df["preset"], strict=True)
+    )
+
+
+def _width(values, minimum: int) -> int:
+    """A column as wide as its widest value plus a space, at least ``minimum``."""
+    return max([minimum, *(len(str(v)) + 1 for v in values)])
+
+
+def _identity_widths(df: pd.DataFrame, scenario_min: int) -> tuple[int, int, int, int, int]:
+    """Widths of the scenario, controller, backend, contact-model and preset columns."""
+    if not len(df):
+        return scenario_min, 6, 9, 10, 10
+    presets = [_preset(r) for r in df.to_dict("records")] if "preset" in df else []
+    return (_width(df["scenario"], scenario_min), _width(df["controller"], 6),
+            _width(df["backend"], 9), _width(df["contact_model"], 10), _width(presets, 10))  # fmt: skip
 
 
 def summary_table(df: pd.DataFrame) -> str:
     """A Table-1-style table, one row per run: identity (the preset too when the rows have
-    several), every metric with a table header (gufic_bench.metrics), and steps per second."""
+    several), every metric with a table header (gufic_bench.metrics), and steps per second.
+    The identity columns are as wide as their widest value."""
     metrics = [m for m in all_metrics() if m.header]
     widths = [max(len(m.header) + 1, 9) for m in metrics]
-    w = max([17, *(len(str(x)) + 1 for x in df["scenario"])]) if len(df) else 17
-    presets = _presets(df)
-    head = f"{'scenario':<{w}}{'ctrl':<6}{'backend':<9}{'contact':<10}"
-    head += f"{'preset':<10}" if presets else ""
+    w, wc, wb, wm, wp = _identity_widths(df, 17)
+    presets = presets_differ(df)
+    head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
+    head += f"{'preset':<{wp}}" if presets else ""
     head += f"{'status':<7}"
     head += "".join(f"{m.header:>{w}}" for m, w in zip(metrics, widths, strict=True))
     head += f"{'steps/s':>9}"
     lines = [head, "-" * len(head)]
     for r in df.to_dict("records"):
-        line = f"{r['scenario']:<{w}}{r['controller']:<6}{r['backend']:<9}{r['contact_model']:<10}"
-        line += f"{_preset(r):<10}" if presets else ""
+        line = (f"{r['scenario']:<{w}}{r['controller']:<{wc}}{r['backend']:<{wb}}"
+                f"{r['contact_model']:<{wm}}")  # fmt: skip
+        line += f"{_preset(r):<{wp}}" if presets else ""
         line += f"{r['status']:<7}"
         line += "".join(
             f"{_fmt(r.get(m.name), m.fmt):>{w}}" for m, w in zip(metrics, widths, strict=True)
@@ -47,30 +67,40 @@ def summary_table(df: pd.DataFrame) -> str:
 
 
 def _preset(r) -> str:
+    """A row's preset, its controller's default when not given."""
     x = r.get("preset") if isinstance(r, dict) else getattr(r, "preset", None)
-    return "published" if x is None or (isinstance(x, float) and math.isnan(x)) else str(x)
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        c = r.get("controller") if isinstance(r, dict) else getattr(r, "controller", None)
+        return default_preset(str(c)) if c is not None else "published"
+    return str(x)
 
 
 def paper_comparison(df: pd.DataFrame) -> str:
     """Our figures beside the paper's Table 1, with the relative difference (a preset column
-    when the rows hold several presets)."""
+    when the rows hold several presets); columns as wide as their widest value."""
     rows = [r for r in df.itertuples() if (r.scenario, r.controller) in PAPER_TABLE1]
     if not rows:
         return ""
-    presets = _presets(df)
-    head = f"{'scenario':<14}{'ctrl':<6}{'backend':<9}{'contact':<10}"
-    head += f"{'preset':<10}" if presets else ""
-    head += f"{'trans ours/paper':>22}{'rot ours/paper':>22}{'force ours/paper':>22}"
-    lines = ["vs paper Table 1 (relative difference in brackets)", head, "-" * len(head)]
+    presets = presets_differ(df)
+    picked = pd.DataFrame([r._asdict() for r in rows])
+    w, wc, wb, wm, wp = _identity_widths(picked, 14)
+    cells = []
     for r in rows:
         ref = PAPER_TABLE1[(r.scenario, r.controller)]
-        cells = []
+        row = []
         for ours, paper in zip((r.trans_rmse_m, r.rot_rmse, r.force_rmse_n), ref, strict=True):
             d = (ours - paper) / paper * 100 if math.isfinite(ours) else math.nan
-            cells.append(f"{_fmt(ours, '.4f')}/{paper:.4f} ({_fmt(d, '+.0f')}%)")
-        line = f"{r.scenario:<14}{r.controller:<6}{r.backend:<9}{r.contact_model:<10}"
-        line += f"{_preset(r):<10}" if presets else ""
-        lines.append(line + "".join(f"{c:>22}" for c in cells))
+            row.append(f"{_fmt(ours, '.4f')}/{paper:.4f} ({_fmt(d, '+.0f')}%)")
+        cells.append(row)
+    wf = _width([c for row in cells for c in row], 22)
+    head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
+    head += f"{'preset':<{wp}}" if presets else ""
+    head += f"{'trans ours/paper':>{wf}}{'rot ours/paper':>{wf}}{'force ours/paper':>{wf}}"
+    lines = ["vs paper Table 1 (relative difference in brackets)", head, "-" * len(head)]
+    for r, row in zip(rows, cells, strict=True):
+        line = f"{r.scenario:<{w}}{r.controller:<{wc}}{r.backend:<{wb}}{r.contact_model:<{wm}}"
+        line += f"{_preset(r):<{wp}}" if presets else ""
+        lines.append(line + "".join(f"{c:>{wf}}" for c in row))
     return "\n".join(lines)
 
 
@@ -126,19 +156,21 @@ def ensemble_table(df: pd.DataFrame) -> str:
     if stats.empty:
         return ""
     keys = [c for c in cell_columns(df, [m.name for m in metrics]) if c in stats]
-    presets = _presets(df)
+    presets = presets_differ(df)
     widths = [max(len(m.header) + 1, 2 * len(format(1.0, m.fmt)) + 4) for m in metrics]
-    w = max([17, *(len(str(x)) + 1 for x in df["scenario"])])
-    head = f"{'scenario':<{w}}{'ctrl':<6}{'backend':<9}{'contact':<12}"
-    head += f"{'preset':<10}" if presets else ""
+    w, wc, wb, wm, wp = _identity_widths(df, 17)
+    wm = max(wm, 12)
+    head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
+    head += f"{'preset':<{wp}}" if presets else ""
     head += f"{'ok/n':<7}" + "".join(f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True))
     lines = [f"ensemble: mean ± half-width of the {95}% interval of the mean per cell", head,
              "-" * len(head)]  # fmt: skip
     for _, g in stats.groupby(keys, dropna=False, sort=False):
         by = g.set_index("metric")
         r = g.iloc[0]
-        line = f"{r['scenario']:<{w}}{r['controller']:<6}{r['backend']:<9}{r['contact_model']:<12}"
-        line += f"{_preset(r.to_dict()):<10}" if presets else ""
+        line = (f"{r['scenario']:<{w}}{r['controller']:<{wc}}{r['backend']:<{wb}}"
+                f"{r['contact_model']:<{wm}}")  # fmt: skip
+        line += f"{_preset(r.to_dict()):<{wp}}" if presets else ""
         line += f"{int(r['ok'])}/{int(r['members'])}".ljust(7)
         for m, x in zip(metrics, widths, strict=True):
             cell = "-"

@@ -26,6 +26,7 @@ from gufic_bench.atomic import atomic_write
 from gufic_bench.errors import BenchError, is_storage_full
 from gufic_bench.machine import cpu_identity
 from gufic_bench.notes import note
+from gufic_bench.provenance import entries_used, plugins_used
 from gufic_bench.results import git_commit, json_safe, package_versions
 from gufic_bench.suite import DEFAULT_BATCH, interruptible
 from gufic_bench.sweep import runs
@@ -233,6 +234,9 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
         "set": json_safe(sweep.fixed),
         "versions": package_versions(engine_versions | extra_versions),
         "git": git_commit(),
+        "plugins": plugins_used(
+            e for t in sweep.tasks for e in entries_used(t.doc, t.controller, t.backend)
+        ),
         "execution": {
             "scheduler": args.scheduler,
             "jobs": None if args.scheduler else (args.jobs or default_jobs()),
