@@ -99,17 +99,19 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
 
 
 def _meta(r: Reader) -> dict:
-    """``[meta]``: the margin, when the limits were written and the versions they were set on."""
-    meta = {}
+    """``[meta]``, a table: the margin, when the limits were written, the versions and plug-in
+    distributions they were set on (tables of strings); other keys of one's own stay as they
+    are (the file is one's own: gufic_bench rewrites only these)."""
+    meta = dict(r.data)
     if r.has("margin"):
         meta["margin"] = r.number("margin", nonneg=True)
     if r.has("created_utc"):
         meta["created_utc"] = r.string("created_utc")
-    versions = r.table("versions", {})
-    for k in list(versions.data):
-        versions.string(k)
-    meta["versions"] = dict(versions.data)
-    r.done()
+    for key in ("versions", "plugins"):
+        t = r.table(key, {})
+        for k in list(t.data):
+            t.string(k)
+        meta[key] = dict(t.data)
     return meta
 
 

@@ -34,7 +34,8 @@ class Progress:
     """Progress lines on ``stream``; silent when disabled. A line per finished run; on a terminal
     also a live percentage of the running run."""
 
-    def __init__(self, total: int, enabled: bool, stream: TextIO = sys.stderr) -> None:
+    def __init__(self, total: int, enabled: bool, stream: TextIO | None = None) -> None:
+        stream = sys.stderr if stream is None else stream  # the stderr of now, not of the import
         self.total, self.enabled, self.stream = total, enabled, stream
         self.live = enabled and stream.isatty()
         self.done = 0

@@ -95,7 +95,8 @@ def _record(task: RunTask, result, exc: Exception | None, elapsed: float) -> dic
 class SweepProgress:
     """One line per finished run on ``stream``, with a count; silent when disabled."""
 
-    def __init__(self, total: int, enabled: bool, stream: TextIO = sys.stderr) -> None:
+    def __init__(self, total: int, enabled: bool, stream: TextIO | None = None) -> None:
+        stream = sys.stderr if stream is None else stream  # the stderr of now, not of the import
         self.total, self.enabled, self.stream, self.done = total, enabled, stream, 0
 
     def note(self, text: str) -> None:
