@@ -41,8 +41,9 @@ def test_lockstep_members_equal_members_run_one_at_a_time(ensemble_dir, tmp_path
     args = ["--scenario", "plane_regulation", "--controller", "gic", "--contact-model",
             "matched", "--ensemble", "3", "--batch", "1", "--out", str(out), "--quiet"]  # fmt: skip
     assert main(args) == 0
-    a = pd.read_csv(ensemble_dir / "summary.csv").drop(columns=["wall_time_s", "steps_per_s"])
-    b = pd.read_csv(out / "summary.csv").drop(columns=["wall_time_s", "steps_per_s"])
+    timing = ["wall_time_s", "steps_per_s", "compile_s"]  # the machine's, not the runs'
+    a = pd.read_csv(ensemble_dir / "summary.csv").drop(columns=timing)
+    b = pd.read_csv(out / "summary.csv").drop(columns=timing)
     pd.testing.assert_frame_equal(a, b)
 
 

@@ -118,6 +118,8 @@ def _main(argv: list[str]) -> int:
     if args.batch < 1:
         raise BenchError("--batch: expected a positive integer")
     sweep = load_sweep(args.file)
+    if args.scheduler:  # before anything is written or said
+        runs.dask_distributed()
     out = args.out or Path("runs") / "sweeps" / sweep.name
     check_out(out)
     try:

@@ -160,10 +160,8 @@ def _batches(tasks: Sequence[RunTask], cap: int) -> list[list[int]]:
     return [[specs[j][0] for j in g] for g in found] + alone
 
 
-def run_dask(
-    tasks: Sequence[RunTask], address: str, on_record: Callable[[dict], None]
-) -> tuple[list[str], dict[str, str]]:
-    """Submit ``tasks`` to the Dask scheduler at ``address``; returns (lost runs, versions)."""
+def dask_distributed():
+    """Dask's ``distributed`` module, or a :class:`BenchError` naming the extra to install."""
     try:
         import distributed
     except ImportError as exc:
@@ -171,6 +169,14 @@ def run_dask(
             "--scheduler needs Dask distributed, which is not installed: "
             'pip install "dask[distributed]"'
         ) from exc
+    return distributed
+
+
+def run_dask(
+    tasks: Sequence[RunTask], address: str, on_record: Callable[[dict], None]
+) -> tuple[list[str], dict[str, str]]:
+    """Submit ``tasks`` to the Dask scheduler at ``address``; returns (lost runs, versions)."""
+    distributed = dask_distributed()
     try:
         client = distributed.Client(address, timeout="20s")
     except Exception as exc:  # OSError, TimeoutError, ValueError for a bad address
