@@ -64,16 +64,19 @@ def package_versions(extra: dict[str, str] | None = None) -> dict[str, str]:
     return out
 
 
-def git_commit(exclude: Path | list[Path] | None = None) -> dict[str, str | bool]:
-    """The commit of the working tree and whether it had uncommitted changes, not counting the
-    result directory ``exclude`` being written (results committed to the repository live in it)."""
+def git_commit(exclude: Path | list[Path] | None = None) -> dict:
+    """The commit of the working tree and whether it had uncommitted changes in what produces a
+    result — code, scenarios, sweeps, robots, constraints, the thresholds file — not counting the
+    result directory ``exclude`` being written nor the committed result directories under
+    ``results/`` (outputs, which a sequence of regenerations changes one after the other). When
+    dirty, ``changed`` lists the first changed paths."""
 
     def _git(*args: str) -> str:
         return subprocess.run(
             ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, check=True, timeout=10
         ).stdout.strip()
 
-    status = ["status", "--porcelain", "--", "."]
+    status = ["status", "--porcelain", "--", ".", ":(glob,exclude)results/*/**"]
     for path in [exclude] if isinstance(exclude, Path) else (exclude or []):
         try:
             rel = Path(path).resolve().relative_to(REPO_ROOT)
@@ -83,7 +86,13 @@ def git_commit(exclude: Path | list[Path] | None = None) -> dict[str, str | bool
     if not (REPO_ROOT / ".git").exists():  # an installed package, not a checkout
         return {"commit": "not a git checkout", "dirty": False}
     try:
-        return {"commit": _git("rev-parse", "HEAD"), "dirty": bool(_git(*status))}
+        listed = subprocess.run(["git", *status], cwd=REPO_ROOT, capture_output=True, text=True,
+                                check=True, timeout=10).stdout  # fmt: skip
+        changed = [ln[3:] for ln in listed.splitlines() if ln.strip()]
+        out: dict = {"commit": _git("rev-parse", "HEAD"), "dirty": bool(changed)}
+        if changed:
+            out["changed"] = changed[:20]
+        return out
     except (OSError, subprocess.SubprocessError):
         return {"commit": "unknown", "dirty": True}
 

@@ -157,7 +157,16 @@ def ensemble_table(df: pd.DataFrame) -> str:
         return ""
     keys = [c for c in cell_columns(df, [m.name for m in metrics]) if c in stats]
     presets = presets_differ(df)
-    widths = [max(len(m.header) + 1, 2 * len(format(1.0, m.fmt)) + 4) for m in metrics]
+    cells: dict[tuple, list[str]] = {}
+    for cell, g in stats.groupby(keys, dropna=False, sort=False):
+        by = g.set_index("metric")
+        cells[cell] = [
+            fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
+            if m.name in by.index else "-" for m in metrics
+        ]  # fmt: skip
+    # each column as wide as its widest cell and one space: no two cells ever touch
+    widths = [max(len(m.header), *(len(c[i]) for c in cells.values())) + 1
+              for i, m in enumerate(metrics)]  # fmt: skip
     w, wc, wb, wm, wp = _identity_widths(df, 17)
     wm = max(wm, 12)
     head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
@@ -165,18 +174,13 @@ def ensemble_table(df: pd.DataFrame) -> str:
     head += f"{'ok/n':<7}" + "".join(f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True))
     lines = [f"ensemble: mean ± half-width of the {95}% interval of the mean per cell", head,
              "-" * len(head)]  # fmt: skip
-    for _, g in stats.groupby(keys, dropna=False, sort=False):
-        by = g.set_index("metric")
+    for cell, g in stats.groupby(keys, dropna=False, sort=False):
         r = g.iloc[0]
         line = (f"{r['scenario']:<{w}}{r['controller']:<{wc}}{r['backend']:<{wb}}"
                 f"{r['contact_model']:<{wm}}")  # fmt: skip
         line += f"{_preset(r.to_dict()):<{wp}}" if presets else ""
         line += f"{int(r['ok'])}/{int(r['members'])}".ljust(7)
-        for m, x in zip(metrics, widths, strict=True):
-            cell = "-"
-            if m.name in by.index:
-                cell = fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
-            line += f"{cell:>{x}}"
+        line += "".join(f"{c:>{x}}" for c, x in zip(cells[cell], widths, strict=True))
         lines.append(line)
     return "\n".join(lines)
 

@@ -184,3 +184,31 @@ def test_an_installed_package_does_not_rewrite_its_own_limits(installed, tmp_pat
 
 def site_packages() -> list[str]:
     return site.getsitepackages()
+
+
+def test_the_dirty_flag_counts_inputs_and_not_committed_results(tmp_path, monkeypatch):
+    """A result's git record names the commit; it is dirty when what produces results changed
+    (code, scenarios, the thresholds file), not when another committed result directory did."""
+    import subprocess
+
+    from gufic_bench import results
+
+    repo = tmp_path / "repo"
+    (repo / "results" / "old").mkdir(parents=True)
+    (repo / "pkg").mkdir()
+    (repo / "pkg" / "code.py").write_text("x = 1\n")
+    (repo / "results" / "old" / "summary.csv").write_text("a\n1\n")
+    (repo / "results" / "thresholds.toml").write_text("[meta]\n")
+    run = lambda *a: subprocess.run(["git", *a], cwd=repo, check=True, capture_output=True)  # noqa: E731
+    run("init", "-q")
+    run("-c", "user.email=a@b", "-c", "user.name=a", "add", ".")
+    run("-c", "user.email=a@b", "-c", "user.name=a", "commit", "-qm", "x")
+    monkeypatch.setattr(results, "REPO_ROOT", repo)
+    assert results.git_commit()["dirty"] is False
+    (repo / "results" / "old" / "summary.csv").write_text("a\n2\n")  # another result, rewritten
+    assert results.git_commit()["dirty"] is False
+    (repo / "results" / "thresholds.toml").write_text("[meta]\nmargin = 1\n")
+    got = results.git_commit()
+    assert got["dirty"] is True and got["changed"] == ["results/thresholds.toml"]
+    (repo / "pkg" / "code.py").write_text("x = 2\n")
+    assert set(results.git_commit()["changed"]) == {"pkg/code.py", "results/thresholds.toml"}
