@@ -104,16 +104,17 @@ def main_attribute(argv: list[str]) -> int:
     )
     ap.add_argument("dir", type=Path, help="a result directory or a sweep directory")
     ap.add_argument("--metric", action="append", help=f"metric to split (default: {', '.join(METRICS)})")
-    ap.add_argument("--convergence", type=Path, default=None,
-                    help="a convergence study's directory: its time-step errors widen the intervals")  # fmt: skip
+    ap.add_argument("--convergence", type=Path, action="append", default=None,
+                    help="a convergence study's directory: its time-step errors widen the "
+                    "intervals (repeatable)")  # fmt: skip
     args = ap.parse_args(argv)
     df, manifest, axes = load(args.dir)
     split = variance_split(df, tuple(args.metric or METRICS), axes)
-    dt_errors = None
-    if args.convergence is not None:
+    dt_errors: dict = {}
+    for d in args.convergence or []:
         from gufic_bench.convergence import time_step_errors
 
-        dt_errors = time_step_errors(args.convergence)
+        dt_errors |= time_step_errors(d)
     effects = claims(df, declared_models(manifest), tank_bounds(manifest), dt_errors, axes)
     v = verdicts(effects)
     print(split_table(split))
