@@ -262,6 +262,16 @@ class MujocoBackend(Backend):
             step(m, d)
         return time.perf_counter() - t0
 
+    def fused_engine(self):
+        """mj_step2, the constraint stage, mj_step1 and the snapshot in one compiled kernel
+        (gufic_bench.backends.mujoco_fused); None without the Coriolis terms' Pinocchio pass
+        only: a run that needs C and J̇_b steps through step()."""
+        if self._coriolis is not None:
+            return None
+        from gufic_bench.backends.mujoco_fused import fused_engine
+
+        return fused_engine(self)
+
     batched = True
 
     @classmethod

@@ -41,6 +41,7 @@ from gufic_bench.snapshot import RobotState
 
 if TYPE_CHECKING:
     from gufic_bench.batch import Worlds
+    from gufic_bench.fused import FusedEngine
     from gufic_bench.scene import Scene
 
 
@@ -125,6 +126,12 @@ class Backend(ABC):
         ``engine_seconds``, so that the speed benchmark can split an adapter step into engine
         and adapter work. Off by default (it costs two clock reads per step). Optional."""
         raise NotImplementedError(f"backend '{self.name}' has no engine clock")
+
+    def fused_engine(self) -> FusedEngine | None:
+        """The engine's compiled step for the fused loop (:mod:`gufic_bench.fused`), taken at the
+        current state (right after :meth:`reset`), or None (the default): the runner then steps
+        through :meth:`step`. Its snapshot must equal :meth:`step`'s bit for bit. Optional."""
+        return None
 
     #: Whether :meth:`open_worlds` steps many worlds of one scene per call (gufic_bench.batch).
     batched: ClassVar[bool] = False

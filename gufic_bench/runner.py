@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from gufic_bench import fused
 from gufic_bench.backend import load_backend
 from gufic_bench.controllers import make_controller
 from gufic_bench.controllers.base import plain
@@ -225,6 +226,16 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
     try:
         s = backend.reset(w.q0)
         ctrl.reset(s)
+        engine = backend.fused_engine() if fused.qualifies(ctrl) else None
+        if engine is not None:  # the whole loop compiled (gufic_bench/fused.py)
+            out = fused.run_fused(w, engine, s, progress)
+            if out.failure:
+                w.status, w.reason = "failed", f"engine failed at t={out.t:.3f} s: {out.failure}"
+            elif out.verdict:
+                w.status, w.reason = "failed", diverged(out.verdict, out.speed, out.t)
+            w.rec.close_chunk(out.steps)
+            loop_s = time.perf_counter() - wall0
+            return finish(w, out.steps, loop_s, type(backend).versions(), timeseries_path)
         k = 0
         for k in range(n):
             if progress is not None and k % PROGRESS_EVERY == 0:

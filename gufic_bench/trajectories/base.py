@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -62,6 +62,14 @@ class Trajectory(ABC):
                 R[i], p[i], V[i], dV[i] = d.R, d.p, d.V, d.dV
 
         return fill
+
+    @classmethod
+    def batch_kernel(cls, trajectories: Sequence[Trajectory]) -> tuple[Any, tuple] | None:
+        """g_d of many trajectories of this kind as a compiled function and its arguments, for
+        the fused loop (gufic_bench.fused): ``(kernel, args)`` with ``kernel(args, t, ids, R, p,
+        V, dV)`` doing what :meth:`batch`'s ``fill`` does, or None (the default: the run then
+        steps through the trajectory's ``__call__``)."""
+        return None
 
     @classmethod
     def example(cls) -> Trajectory:

@@ -63,6 +63,16 @@ class CircleTrajectory(Trajectory):
     @classmethod
     def batch(cls, trajectories):
         """Circles at once: their parameters stacked, :func:`circle_at` looped compiled."""
+        _, args = cls.batch_kernel(trajectories)
+
+        def fill(t, ids, R, p, V, dV) -> None:
+            circles_fill(args, t, ids, R, p, V, dV)
+
+        return fill
+
+    @classmethod
+    def batch_kernel(cls, trajectories):
+        """(:func:`circles_fill`, the circles' parameters stacked)."""
         T = list(trajectories)
         center = np.array([c.center for c in T], dtype=float)
         r, om, phase = (np.array([getattr(c, k) for c in T], dtype=float)
@@ -70,11 +80,7 @@ class CircleTrajectory(Trajectory):
         plane = np.array([_NO_PLANE if c.plane is None else c.plane for c in T], dtype=float)
         has_plane = np.array([c.plane is not None for c in T])
         R0 = np.array([c.R0 for c in T], dtype=float)
-
-        def fill(t, ids, R, p, V, dV) -> None:
-            circles_at(center, r, om, phase, plane, has_plane, R0, t, ids, R, p, V, dV)
-
-        return fill
+        return circles_fill, (center, r, om, phase, plane, has_plane, R0)
 
 
 _NO_PLANE = np.eye(3)
@@ -110,3 +116,10 @@ def circles_at(center, r, om, phase, plane, has_plane, R0, t, ids, R, p, V, dV) 
         R[i] = R0[i]
         circle_at(center[i], r[i], om[i], phase[i], plane[i], has_plane[i], R0[i], t[i], p[i],
                   V[i], dV[i])  # fmt: skip
+
+
+@jit
+def circles_fill(args, t, ids, R, p, V, dV) -> None:
+    """:func:`circles_at` with the stacked parameters in one tuple (Trajectory.batch_kernel)."""
+    center, r, om, phase, plane, has_plane, R0 = args
+    circles_at(center, r, om, phase, plane, has_plane, R0, t, ids, R, p, V, dV)

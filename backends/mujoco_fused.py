@@ -1,0 +1,162 @@
+"""MuJoCo's step for the fused loop (:mod:`gufic_bench.fused`): one compiled kernel that applies
+the torque, calls MuJoCo's own ``mj_step2`` and ``mj_step1`` (C functions of the library the
+Python bindings load, through their addresses) and writes the snapshot of the new state — the
+serial adapter's :meth:`~gufic_bench.backends.mujoco_backend.MujocoBackend.step`, compiled, with
+the same functions of :mod:`gufic_bench.backends.mujoco_snapshot` in the same order, so its
+snapshot equals the adapter's bit for bit (tests/test_fused.py).
+
+What differs from calling MuJoCo through its bindings: the bindings turn a MuJoCo error
+(``mju_error``) into a Python exception, while a call from compiled code goes to MuJoCo's own
+handler, which prints the error and ends the process. In the scenes of this benchmark MuJoCo
+raises none (its warnings, e.g. a bad state that makes it reset the data, are not errors: the
+loop sees the reset by the time, :class:`gufic_bench.fused.FusedEngine`). The simulation time
+is counted in the kernel (t += dt, MuJoCo's own update of ``mjData.time``), which the bindings
+expose only as a Python float.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import glob
+import os
+
+import mujoco
+import numpy as np
+from gufic_bench.backends import mujoco_scene as scene
+from gufic_bench.backends.mujoco_snapshot import (
+    body_jacobian,
+    contact_record,
+    contact_wrench_from_constraint,
+    full_inertia,
+)
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from gufic_bench.contact_summary import CONTACT_FORCE_N, FN
+from gufic_bench.fused import FusedEngine
+from gufic_bench.jit import jit
+
+SLOTS, SLOT = scene.CONTACT_SLOTS, scene.CONTACT_SLOT
+_CLOCK_MONOTONIC = 1
+
+
+@intrinsic
+def _ccall(typingctx, fn, a, b):
+    """Call the C function at address ``fn`` with two pointer-sized arguments ``a``, ``b``
+    (``void f(void*, void*)``; an int first argument, as clock_gettime's, is passed the same way
+    on the 64-bit ABIs)."""
+    for x in (fn, a, b):
+        if not isinstance(x, types.Integer):
+            return None
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        fty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+        f = builder.inttoptr(args[0], fty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return types.void(fn, a, b), codegen
+
+
+@jit
+def _now(clock: int, ts: np.ndarray) -> float:
+    """CLOCK_MONOTONIC in seconds (libc's clock_gettime at address ``clock``)."""
+    _ccall(clock, _CLOCK_MONOTONIC, ts.ctypes.data)
+    return ts[0] + 1e-9 * ts[1]
+
+
+@jit
+def engine_step(E, tau, cur, timing):
+    """Apply ``tau[0]``, mj_step2 at x_k, read the constraint stage (F/T wrench and contact
+    sensors, the contact wrench through J_b(q_k)), mj_step1 at x_{k+1}, and write the snapshot
+    of x_{k+1} into ``cur`` (gufic_bench.fused); ``timing[0]`` adds the engine's wall time when
+    ``timing[1]`` is set."""
+    (m, d, step1, step2, clock, ts, dt, qfrc_applied, qpos, qvel, cdof, c_root, site_xpos,
+     site_xmat, qfrc_bias, M_csr, sensordata, qfrc_constraint, sensors, chain, rowadr, rownnz,
+     colind, neg_damping, cs_adr, cs_mu, w0) = E  # fmt: skip
+    t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record = cur
+    qfrc_applied[:] = tau[0]
+    timed = timing[1] != 0.0
+    if timed:
+        t0 = _now(clock, ts)
+    _ccall(step2, m, d)
+    sensors[:] = sensordata
+    pushed = False
+    for j in range(qfrc_constraint.shape[0]):
+        if qfrc_constraint[j] != 0.0:
+            pushed = True
+    if pushed:
+        cw[0] = contact_wrench_from_constraint(J[0], qfrc_constraint.copy())
+    else:
+        cw[0] = 0.0
+    _ccall(step1, m, d)
+    if timed:
+        timing[0] += _now(clock, ts) - t0
+    t[0] = t[0] + dt
+    Rk = site_xmat.reshape(3, 3).copy()
+    Jk = body_jacobian(cdof, chain, site_xpos, c_root, Rk)
+    q[0] = qpos
+    qd[0] = qvel
+    p[0] = site_xpos
+    R[0] = Rk
+    J[0] = Jk
+    M[0] = full_inertia(M_csr, rowadr, rownnz, colind)
+    bias[0] = qfrc_bias
+    wrench[0] = sensors[w0 : w0 + 6]
+    rec = contact_record(sensors, cs_adr, cs_mu, SLOTS, SLOT, p[0], Rk, Jk, qd[0])
+    record[0] = rec
+    contact[0] = rec[FN] > CONTACT_FORCE_N
+    for j in range(qd.shape[1]):
+        passive[0, j] = neg_damping[j] * qd[0, j]
+
+
+def _library_functions() -> tuple[int, int, int] | None:
+    """Addresses of mj_step1, mj_step2 (the library the bindings loaded) and libc's
+    clock_gettime, or None where they cannot be found."""
+    here = os.path.dirname(mujoco.__file__)
+    names = sorted(glob.glob(os.path.join(here, "libmujoco.so*")) +
+                   glob.glob(os.path.join(here, "libmujoco*.dylib")))  # fmt: skip
+    libc_name = ctypes.util.find_library("c")
+    if not names or libc_name is None:
+        return None
+    try:
+        lib, libc = ctypes.CDLL(names[0]), ctypes.CDLL(libc_name)
+        addr = [ctypes.cast(f, ctypes.c_void_p).value
+                for f in (lib.mj_step1, lib.mj_step2, libc.clock_gettime)]  # fmt: skip
+    except (OSError, AttributeError):
+        return None
+    if any(a is None for a in addr):
+        return None
+    return addr[0], addr[1], addr[2]
+
+
+_FUNCTIONS: list = []
+
+
+def fused_engine(b) -> FusedEngine | None:
+    """The fused loop's engine for MujocoBackend ``b`` at its current state (right after
+    ``reset``), or None where the library's functions cannot be reached."""
+    if not _FUNCTIONS:
+        _FUNCTIONS.append(_library_functions())
+    fns = _FUNCTIONS[0]
+    if fns is None or not hasattr(b.data, "_address"):
+        return None
+    m, d = b.model, b.data
+    step1, step2, clock = fns
+    E = (np.uint64(m._address), np.uint64(d._address), np.uint64(step1), np.uint64(step2),
+         np.uint64(clock), np.zeros(2, dtype=np.int64), float(m.opt.timestep), b._qfrc,
+         b._qpos, b._qvel, b._cdof, b._c_root, b._site_xpos, b._site_xmat, b._bias, b._M_csr,
+         b._sensordata, b._qfrc_constraint, b._sensors.copy(), b._chain, *b._M_index,
+         b._neg_damping, b._cs_adr, b._cs_mu, b._w_slice.start)  # fmt: skip
+
+    def sync(cur) -> None:
+        """The adapter's own record of the last solve and state, as its step() leaves them."""
+        b._J_b = cur[5][0].copy()
+        b._sensors = E[18].copy()
+        b._wrench = b._sensors[b._w_slice]
+        b._contact_wrench = cur[10][0].copy()
+
+    return FusedEngine(engine_step, E, sync, lambda: float(d.time))
