@@ -78,39 +78,51 @@ def engine_step(E, tau, cur, timing):
      site_xmat, qfrc_bias, M_csr, sensordata, qfrc_constraint, sensors, chain, rowadr, rownnz,
      colind, neg_damping, cs_adr, cs_mu, w0) = E  # fmt: skip
     t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record = cur
-    qfrc_applied[:] = tau[0]
+    nv = qd.shape[1]
+    for j in range(nv):  # element loops throughout: a slice assignment compiles numba's
+        qfrc_applied[j] = tau[0, j]  # shape-checking error path (seconds on a first run)
     timed = timing[1] != 0.0
-    if timed:
-        t0 = _now(clock, ts)
+    t0 = _now(clock, ts) if timed else 0.0
     _ccall(step2, m, d)
-    sensors[:] = sensordata
+    for j in range(sensordata.shape[0]):
+        sensors[j] = sensordata[j]
     pushed = False
-    for j in range(qfrc_constraint.shape[0]):
+    for j in range(nv):
         if qfrc_constraint[j] != 0.0:
             pushed = True
     if pushed:
-        cw[0] = contact_wrench_from_constraint(J[0], qfrc_constraint.copy())
+        w = contact_wrench_from_constraint(J[0], qfrc_constraint.copy())
+        for j in range(6):
+            cw[0, j] = w[j]
     else:
-        cw[0] = 0.0
+        for j in range(6):
+            cw[0, j] = 0.0
     _ccall(step1, m, d)
     if timed:
         timing[0] += _now(clock, ts) - t0
     t[0] = t[0] + dt
     Rk = site_xmat.reshape(3, 3).copy()
     Jk = body_jacobian(cdof, chain, site_xpos, c_root, Rk)
-    q[0] = qpos
-    qd[0] = qvel
-    p[0] = site_xpos
-    R[0] = Rk
-    J[0] = Jk
-    M[0] = full_inertia(M_csr, rowadr, rownnz, colind)
-    bias[0] = qfrc_bias
-    wrench[0] = sensors[w0 : w0 + 6]
+    Mk = full_inertia(M_csr, rowadr, rownnz, colind)
+    for i in range(3):
+        p[0, i] = site_xpos[i]
+        for j in range(3):
+            R[0, i, j] = Rk[i, j]
+    for i in range(6):
+        wrench[0, i] = sensors[w0 + i]
+        for j in range(nv):
+            J[0, i, j] = Jk[i, j]
+    for i in range(nv):
+        q[0, i] = qpos[i]
+        qd[0, i] = qvel[i]
+        bias[0, i] = qfrc_bias[i]
+        passive[0, i] = neg_damping[i] * qvel[i]
+        for j in range(nv):
+            M[0, i, j] = Mk[i, j]
     rec = contact_record(sensors, cs_adr, cs_mu, SLOTS, SLOT, p[0], Rk, Jk, qd[0])
-    record[0] = rec
+    for i in range(rec.shape[0]):
+        record[0, i] = rec[i]
     contact[0] = rec[FN] > CONTACT_FORCE_N
-    for j in range(qd.shape[1]):
-        passive[0, j] = neg_damping[j] * qd[0, j]
 
 
 def _library_functions() -> tuple[int, int, int] | None:

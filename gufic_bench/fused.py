@@ -91,33 +91,31 @@ def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, h
     noisy = noise.shape[0] > 0
     for k in range(k0, k1):
         _traj(targs, t, ids, Rd, pd, Vd, dVd)
-        f_m[0] = Y[0]
-        fdot[0] = YD[0]
-        if noisy:
-            u[0] = wrench[0] + noise[k - k0]
-        else:
-            u[0] = wrench[0]
+        for i in range(6):
+            f_m[0, i] = Y[0, i]
+            fdot[0, i] = YD[0, i]
+            u[0, i] = wrench[0, i] + noise[k - k0, i] if noisy else wrench[0, i]
         _law(R, p, J, qd, M, bias, Rd, pd, Vd, dVd, f_m, fdot, P, S, O, ids, tau)
         _zoh(phi, gamma, Y, YD, u, ids)
         j = k % _CHUNK
         rt[k] = t[0]
-        rq[k] = q[0]
-        rqd[k] = qd[0]
-        rtau[k] = tau[0]
-        rp[k] = p[0]
-        rR[k] = R[0]
-        rpd[k] = pd[0]
-        rRd[k] = Rd[0]
-        rfm[k] = f_m[0]
-        rw[k] = u[0]
-        rpw[k] = cw[0]
-        rpass[k] = passive[0]
         rcontact[k] = contact[0]
-        rcd[k] = record[0]
-        rJ[j] = J[0]
-        rM[j] = M[0]
-        hS[j] = S[0]
-        hO[j] = O[0]
+        _row(rq, k, q)
+        _row(rqd, k, qd)
+        _row(rtau, k, tau)
+        _row(rp, k, p)
+        _row(rpd, k, pd)
+        _row(rfm, k, f_m)
+        _row(rw, k, u)
+        _row(rpw, k, cw)
+        _row(rpass, k, passive)
+        _row(rcd, k, record)
+        _row(hS, j, S)
+        _row(hO, j, O)
+        _mat(rR, k, R)
+        _mat(rRd, k, Rd)
+        _mat(rJ, j, J)
+        _mat(rM, j, M)
         _engine(E, tau, cur, timing)
         verdict, speed = _safe(q[0], qd[0], lo, hi, max_speed)
         if verdict != 0:
@@ -125,6 +123,22 @@ def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, h
             return
     out[0], out[1], out[2] = k1, 0, 0.0
 '''
+
+
+@_jit.jit
+def _row(dst: np.ndarray, k: int, src: np.ndarray) -> None:
+    """dst[k] = src[0] for a vector row (an element loop: a slice assignment compiles numba's
+    shape-checking error path, seconds on a first run)."""
+    for i in range(src.shape[1]):
+        dst[k, i] = src[0, i]
+
+
+@_jit.jit
+def _mat(dst: np.ndarray, k: int, src: np.ndarray) -> None:
+    """dst[k] = src[0] for a matrix row (as :func:`_row`)."""
+    for i in range(src.shape[1]):
+        for j in range(src.shape[2]):
+            dst[k, i, j] = src[0, i, j]
 
 
 def _source_hash(fn) -> str:
@@ -153,7 +167,7 @@ def compiled_loop(engine_kernel, law_kernel, traj_kernel):
     # laid in this file (numba names a cached function after its file, name and line)
     code = compile(_TEMPLATE.format(name=name), __file__, "exec")
     g: dict[str, Any] = {"np": np, "_engine": engine_kernel, "_law": law_kernel,
-                         "_traj": traj_kernel, "_zoh": zoh_batch, "_safe": safe_set,
+                         "_traj": traj_kernel, "_zoh": zoh_batch, "_safe": safe_set, "_row": _row, "_mat": _mat,
                          "_CHUNK": CHUNK, "__name__": __name__}  # fmt: skip
     exec(code, g)
     loop = _LOOPS[key] = _jit.jit(g[name])
