@@ -61,6 +61,9 @@ class BenchRow:
     adapter_us: float
     engine_in_loop_us: float  # the engine's share of adapter_us (NaN: the backend cannot say)
     engine_us: float
+    #: The fused loop's cost per step and the engine's share of it (NaN: the run is not fused).
+    fused_us: float = float("nan")
+    fused_engine_us: float = float("nan")
 
     @property
     def ratio(self) -> float:
@@ -97,6 +100,30 @@ def split_timing(
             t_step += clock() - t1
             t_ctrl += t1 - t0
         return 1e6 * t_ctrl / steps, 1e6 * t_step / steps, 1e6 * backend.engine_seconds / steps
+    finally:
+        backend.close()
+
+
+def fused_timing(
+    scenario: Scenario, backend_name: str, controller: str, contact_model: str | None = None
+) -> tuple[float, float]:
+    """(the fused loop per step, the engine's share of it) in µs over a whole run of the
+    scenario, recorded as a user's run is (NaN, NaN: the run would not be fused)."""
+    from gufic_bench import fused
+    from gufic_bench.runner import prepare
+
+    backend = load_backend(backend_name)(scenario.scene, contact_model)
+    try:
+        w = prepare(RunSpec(scenario, controller, backend_name, contact_model), backend)
+        s = backend.reset(w.q0)
+        w.ctrl.reset(s)
+        engine = backend.fused_engine() if fused.qualifies(w.ctrl) else None
+        if engine is None:
+            return float("nan"), float("nan")
+        t0 = time.perf_counter()
+        out = fused.run_fused(w, engine, s, timed=True)
+        wall = time.perf_counter() - t0
+        return 1e6 * wall / out.steps, 1e6 * out.engine_s / out.steps
     finally:
         backend.close()
 
@@ -140,9 +167,11 @@ def measure(
                         raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
                     speeds.append(r.steps_per_s)
                 ctrl_us, step_us, in_loop = split_timing(scenario, b, c, SPLIT_STEPS, cm)
+                f_us, f_engine = fused_timing(scenario, b, c, cm)
                 best, median = max(speeds), float(np.median(speeds))
                 name = b if cm is None else f"{b}/{cm}"
-                rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop, engine))
+                rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop, engine,
+                                     f_us, f_engine))  # fmt: skip
     return rows
 
 
@@ -162,6 +191,32 @@ def format_rows(rows: list[BenchRow]) -> str:
             f"{r.controller_us:>16.1f}{r.adapter_us:>19.1f}{r.engine_in_loop_us:>14.1f}"
             f"{r.engine_us:>18.1f}{r.ratio:>12.1f}"
         )
+    return "\n".join(lines)
+
+
+#: The issue-23 targets the ratio lines read: bare/closed at most this, per engine.
+TARGETS = {"mujoco": 2.0, "pybullet": 3.0, "drake": 3.0}
+
+
+def format_ratios(rows: list[BenchRow]) -> str:
+    """One line per row: the closed loop's cost per step against the bare engine's
+    (bare/closed: how many bare engine steps one closed-loop step costs), the target where one
+    is set, and where the step goes — the fused loop and its engine share where the run is
+    fused, else the controller, the adapter and its engine share."""
+    lines = ["ratios (closed-loop cost per step / bare engine step; target in brackets):"]
+    for r in rows:
+        engine = r.backend.partition("/")[0]
+        target = TARGETS.get(engine)
+        goal = "" if target is None else f" [≤ {target:.1f}: {'met' if r.ratio <= target else 'missed'}]"
+        closed = 1e6 / r.closed_loop_steps_per_s
+        if r.fused_us == r.fused_us:  # a fused run
+            split = (f"fused loop {r.fused_us:.1f} µs of which engine {r.fused_engine_us:.1f}, "
+                     f"the rest of the run (log, audit, metrics) {max(0.0, closed - r.fused_us):.1f}")  # fmt: skip
+        else:
+            split = (f"controller {r.controller_us:.1f} µs, adapter {r.adapter_us:.1f} of which "
+                     f"engine {r.engine_in_loop_us:.1f}")  # fmt: skip
+        lines.append(f"  {r.backend} {r.controller}: bare/closed {r.ratio:.2f}{goal}; closed "
+                     f"{closed:.1f} µs/step ({split}); bare engine {r.engine_us:.1f} µs")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -228,6 +283,7 @@ def main_bench(argv: list[str]) -> int:
     rows = measure(scenario, backends, controllers, args.repeat, args.quiet, models)
     print(f"speed on {scenario.name} ({scenario.steps} control steps, dt = {scenario.dt} s)")
     print(format_rows(rows))
+    print(format_ratios(rows))
     if args.batch:
         _print_batches(scenario, rows, args.quiet)
     if not args.no_compile_time:
