@@ -139,6 +139,17 @@ def log_so3(R: np.ndarray) -> np.ndarray:
     return math.atan2(0.5 * (a[0] * s[0] + a[1] * s[1] + a[2] * s[2]), c) * a
 
 
+@jit
+def log_so3_rows(Rs: np.ndarray) -> np.ndarray:
+    """:func:`log_so3` of each matrix of a stack (n, 3, 3): (n, 3), the same arithmetic as n
+    calls (for a run's log: a Python loop over the steps costs ~10 µs a step)."""
+    out = np.empty((Rs.shape[0], 3))
+    for i in range(Rs.shape[0]):
+        w = log_so3(Rs[i])
+        out[i, 0], out[i, 1], out[i, 2] = w[0], w[1], w[2]
+    return out
+
+
 def _left_jacobian_so3(w: np.ndarray) -> np.ndarray:
     """J_l(w) = I + (1−cos θ)/θ² ŵ + (θ − sin θ)/θ³ ŵ², the V matrix of exp on SE(3)."""
     x, y, z = (float(c) for c in w)

@@ -48,7 +48,7 @@ from gufic_bench.controllers.base import (
 from gufic_bench.filters import PAPER_FILTER
 from gufic_bench.passivity import kinetic_error_energy, reference_power
 from gufic_bench.schema import Reader
-from gufic_bench.se3 import log_so3
+from gufic_bench.se3 import log_so3_rows
 from gufic_bench.tanks import TankSpec, read_tank, tank_failure
 from gufic_bench.task import Task
 
@@ -222,7 +222,7 @@ class UFIC(Controller):
         rotational term is the potential of −K_R e_o for an isotropic K_R)."""
         c = log.channels
         e_p = log.p - c["p_set"]
-        e_o = np.array([log_so3(R @ Rs.T) for R, Rs in zip(log.R, c["R_set"], strict=True)])
+        e_o = log_so3_rows(log.R @ np.swapaxes(c["R_set"], 1, 2))  # R R_d'ᵀ of each step
         if self.options.stiffness_frame == "desired":
             e_p = np.einsum("nji,nj->ni", c["R_set"], e_p)
             e_o = np.einsum("nji,nj->ni", c["R_set"], e_o)
