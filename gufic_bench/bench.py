@@ -299,6 +299,9 @@ def main_bench(argv: list[str]) -> int:
                 f"law); with numba's cache filled {ct.cached_run_s:.1f} s "
                 f"({ct.cache_load_s:.2f} s loading it)"
             )
+            parts = sorted(ct.split.items(), key=lambda kv: -kv[1])
+            print("compile split (the first run's compiling, by what was compiled): "
+                  + ", ".join(f"{name} {sec:.1f} s" for name, sec in parts if sec >= 0.05))  # fmt: skip
     print(
         f"machine speed at the time: {machine_reference()}; two processes on two cores run "
         f"{parallel_scaling():.2f}x faster than one (2.00 on free cores)"

@@ -11,12 +11,13 @@ removed afterwards; the user's own cache is neither read nor touched.
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from gufic_bench import jit
 from gufic_bench.errors import BenchError
@@ -25,10 +26,11 @@ from gufic_bench.errors import BenchError
 SHORT_RUN_S = 0.1
 
 _RUN = """
-import dataclasses, sys
+import dataclasses, json, sys, time
+from gufic_bench.compile_time import listen
+split = listen()
 from gufic_bench.runner import RunSpec, run
 from gufic_bench.scenario import load_scenario
-import time
 sc = dataclasses.replace(load_scenario(sys.argv[1]), duration=float(sys.argv[4]))
 for _ in range(2):
     t0 = time.perf_counter()
@@ -36,7 +38,47 @@ for _ in range(2):
     print(time.perf_counter() - t0)
     if r.status != "ok":
         sys.exit(1)
+print(json.dumps(split))
 """
+
+#: Where a compiled function's own compile time is booked (by the module that defines it).
+GROUPS = (
+    ("the laws", ("gufic_bench.controllers", "gufic_bench.se3", "gufic_bench.fields",
+                  "gufic_bench.tanks", "gufic_bench.linalg")),
+    ("the engine's snapshot and step", ("gufic_bench.backends", "gufic_bench.contact_summary")),
+    ("the fused loop, record and checks", ("gufic_bench.fused", "gufic_bench.runner",
+                                           "gufic_bench.lockstep")),
+    ("g_d(t) and the F/T filter", ("gufic_bench.trajectories", "gufic_bench.filters")),
+    ("the IK and the rest of the package", ("gufic_bench",)),
+    ("numba's own (numpy and string implementations)", ("",)),
+)  # fmt: skip
+
+
+def listen() -> dict[str, float]:
+    """Book every numba compilation of this process from now on to :data:`GROUPS` (each
+    function's own time, its callees' compilations taken out); the dict fills as it runs."""
+    from numba.core import event
+
+    split: dict[str, float] = {}
+    stack: list[list] = []
+
+    class Listener(event.Listener):
+        def on_start(self, ev) -> None:
+            d = ev.data.get("dispatcher")
+            module = getattr(getattr(d, "py_func", None), "__module__", "") or ""
+            stack.append([module, time.perf_counter(), 0.0])
+
+        def on_end(self, ev) -> None:
+            module, t0, children = stack.pop()
+            dt = time.perf_counter() - t0
+            if stack:
+                stack[-1][2] += dt
+            group = next(name for name, prefixes in GROUPS
+                         if any(module.startswith(p) for p in prefixes))  # fmt: skip
+            split[group] = split.get(group, 0.0) + dt - children
+
+    event.register("numba:compile", Listener())
+    return split
 
 
 @dataclass(frozen=True)
@@ -47,6 +89,8 @@ class CompileTime:
     cached_run_s: float  #: the same, cache filled
     compile_s: float  #: JIT with the cache empty: compiling
     cache_load_s: float  #: JIT with the cache filled: loading the compiled code
+    #: The first run's compile time by what was compiled (:data:`GROUPS`), seconds.
+    split: dict = field(default_factory=dict)
 
 
 def measure_compile_time(scenario: str, backend: str, controller: str) -> CompileTime | None:
@@ -55,7 +99,7 @@ def measure_compile_time(scenario: str, backend: str, controller: str) -> Compil
         return None
     with tempfile.TemporaryDirectory(prefix="gufic_bench_numba_") as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        times, jit_s = [], []
+        times, jit_s, splits = [], [], []
         for _ in range(2):
             t0 = time.perf_counter()
             res = subprocess.run(
@@ -66,6 +110,9 @@ def measure_compile_time(scenario: str, backend: str, controller: str) -> Compil
                 raise BenchError(f"compile-time run ({backend}, {controller}) failed:\n"
                                  + res.stderr[-2000:])  # fmt: skip
             times.append(time.perf_counter() - t0)
-            first, second = (float(x) for x in res.stdout.split()[-2:])
+            lines = res.stdout.split("\n")
+            out = [x for x in lines if x.strip()]
+            first, second = (float(x) for x in out[-3:-1])
+            splits.append(json.loads(out[-1]))
             jit_s.append(first - second)
-    return CompileTime(times[0], times[1], jit_s[0], jit_s[1])
+    return CompileTime(times[0], times[1], jit_s[0], jit_s[1], splits[0])

@@ -1,0 +1,100 @@
+"""The fused loop (gufic_bench/fused.py, backends/mujoco_fused.py) equals the step-by-step
+runner bit for bit: the engine kernel's snapshot equals the adapter's step, and a fused run's
+record and metrics equal the same run stepped through Backend.step and the controller's call."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from gufic_bench.backends.mujoco_backend import MujocoBackend
+
+from gufic_bench import fused, jit
+from gufic_bench.runner import RunSpec, run
+from gufic_bench.scenario import load_scenario
+
+pytestmark = pytest.mark.skipif(not jit.COMPILED, reason="the fused loop needs compiled laws")
+
+FIELDS = ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench", "in_contact", "contact_wrench",
+          "passive_torque", "contact")  # fmt: skip
+
+
+def test_the_engine_kernel_snapshot_equals_the_adapters_step():
+    """Two adapters from one start, pressed onto the plane by the same torques: one through
+    step(), one through the fused loop's compiled engine step; every field, bit for bit."""
+    sc = load_scenario("plane_regulation")
+    a, b = MujocoBackend(sc.scene), MujocoBackend(sc.scene)
+    from gufic_bench.backends.pybullet_armature import press_start
+
+    q0 = press_start(a, sc.scene, 0.002)
+    sa, sb = a.reset(q0), b.reset(q0)
+    engine = b.fused_engine()
+    assert engine is not None
+    cur = tuple(np.array([getattr(sb, f)], dtype=bool if f == "in_contact" else float)
+                for f in FIELDS)  # fmt: skip
+    kd = np.array([100.0, 100.0, 100.0, 5.0, 5.0, 5.0])
+    timing = np.zeros(2)
+    touching = 0
+    for _ in range(1000):
+        tau = sa.bias + sa.J_b.T @ (np.r_[0, 0, 15.0, 0, 0, 0] - kd * (sa.J_b @ sa.qd))
+        sa = a.step(tau)
+        engine.kernel(engine.args, tau.reshape(1, -1), cur, timing)
+        for f, x in zip(FIELDS, cur, strict=True):
+            np.testing.assert_array_equal(x[0], getattr(sa, f), err_msg=f)
+        assert engine.time() == sa.t
+        touching += sa.in_contact
+    assert touching > 150, touching
+    a.close()
+    b.close()
+
+
+def _same(a, b):
+    assert (a.status, a.reason, a.steps) == (b.status, b.reason, b.steps)
+    for k, v in a.metrics.items():
+        u = b.metrics[k]
+        assert (np.isnan(v) and np.isnan(u)) or u == v, (k, v, u)
+
+
+@pytest.mark.parametrize("controller", ["gufic", "gic", "ufic"])
+def test_a_fused_run_equals_the_step_by_step_run(monkeypatch, tmp_path, controller):
+    """plane_circle for 2 s (the impact and pressing included), with a noisy F/T sensor: the
+    metrics and every column of the time series are equal."""
+    sc = load_scenario("plane_circle")
+    sc = dataclasses.replace(sc, duration=2.0, sensor=dataclasses.replace(
+        sc.sensor, force_std_n=0.3, torque_std_nm=0.01, seed=3))  # fmt: skip
+    spec = RunSpec(sc, controller, "mujoco")
+    calls = []
+    real = fused.run_fused
+    monkeypatch.setattr(fused, "run_fused", lambda *a, **k: calls.append(1) or real(*a, **k))
+    a = run(spec, timeseries_path=tmp_path / "a.parquet")
+    assert calls, "the run did not take the fused loop"
+    monkeypatch.setattr(fused, "qualifies", lambda ctrl: False)
+    b = run(spec, timeseries_path=tmp_path / "b.parquet")
+    _same(a, b)
+    import pandas as pd
+
+    ta, tb = pd.read_parquet(tmp_path / "a.parquet"), pd.read_parquet(tmp_path / "b.parquet")
+    pd.testing.assert_frame_equal(ta, tb, check_exact=True)
+
+
+def test_a_run_that_leaves_the_safe_set_stops_where_the_step_by_step_run_stops(monkeypatch):
+    """A joint-speed limit the run crosses: the same step, the same reason."""
+    from gufic_bench import runner
+
+    monkeypatch.setattr(runner, "MAX_JOINT_SPEED", 0.05)
+    spec = RunSpec(dataclasses.replace(load_scenario("plane_circle"), duration=1.0), "gufic",
+                   "mujoco")  # fmt: skip
+    a = run(spec)
+    monkeypatch.setattr(fused, "qualifies", lambda ctrl: False)
+    b = run(spec)
+    assert a.status == "failed" and "joint speed" in a.reason
+    _same(a, b)
+
+
+def test_a_law_that_needs_coriolis_terms_is_not_fused():
+    from gufic_bench.controllers import make_controller
+
+    sc = load_scenario("plane_circle")
+    assert fused.qualifies(make_controller("gufic", sc))
+    assert not fused.qualifies(make_controller("gufic", sc, "paper"))
