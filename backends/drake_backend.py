@@ -116,7 +116,9 @@ class DrakeBackend(Backend):
         self._wrench = np.zeros(6)
         self._contact_wrench = _ZERO6
         self._pushed = False  # some contact of the last solve carries a force
-        self._points: tuple = (np.zeros((0, 3)),) * 3 + (np.zeros(0), np.zeros(0), 0)
+        self._no_points: tuple = (np.zeros((0, 3)),) * 3 + (np.zeros(0), np.zeros(0), 0)
+        self._points = self._no_points
+        self._origin = np.zeros(3)  # the TCP frame's origin, for its Jacobian
         self._passive = np.zeros(n)
         self._inv_dt = 1.0 / scene.dt
         self._last: RobotState | None = None
@@ -188,7 +190,7 @@ class DrakeBackend(Backend):
             )
         else:
             self._contact_wrench = _ZERO6
-        return self._snapshot()
+        return self._snapshot(qd)
 
     def _advance_untimed(self) -> None:
         """x_{k+1} from the plant's discrete update (the solve _read_solve evaluated)."""
@@ -235,6 +237,8 @@ class DrakeBackend(Backend):
         from SceneGraph's queries: the surface's own face normals are not the environment's)."""
         n_pp, n_hy = results.num_point_pair_contacts(), results.num_hydroelastic_contacts()
         k = n_pp + n_hy
+        if k == 0:  # free motion: the empty arrays, allocated once
+            return self._no_points
         f, n, c = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
         gap = np.zeros(k)
         pads = self._pad_bodies
@@ -295,17 +299,20 @@ class DrakeBackend(Backend):
         Rt = X.rotation().matrix().T
         return np.concatenate((Rt @ F, Rt @ T))
 
-    def _snapshot(self) -> RobotState:
-        """The state after the step, with every rigid-body term evaluated at it."""
+    def _snapshot(self, qd: np.ndarray | None = None) -> RobotState:
+        """The state after the step, with every rigid-body term evaluated at it (``qd``: the
+        velocities, when the caller has read them already)."""
         plant, ctx = self.plant, self.ctx
         X = self._tcp.CalcPoseInWorld(ctx)
         J = plant.CalcJacobianSpatialVelocity(
-            ctx, _KV, self._tcp, np.zeros(3), self._world_frame, self._tcp
+            ctx, _KV, self._tcp, self._origin, self._world_frame, self._tcp
         )
         J_b = np.concatenate((J[3:], J[:3]))
         M = plant.CalcMassMatrix(ctx)
         bias = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
-        q, qd = plant.GetPositions(ctx), plant.GetVelocities(ctx)
+        q = plant.GetPositions(ctx)
+        if qd is None:
+            qd = plant.GetVelocities(ctx)
         C = J_dot = None
         if self._coriolis is not None:
             C, J_dot = self._coriolis.coriolis(q, qd)

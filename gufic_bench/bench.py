@@ -300,7 +300,7 @@ def main_bench(argv: list[str]) -> int:
                 f"({ct.cache_load_s:.2f} s loading it)"
             )
             parts = sorted(ct.split.items(), key=lambda kv: -kv[1])
-            print("compile split (the first run's compiling, by what was compiled): "
+            print("compile split (the first run's compiling in CPU seconds, by what was compiled): "
                   + ", ".join(f"{name} {sec:.1f} s" for name, sec in parts if sec >= 0.05))  # fmt: skip
     print(
         f"machine speed at the time: {machine_reference()}; two processes on two cores run "

@@ -56,7 +56,9 @@ GROUPS = (
 
 def listen() -> dict[str, float]:
     """Book every numba compilation of this process from now on to :data:`GROUPS` (each
-    function's own time, its callees' compilations taken out); the dict fills as it runs."""
+    function's own CPU time, its callees' compilations taken out: CPU seconds, which another
+    tenant of the machine does not inflate as it does wall seconds); the dict fills as it
+    runs."""
     from numba.core import event
 
     split: dict[str, float] = {}
@@ -66,11 +68,11 @@ def listen() -> dict[str, float]:
         def on_start(self, ev) -> None:
             d = ev.data.get("dispatcher")
             module = getattr(getattr(d, "py_func", None), "__module__", "") or ""
-            stack.append([module, time.perf_counter(), 0.0])
+            stack.append([module, time.process_time(), 0.0])
 
         def on_end(self, ev) -> None:
             module, t0, children = stack.pop()
-            dt = time.perf_counter() - t0
+            dt = time.process_time() - t0
             if stack:
                 stack[-1][2] += dt
             group = next(name for name, prefixes in GROUPS
