@@ -13,8 +13,11 @@ For each backend and controller, on one scenario (plane_circle by default):
 * compile — the wall time of a first short run after an install (numba's cache empty) and of
   the same run with the cache filled, each in a fresh interpreter
   (:mod:`gufic_bench.compile_time`); ``--no-compile-time`` skips it;
-* engine — bare engine stepping of the same scene with zero torque (µs per step), and the ratio
-  of closed-loop to bare-engine speed.
+* engine — bare engine stepping of the same scene with zero torque (µs per step, timed beside
+  each closed-loop run, the best of those), and the ratio of closed-loop to bare-engine cost;
+* fused — where the run goes through the fused loop (gufic_bench/fused.py), its cost per step
+  and the engine's share of it; the ratio lines print, per row, bare/closed against the
+  target of issue 23 and where the step goes
 
 The figures depend on the machine: the command prints the Python, numpy and engine versions and
 the CPU count beside them.
@@ -23,6 +26,7 @@ the CPU count beside them.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import sys
@@ -152,26 +156,32 @@ def measure(
     contact_models: dict[str, list[str | None]] | None = None,
 ) -> list[BenchRow]:  # fmt: skip
     """Every figure of the table, for each backend x contact model x controller
-    (``contact_models``: backend -> its models; default: the scenario's default model)."""
+    (``contact_models``: backend -> its models; default: the scenario's default model).
+
+    The bare engine is timed beside every closed-loop run (before it, the same number of
+    times) and the best of those is each row's: on a shared machine whose speed drifts, the
+    ratio then compares figures taken in the same minutes."""
     rows = []
     for b in backends:
         for cm in (contact_models or {}).get(b, [None]):
-            engine = bare_engine_us(scenario, b, BARE_STEPS, cm)
             for c in controllers:
                 if not quiet:
                     print(f"bench: {b} {cm or 'default'} {c} ...", file=sys.stderr, flush=True)
-                speeds = []
+                speeds, bare = [], []
                 for _ in range(repeat):
+                    bare.append(bare_engine_us(scenario, b, BARE_STEPS, cm))
                     r = run(RunSpec(scenario, c, b, cm))
                     if r.status != "ok":
                         raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
                     speeds.append(r.steps_per_s)
                 ctrl_us, step_us, in_loop = split_timing(scenario, b, c, SPLIT_STEPS, cm)
-                f_us, f_engine = fused_timing(scenario, b, c, cm)
+                fused = [fused_timing(scenario, b, c, cm) for _ in range(min(repeat, 2))]
+                f_us, f_engine = min(fused)
                 best, median = max(speeds), float(np.median(speeds))
                 name = b if cm is None else f"{b}/{cm}"
-                rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop, engine,
-                                     f_us, f_engine))  # fmt: skip
+                rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop,
+                                     min((x for x in bare if x == x), default=math.nan), f_us,
+                                     f_engine))  # fmt: skip
     return rows
 
 

@@ -11,7 +11,7 @@ import pytest
 from gufic_bench.backends.mujoco_backend import MujocoBackend
 
 from gufic_bench.backend import load_backend
-from gufic_bench.bench import format_rows, measure
+from gufic_bench.bench import format_ratios, format_rows, measure
 from gufic_bench.controllers import make_controller
 from gufic_bench.ik import solve_ik, start_pose
 from gufic_bench.scenario import load_scenario
@@ -53,6 +53,12 @@ def test_bench_command_measures_every_figure():
     assert r.closed_loop_steps_per_s > 0 and r.controller_us > 0 and r.engine_us > 0
     assert 0 < r.engine_in_loop_us < r.adapter_us  # the engine's share of the adapter step
     assert "closed loop" in format_rows(rows)
+    from gufic_bench import jit
+
+    if jit.COMPILED:  # MuJoCo runs fused: its loop's cost and the engine's share of it
+        assert 0 < r.fused_engine_us < r.fused_us
+    text = format_ratios(rows)
+    assert "mujoco gufic: bare/closed" in text and "[≤ 2.0:" in text
 
 
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "drake"])
@@ -88,3 +94,4 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
         return
     assert ct is not None and ct.compile_s > 1.0, ct
     assert ct.cache_load_s < 1.0 and ct.cached_run_s < ct.first_run_s, ct
+    assert ct.split["the laws"] > 0 and ct.split["the fused loop, record and checks"] > 0, ct
