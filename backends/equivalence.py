@@ -27,7 +27,8 @@ table and exits 1 when a tolerance fails. What it checks:
 4. **Drake** (:func:`drake_rows`): its snapshot's p, R, J_b, M and bias against Pinocchio to
    1e-9 at the same random states, a 1 s free-motion rollout against MuJoCo, and the F/T sign
    of a static 10 N press.
-5. **Surfaces**: every surface kind each engine builds, at the same pose, gives the same signed
+5. **Surfaces**: every registered surface kind, built-in or third-party, and every surface of the
+   scenario, built by MuJoCo, PyBullet and Drake, at the same pose, gives the same signed
    distance as gufic_bench.surfaces (:mod:`gufic_bench.backends.surface_equivalence`).
 """
 
@@ -232,11 +233,14 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
 
 
 def format_table(rows: Sequence[Row]) -> str:
-    lines = [f"{'check':<38}{'quantity':<28}{'value':>12}{'tolerance':>12}  status"]
+    """The report; the check and quantity columns as wide as their longest text."""
+    wc = max([38, *(len(r.check) + 2 for r in rows)])
+    wq = max([28, *(len(r.quantity) + 2 for r in rows)])
+    lines = [f"{'check':<{wc}}{'quantity':<{wq}}{'value':>12}{'tolerance':>12}  status"]
     for r in rows:
         tol = f"{r.tol:.0e}" if r.tol is not None else "-"
         status = "info" if r.tol is None else ("ok" if r.ok else "FAIL")
-        lines.append(f"{r.check:<38}{r.quantity:<28}{r.value:>12.3e}{tol:>12}  {status}")
+        lines.append(f"{r.check:<{wc}}{r.quantity:<{wq}}{r.value:>12.3e}{tol:>12}  {status}")
     return "\n".join(lines)
 
 
@@ -259,11 +263,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="rigid-body terms only (no rollouts)")
     args = ap.parse_args(argv)
     sc = load_scenario(args.scenario).scene
+    from gufic_bench.backends.drake_backend import DrakeBackend
+
+    for cls in (MujocoBackend, PybulletBackend, DrakeBackend):  # every surface builds, or exit 2
+        cls.check_scene(sc, None)
     rows = rigid_body_rows(sc, args.n, args.seed)
     if not args.quick:
         rows += rollout_rows(sc) + residual_rows(sc)
     rows += drake_rows(sc, args.n, args.seed, rollout=not args.quick)
-    rows += [Row(*r) for r in surface_rows(seed=args.seed)]
+    rows += [Row(*r) for r in surface_rows(seed=args.seed, scenario_surfaces=sc.surfaces)]
     print(format_table(rows))
     versions = {
         "mujoco": mujoco.__version__,

@@ -15,7 +15,7 @@ from gufic_bench.ensemble import cell_columns, fmt_interval, is_ensemble, summar
 from gufic_bench.errors import BenchError
 from gufic_bench.metrics import all_metrics
 from gufic_bench.plots import FORMATS, KINDS, load_manifest, plot_results
-from gufic_bench.table import preset_comparison
+from gufic_bench.table import preset_comparison, presets_differ
 
 _EMPTY = "—"
 
@@ -147,8 +147,8 @@ def attribution_markdown(result_dir: Path) -> list[str]:
 def summary_markdown(summary: pd.DataFrame) -> str:
     """The summary table (columns :func:`report_columns`) as a GitHub Markdown table."""
     columns = report_columns()
-    if not ("preset" in summary and summary["preset"].fillna("published").nunique() > 1):
-        del columns["preset"]  # one preset: no column
+    if not presets_differ(summary):
+        del columns["preset"]  # every run under its controller's default preset: no column
     df = summary.reindex(columns=list(columns))
     head = "| " + " | ".join(columns) + " |"
     align = "|" + "|".join("---:" if f else ":---" for f in columns.values()) + "|"
@@ -210,18 +210,27 @@ def _failures(summary: pd.DataFrame) -> list[str]:
     ]
 
 
-def _figure_links(result_dir: Path, scenario: str, figures: list[Path]) -> list[str]:
-    """Image links of a scenario's figures that exist (PNG preferred, else SVG)."""
+def _figure_links(
+    result_dir: Path, scenario: str, figures: list[Path], controllers: list[str] = ()
+) -> list[str]:
+    """Image links of a scenario's figures that exist (PNG preferred, else SVG): the paper's
+    kinds, then each controller's channels and own figures (``controllers``: the scenario's)."""
+    from gufic_bench.channel_figures import caption
+
     by_stem: dict[str, dict[str, Path]] = {}
     for f in figures:
         by_stem.setdefault(Path(f).stem, {})[Path(f).suffix.lstrip(".")] = Path(f)
+    captions = {f"{scenario}_{kind}": (text, f"{scenario} {kind}") for kind, text in KINDS.items()}
+    for stem in by_stem:
+        if stem not in captions and (text := caption(stem, scenario, list(controllers))):
+            captions[stem] = (text, stem)
     lines = []
-    for kind, caption in KINDS.items():
-        files = by_stem.get(f"{scenario}_{kind}", {})
+    for stem, (text, alt) in captions.items():
+        files = by_stem.get(stem, {})
         path = next((files[x] for x in ("png", "svg") if x in files and files[x].is_file()), None)
         if path is not None:
             rel = path.resolve().relative_to(result_dir.resolve()).as_posix()
-            lines += [f"**{caption}**", "", f"![{scenario} {kind}]({rel})", ""]
+            lines += [f"**{text}**", "", f"![{alt}]({rel})", ""]
     return lines
 
 
@@ -279,7 +288,9 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
             None,
         )
         lines += [f"## {sc}", ""] + ([desc, ""] if desc else [])
-        lines += _figure_links(result_dir, sc, figures) or ["(no figures)", ""]
+        ctrls = list(dict.fromkeys(r["controller"]["controller"] for r in manifest["runs"]
+                                   if r["scenario"] == sc))  # fmt: skip
+        lines += _figure_links(result_dir, sc, figures, ctrls) or ["(no figures)", ""]
     path = result_dir / "report.md"
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path
