@@ -4,6 +4,7 @@ figures come from ``python -m gufic_bench bench``."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -12,7 +13,7 @@ import pytest
 from gufic_bench.backends.mujoco_backend import MujocoBackend
 
 from gufic_bench.backend import load_backend
-from gufic_bench.bench import format_ratios, format_rows, measure
+from gufic_bench.bench import format_ratios, format_rows, fused_timing, measure
 from gufic_bench.controllers import make_controller
 from gufic_bench.ik import solve_ik, start_pose
 from gufic_bench.scenario import load_scenario
@@ -56,8 +57,11 @@ def test_bench_command_measures_every_figure():
     assert "closed loop" in format_rows(rows)
     from gufic_bench import jit
 
-    if jit.COMPILED:  # MuJoCo runs fused: its loop's cost and the engine's share of it
-        assert 0 < r.fused_engine_us < r.fused_us
+    assert math.isnan(r.fused_us)  # a line has no compiled trajectory kernel: not fused
+    if jit.COMPILED:  # a circle on MuJoCo runs fused: its loop's cost and the engine's share
+        sc = dataclasses.replace(load_scenario("plane_circle"), duration=0.5)
+        f_us, f_engine = fused_timing(sc, "mujoco", "gufic")
+        assert 0 < f_engine < f_us
     text = format_ratios(rows)
     assert "mujoco gufic: bare/closed" in text and "[≤ 2.0:" in text
 
