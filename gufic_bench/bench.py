@@ -68,6 +68,8 @@ class BenchRow:
     #: The fused loop's cost per step and the engine's share of it (NaN: the run is not fused).
     fused_us: float = float("nan")
     fused_engine_us: float = float("nan")
+    #: Where the run is fused: the closed loop stepped through Backend.step instead (best).
+    stepped_steps_per_s: float = float("nan")
 
     @property
     def ratio(self) -> float:
@@ -106,6 +108,20 @@ def split_timing(
         return 1e6 * t_ctrl / steps, 1e6 * t_step / steps, 1e6 * backend.engine_seconds / steps
     finally:
         backend.close()
+
+
+def _closed_loop(spec: RunSpec, fused: bool = True) -> float:
+    """Steps per second of one full run (``fused=False``: stepped through Backend.step)."""
+    from gufic_bench import fused as f
+
+    was, f.ENABLED = f.ENABLED, f.ENABLED and fused
+    try:
+        r = run(spec)
+    finally:
+        f.ENABLED = was
+    if r.status != "ok":
+        raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
+    return r.steps_per_s
 
 
 def fused_timing(
@@ -167,21 +183,20 @@ def measure(
             for c in controllers:
                 if not quiet:
                     print(f"bench: {b} {cm or 'default'} {c} ...", file=sys.stderr, flush=True)
-                speeds, bare = [], []
-                for _ in range(repeat):
-                    bare.append(bare_engine_us(scenario, b, BARE_STEPS, cm))
-                    r = run(RunSpec(scenario, c, b, cm))
-                    if r.status != "ok":
-                        raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
-                    speeds.append(r.steps_per_s)
-                ctrl_us, step_us, in_loop = split_timing(scenario, b, c, SPLIT_STEPS, cm)
+                speeds, bare, stepped = [], [], []
                 fused = [fused_timing(scenario, b, c, cm) for _ in range(min(repeat, 2))]
                 f_us, f_engine = min(fused)
+                for _ in range(repeat):
+                    bare.append(bare_engine_us(scenario, b, BARE_STEPS, cm))
+                    speeds.append(_closed_loop(RunSpec(scenario, c, b, cm)))
+                    if f_us == f_us:  # fused: the same run step by step, for comparison
+                        stepped.append(_closed_loop(RunSpec(scenario, c, b, cm), fused=False))
+                ctrl_us, step_us, in_loop = split_timing(scenario, b, c, SPLIT_STEPS, cm)
                 best, median = max(speeds), float(np.median(speeds))
                 name = b if cm is None else f"{b}/{cm}"
                 rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop,
                                      min((x for x in bare if x == x), default=math.nan), f_us,
-                                     f_engine))  # fmt: skip
+                                     f_engine, max(stepped, default=math.nan)))  # fmt: skip
     return rows
 
 
@@ -229,6 +244,10 @@ def format_ratios(rows: list[BenchRow]) -> str:
                      f"engine {r.engine_in_loop_us:.1f}")  # fmt: skip
         lines.append(f"  {r.backend} {r.controller}: bare/closed {r.ratio:.2f}{goal}; closed "
                      f"{closed:.1f} µs/step ({split}); bare engine {r.engine_us:.1f} µs")  # fmt: skip
+        if r.stepped_steps_per_s == r.stepped_steps_per_s:
+            stepped = 1e6 / r.stepped_steps_per_s
+            lines.append(f"    step by step instead (Backend.step, RobotState): bare/closed "
+                         f"{stepped / r.engine_us:.2f}, {stepped:.1f} µs/step")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,9 @@ from gufic_bench import jit as _jit
 from gufic_bench.filters import zoh_batch
 from gufic_bench.recorder import CHUNK
 
+#: Whether runs may go fused (``GUFIC_BENCH_FUSED=0`` in the environment: every run steps
+#: through Backend.step, for comparison; bench measures both).
+ENABLED = os.environ.get("GUFIC_BENCH_FUSED", "1") != "0"
 #: Steps per compiled call: between calls the runner reports progress and Python sees signals
 #: (Ctrl-C stops a run within one call, a few ms).
 STEPS_PER_CALL = 500
@@ -179,7 +183,8 @@ def qualifies(ctrl) -> bool:
     compiled, the controller has a compiled batch law, its trajectory a compiled kernel, and
     the law needs no Coriolis terms (which the batched snapshot does not carry)."""
     return (
-        _jit.COMPILED
+        ENABLED
+        and _jit.COMPILED
         and type(ctrl).batch_kernel is not None
         and not ctrl.needs_coriolis
         and ctrl.trajectory.batch_kernel([ctrl.trajectory]) is not None
