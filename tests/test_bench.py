@@ -89,7 +89,8 @@ def test_engine_clock_times_only_the_engine(name):
 
 @pytest.mark.slow
 def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
-    """A second run pays < 1 s of JIT: loading from the cache, not compiling."""
+    """A second run's JIT loads from the cache instead of compiling: a small share of the first
+    run's (a share, not seconds: the machine's speed is not steady)."""
     from gufic_bench import jit
     from gufic_bench.compile_time import measure_compile_time
 
@@ -98,7 +99,7 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
         assert ct is None
         return
     assert ct is not None and ct.compile_s > 1.0, ct
-    assert ct.cache_load_s < 1.0 and ct.cached_run_s < ct.first_run_s, ct
+    assert ct.cache_load_s < 0.2 * ct.compile_s and ct.cached_run_s < ct.first_run_s, ct
     assert ct.split["the laws"] > 0 and ct.split["the fused loop, record and checks"] > 0, ct
 
 
