@@ -207,3 +207,15 @@ def test_quaternion_of_a_rotation_rebuilds_it(R):
     v = np.array([x, y, z])
     w_vec = axis_angle * v / np.linalg.norm(v) if np.linalg.norm(v) > 0 else np.zeros(3)
     assert np.allclose(se3.exp_so3(w_vec), R, atol=1e-9)
+
+
+def test_log_so3_rows_is_log_so3_of_each_matrix():
+    """The stacked form gives every row exactly what log_so3 gives its matrix (near 0 and π too)."""
+    from gufic_bench.se3 import exp_so3, log_so3, log_so3_rows
+
+    rng = np.random.default_rng(5)
+    w = rng.normal(size=(300, 3))
+    w[:100] *= 1e-4 / np.linalg.norm(w[:100], axis=1, keepdims=True)  # small angles
+    w[100:200] *= (np.pi - 1e-3) / np.linalg.norm(w[100:200], axis=1, keepdims=True)  # near π
+    Rs = np.array([exp_so3(x) for x in w])
+    np.testing.assert_array_equal(log_so3_rows(Rs), np.array([log_so3(R) for R in Rs]))
