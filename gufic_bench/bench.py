@@ -13,8 +13,11 @@ For each backend and controller, on one scenario (plane_circle by default):
 * compile — the wall time of a first short run after an install (numba's cache empty) and of
   the same run with the cache filled, each in a fresh interpreter
   (:mod:`gufic_bench.compile_time`); ``--no-compile-time`` skips it;
-* engine — bare engine stepping of the same scene with zero torque (µs per step), and the ratio
-  of closed-loop to bare-engine speed.
+* engine — bare engine stepping of the same scene with zero torque (µs per step, timed beside
+  each closed-loop run, the best of those), and the ratio of closed-loop to bare-engine cost;
+* fused — where the run goes through the fused loop (gufic_bench/fused.py), its cost per step
+  and the engine's share of it; the ratio lines print, per row, bare/closed against the
+  target of issue 23 and where the step goes
 
 The figures depend on the machine: the command prints the Python, numpy and engine versions and
 the CPU count beside them.
@@ -23,6 +26,7 @@ the CPU count beside them.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import sys
@@ -61,6 +65,11 @@ class BenchRow:
     adapter_us: float
     engine_in_loop_us: float  # the engine's share of adapter_us (NaN: the backend cannot say)
     engine_us: float
+    #: The fused loop's cost per step and the engine's share of it (NaN: the run is not fused).
+    fused_us: float = float("nan")
+    fused_engine_us: float = float("nan")
+    #: Where the run is fused: the closed loop stepped through Backend.step instead (best).
+    stepped_steps_per_s: float = float("nan")
 
     @property
     def ratio(self) -> float:
@@ -101,6 +110,44 @@ def split_timing(
         backend.close()
 
 
+def _closed_loop(spec: RunSpec, fused: bool = True) -> float:
+    """Steps per second of one full run (``fused=False``: stepped through Backend.step)."""
+    from gufic_bench import fused as f
+
+    was, f.ENABLED = f.ENABLED, f.ENABLED and fused
+    try:
+        r = run(spec)
+    finally:
+        f.ENABLED = was
+    if r.status != "ok":
+        raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
+    return r.steps_per_s
+
+
+def fused_timing(
+    scenario: Scenario, backend_name: str, controller: str, contact_model: str | None = None
+) -> tuple[float, float]:
+    """(the fused loop per step, the engine's share of it) in µs over a whole run of the
+    scenario, recorded as a user's run is (NaN, NaN: the run would not be fused)."""
+    from gufic_bench import fused
+    from gufic_bench.runner import prepare
+
+    backend = load_backend(backend_name)(scenario.scene, contact_model)
+    try:
+        w = prepare(RunSpec(scenario, controller, backend_name, contact_model), backend)
+        s = backend.reset(w.q0)
+        w.ctrl.reset(s)
+        engine = backend.fused_engine() if fused.qualifies(w.ctrl) else None
+        if engine is None:
+            return float("nan"), float("nan")
+        t0 = time.perf_counter()
+        out = fused.run_fused(w, engine, s, timed=True)
+        wall = time.perf_counter() - t0
+        return 1e6 * wall / out.steps, 1e6 * out.engine_s / out.steps
+    finally:
+        backend.close()
+
+
 def bare_engine_us(
     scenario: Scenario, backend_name: str, steps: int, contact_model: str | None = None
 ) -> float:
@@ -125,24 +172,31 @@ def measure(
     contact_models: dict[str, list[str | None]] | None = None,
 ) -> list[BenchRow]:  # fmt: skip
     """Every figure of the table, for each backend x contact model x controller
-    (``contact_models``: backend -> its models; default: the scenario's default model)."""
+    (``contact_models``: backend -> its models; default: the scenario's default model).
+
+    The bare engine is timed beside every closed-loop run (before it, the same number of
+    times) and the best of those is each row's: on a shared machine whose speed drifts, the
+    ratio then compares figures taken in the same minutes."""
     rows = []
     for b in backends:
         for cm in (contact_models or {}).get(b, [None]):
-            engine = bare_engine_us(scenario, b, BARE_STEPS, cm)
             for c in controllers:
                 if not quiet:
                     print(f"bench: {b} {cm or 'default'} {c} ...", file=sys.stderr, flush=True)
-                speeds = []
+                speeds, bare, stepped = [], [], []
+                fused = [fused_timing(scenario, b, c, cm) for _ in range(min(repeat, 2))]
+                f_us, f_engine = min(fused)
                 for _ in range(repeat):
-                    r = run(RunSpec(scenario, c, b, cm))
-                    if r.status != "ok":
-                        raise BenchError(f"bench run {r.spec.run_id} failed: {r.reason}")
-                    speeds.append(r.steps_per_s)
+                    bare.append(bare_engine_us(scenario, b, BARE_STEPS, cm))
+                    speeds.append(_closed_loop(RunSpec(scenario, c, b, cm)))
+                    if f_us == f_us:  # fused: the same run step by step, for comparison
+                        stepped.append(_closed_loop(RunSpec(scenario, c, b, cm), fused=False))
                 ctrl_us, step_us, in_loop = split_timing(scenario, b, c, SPLIT_STEPS, cm)
                 best, median = max(speeds), float(np.median(speeds))
                 name = b if cm is None else f"{b}/{cm}"
-                rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop, engine))
+                rows.append(BenchRow(name, c, best, median, ctrl_us, step_us, in_loop,
+                                     min((x for x in bare if x == x), default=math.nan), f_us,
+                                     f_engine, max(stepped, default=math.nan)))  # fmt: skip
     return rows
 
 
@@ -164,6 +218,36 @@ def format_rows(rows: list[BenchRow]) -> str:
             f"{r.controller_us:>16.1f}{r.adapter_us:>19.1f}{r.engine_in_loop_us:>14.1f}"
             f"{r.engine_us:>18.1f}{r.ratio:>12.1f}"
         )
+    return "\n".join(lines)
+
+
+#: The issue-23 targets the ratio lines read: bare/closed at most this, per engine.
+TARGETS = {"mujoco": 2.0, "pybullet": 3.0, "drake": 3.0}
+
+
+def format_ratios(rows: list[BenchRow]) -> str:
+    """One line per row: the closed loop's cost per step against the bare engine's
+    (bare/closed: how many bare engine steps one closed-loop step costs), the target where one
+    is set, and where the step goes — the fused loop and its engine share where the run is
+    fused, else the controller, the adapter and its engine share."""
+    lines = ["ratios (closed-loop cost per step / bare engine step; target in brackets):"]
+    for r in rows:
+        engine = r.backend.partition("/")[0]
+        target = TARGETS.get(engine)
+        goal = "" if target is None else f" [≤ {target:.1f}: {'met' if r.ratio <= target else 'missed'}]"
+        closed = 1e6 / r.closed_loop_steps_per_s
+        if r.fused_us == r.fused_us:  # a fused run
+            split = (f"fused loop {r.fused_us:.1f} µs of which engine {r.fused_engine_us:.1f}, "
+                     f"the rest of the run (log, audit, metrics) {max(0.0, closed - r.fused_us):.1f}")  # fmt: skip
+        else:
+            split = (f"controller {r.controller_us:.1f} µs, adapter {r.adapter_us:.1f} of which "
+                     f"engine {r.engine_in_loop_us:.1f}")  # fmt: skip
+        lines.append(f"  {r.backend} {r.controller}: bare/closed {r.ratio:.2f}{goal}; closed "
+                     f"{closed:.1f} µs/step ({split}); bare engine {r.engine_us:.1f} µs")  # fmt: skip
+        if r.stepped_steps_per_s == r.stepped_steps_per_s:
+            stepped = 1e6 / r.stepped_steps_per_s
+            lines.append(f"    step by step instead (Backend.step, RobotState): bare/closed "
+                         f"{stepped / r.engine_us:.2f}, {stepped:.1f} µs/step")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -230,6 +314,7 @@ def main_bench(argv: list[str]) -> int:
     rows = measure(scenario, backends, controllers, args.repeat, args.quiet, models)
     print(f"speed on {scenario.name} ({scenario.steps} control steps, dt = {scenario.dt} s)")
     print(format_rows(rows))
+    print(format_ratios(rows))
     if args.batch:
         _print_batches(scenario, rows, args.quiet)
     if not args.no_compile_time:
@@ -245,6 +330,9 @@ def main_bench(argv: list[str]) -> int:
                 f"law); with numba's cache filled {ct.cached_run_s:.1f} s "
                 f"({ct.cache_load_s:.2f} s loading it)"
             )
+            parts = sorted(ct.split.items(), key=lambda kv: -kv[1])
+            print("compile split (the first run's compiling in CPU seconds, by what was compiled): "
+                  + ", ".join(f"{name} {sec:.1f} s" for name, sec in parts if sec >= 0.05))  # fmt: skip
     print(
         f"machine speed at the time: {machine_reference()}; two processes on two cores run "
         f"{parallel_scaling():.2f}x faster than one (2.00 on free cores)"

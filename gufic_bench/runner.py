@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from gufic_bench import fused
 from gufic_bench.backend import load_backend
 from gufic_bench.controllers import is_default_preset, make_controller
 from gufic_bench.controllers.base import plain
@@ -239,6 +240,18 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
     try:
         s = backend.reset(w.q0)
         ctrl.reset(s)
+        engine = backend.fused_engine() if fused.qualifies(ctrl) else None
+        if engine is not None:  # the whole loop compiled (gufic_bench/fused.py)
+            out = fused.run_fused(w, engine, s, progress)
+            if out.failure:
+                w.status, w.reason = "failed", f"engine failed at t={out.t:.3f} s: {out.failure}"
+            elif out.verdict:
+                w.status, w.reason = "failed", diverged(out.verdict, out.speed, out.t)
+            w.rec.close_chunk(out.steps)
+            loop_s = time.perf_counter() - wall0
+            w.engine_log = backend.engine_log()
+            return finish(w, out.steps, loop_s - (jit_seconds() - jit1), type(backend).versions(),
+                          timeseries_path, jit_seconds() - jit0)  # fmt: skip
         k = 0
         for k in range(n):
             if progress is not None and k % PROGRESS_EVERY == 0:

@@ -4,6 +4,7 @@ figures come from ``python -m gufic_bench bench``."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -12,7 +13,7 @@ import pytest
 from gufic_bench.backends.mujoco_backend import MujocoBackend
 
 from gufic_bench.backend import load_backend
-from gufic_bench.bench import format_rows, measure
+from gufic_bench.bench import format_ratios, format_rows, fused_timing, measure
 from gufic_bench.controllers import make_controller
 from gufic_bench.ik import solve_ik, start_pose
 from gufic_bench.scenario import load_scenario
@@ -54,6 +55,15 @@ def test_bench_command_measures_every_figure():
     assert r.closed_loop_steps_per_s > 0 and r.controller_us > 0 and r.engine_us > 0
     assert 0 < r.engine_in_loop_us < r.adapter_us  # the engine's share of the adapter step
     assert "closed loop" in format_rows(rows)
+    from gufic_bench import jit
+
+    assert math.isnan(r.fused_us)  # a line has no compiled trajectory kernel: not fused
+    if jit.COMPILED:  # a circle on MuJoCo runs fused: its loop's cost and the engine's share
+        sc = dataclasses.replace(load_scenario("plane_circle"), duration=0.5)
+        f_us, f_engine = fused_timing(sc, "mujoco", "gufic")
+        assert 0 < f_engine < f_us
+    text = format_ratios(rows)
+    assert "mujoco gufic: bare/closed" in text and "[≤ 2.0:" in text
 
 
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "drake"])
@@ -80,7 +90,8 @@ def test_engine_clock_times_only_the_engine(name):
 @pytest.mark.slow
 def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
     """With the cache filled, a fresh interpreter compiles nothing: every law is loaded from
-    the cache (what is asserted is what numba did, not how long it took on this machine)."""
+    the cache (what is asserted is what numba did, not how long it took on this machine); the
+    first run's compiling is booked to the laws and to the fused loop."""
     from gufic_bench import jit
     from gufic_bench.compile_time import measure_compile_time
 
@@ -90,6 +101,7 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
         return
     assert ct is not None and ct.compiled[0] > 0 and ct.compiled[1] == 0, ct
     assert ct.compile_s > 0.0, ct
+    assert ct.split["the laws"] > 0 and ct.split["the fused loop, record and checks"] > 0, ct
 
 
 def test_the_bench_table_aligns_every_column_with_its_header():
