@@ -104,9 +104,10 @@ def test_several_backends_and_main_plot(small, capsys):
     assert not list((small / "figures").glob("*.svg"))
     text = (small / "report.md").read_text()
     assert all((small / link).is_file() for link in _links(text))
-    summary, audit = text.split("## Contact audit")
+    sections = {part.split("\n", 1)[0]: part for part in text.split("\n## ")}
     n = len(pd.read_csv(small / "summary.csv"))
-    assert summary.count("| otherengine |") == audit.count("| otherengine |") == n // 2
+    for name in ("Table 1 by phase", "Summary", "Contact audit"):  # a row per run of the engine
+        assert sections[name].count("| otherengine |") == n // 2, name
 
 
 @pytest.mark.parametrize("what", ["timeseries", "manifest.json", "summary.csv", "dir"])
