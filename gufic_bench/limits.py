@@ -279,10 +279,22 @@ def _inline(d: Mapping, comment: str = "") -> tomlkit.items.InlineTable:
     return t
 
 
+def _drop_trailing_blank_lines(t: tomlkit.items.Table) -> None:
+    """Remove the blank lines at the end of a parsed table's body. tomlkit parses the blank line
+    before the next ``[[run]]`` into the end of this table, and the array of tables the file is
+    rewritten with puts one before every run but the first again: without this, every rewrite
+    added a blank line per run. A comment there (a note above the next run) stays."""
+    body = t.value.body
+    while body and body[-1][0] is None and isinstance(body[-1][1], tomlkit.items.Whitespace):
+        body.pop()
+
+
 def _run_table(l: Limits, old: tomlkit.items.Table | None) -> tomlkit.items.Table:
     """``l`` as a ``[[run]]`` table: ``old`` updated in place (its comments and key order
     kept), or a new one."""
     t = old if old is not None else tomlkit.table()
+    if old is not None:
+        _drop_trailing_blank_lines(t)
     for k in KEYS:
         t[k] = getattr(l, k)
     for key, value in (("preset", l.preset), ("scenario_file", l.scenario_file)):

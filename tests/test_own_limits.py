@@ -140,3 +140,23 @@ def test_the_committed_thresholds_file_keeps_loading_and_round_trips(tmp_path):
     assert limits2 == limits and meta2["versions"] == meta["versions"]
     head = DEFAULT_PATH.read_text().split("[meta]")[0]
     assert copy.read_text().startswith(head)  # its comment header, unchanged
+
+
+def test_a_rewrite_keeps_the_layout_and_adds_no_blank_lines(tmp_path):
+    """Rewriting a thresholds file with the same runs changes only ``[meta]``'s time: tomlkit
+    parses the blank line between two runs into the first, and every rewrite used to add
+    another one per run. A note beside a run stays."""
+    from gufic_bench.limits import Limits, write_thresholds
+
+    path = tmp_path / "MINE.toml"
+    runs = [Limits("s", c, "mujoco", "published", {"trans_rmse_m": 0.1}) for c in "abc"]
+    write_thresholds(path, runs, 0.1, {"numpy": "2"})
+    fresh = path.read_text().split("[[run]]", 1)[1]
+    path.write_text(path.read_text().replace('controller = "b"', 'controller = "b"   # my note'))
+    texts = []
+    for _ in range(3):
+        write_thresholds(path, runs, 0.1, {"numpy": "2"})
+        texts.append(path.read_text().split("[[run]]", 1)[1])
+    assert texts[0] == texts[1] == texts[2]
+    assert texts[0] == fresh.replace('controller = "b"', 'controller = "b"   # my note')
+    assert "\n\n\n" not in path.read_text()
