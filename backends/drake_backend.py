@@ -57,6 +57,9 @@ from gufic_bench.se3 import cross
 _ZERO6 = np.zeros(6)
 _ZERO6.flags.writeable = False
 _KV = JacobianWrtVariable.kV
+#: How far outside the environment a hydroelastic contact's normal is read (m): on a face of a
+#: convex piece the distance's gradient is undefined (Drake 1.51 returns an arbitrary one).
+NORMAL_PROBE_M = 1e-6
 
 
 class DrakeBackend(Backend):
@@ -234,8 +237,9 @@ class DrakeBackend(Backend):
         summarize` (f, n, c, gap, μ, count): every contact involves a pad (nothing else has
         collision geometry that may touch, drake_scene). A point pair gives its force, normal,
         point and depth; a hydroelastic contact surface its total force at its centroid, with
-        the normal of the environment geometry there and the pad's signed distance to it (both
-        from SceneGraph's queries: the surface's own face normals are not the environment's)."""
+        the normal of the environment geometry there (its distance's gradient
+        ``NORMAL_PROBE_M`` outside it) and the pad's signed distance to it (both from
+        SceneGraph's queries: the surface's own face normals are not the environment's)."""
         n_pp, n_hy = results.num_point_pair_contacts(), results.num_hydroelastic_contacts()
         k = n_pp + n_hy
         if k == 0:  # free motion: the empty arrays, allocated once
@@ -266,7 +270,11 @@ class DrakeBackend(Backend):
                 sign = -1.0 if int(body_m.index()) in pads else 1.0  # F acts on M's body
                 f[i] = sign * info.F_Ac_W().translational()
                 c[i] = surface.centroid()
-                for d in query.ComputeSignedDistanceToPoint(c[i], np.inf):
+                # The centroid lies on the rigid surface, where a convex piece's distance has
+                # no gradient: probe just outside it, against the force the pad exerts.
+                fn = float(np.sqrt(f[i] @ f[i]))
+                probe = c[i] - NORMAL_PROBE_M * f[i] / fn if fn > 0.0 else c[i]
+                for d in query.ComputeSignedDistanceToPoint(probe, np.inf):
                     if d.id_G == env:
                         n[i] = -np.asarray(d.grad_W)
                 gap[i] = query.ComputeSignedDistancePairClosestPoints(pad, env).distance

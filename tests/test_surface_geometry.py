@@ -383,3 +383,25 @@ def test_the_slab_scenario_is_the_tilted_box(kinds, tmp_path):
     x = np.random.default_rng(0).uniform(-0.3, 0.3, (500, 3)) + np.asarray(box.center)
     assert s.kind == "slab"
     assert np.allclose(s.signed_distance(x), box.signed_distance(x), atol=1e-12)
+
+
+def test_drake_hydroelastic_on_convex_pieces_keeps_coulombs_cone(kinds, tmp_path, capsys):
+    """On a surface built from convex pieces, Drake's hydroelastic contact is audited with the
+    piece's own face normal (a signed-distance query exactly on a convex face has no defined
+    gradient): the cone holds and the audit is the box's."""
+    import pandas as pd
+
+    mine = _scenario(tmp_path, "plane_regulation", STEP, 1.5)
+    twin = tmp_path / "plane_regulation.toml"
+    text = (SCENARIO_DIR / "plane_regulation.toml").read_text()
+    twin.write_text(text.replace("duration = ", "duration = 1.5\n# was: ", 1))
+    out = tmp_path / "out"
+    args = ["--scenario", str(mine), "--scenario", str(twin), "--controller", "gic",
+            "--backend", "drake", "--contact-model", "hydroelastic", "--out", str(out),
+            "--quiet", "--jobs", "2"]  # fmt: skip
+    assert main(args) == 0, capsys.readouterr().err
+    df = pd.read_csv(out / "summary.csv").set_index("scenario")
+    assert set(df.status) == {"ok"}, df.reason
+    a, b = df.loc["plane_regulation_on_step"], df.loc["plane_regulation"]
+    assert a.cone_exceed_frac <= 0.01 and a.cone_ratio_max < 1.05, (a.cone_exceed_frac, a.cone_ratio_max)
+    assert a.cone_ratio_max == pytest.approx(b.cone_ratio_max, rel=0.01)
