@@ -4,7 +4,9 @@ batch kernel of the lockstep runner, and fills the channels (docs/compiled.md).
 
 ::
 
-    from gufic_bench.compiled import CompiledController, Field, jit, tmatvec, vee_skew
+    import numpy as np
+    from gufic_bench.compiled import (Channel, CompiledController, Field, jit, matvec, tmatvec,
+                                      tmul, tvec, vee_skew)
 
     @jit
     def pd_step(x, K, D, e_pos):               # x: StepIn; then parameters, state, outputs
@@ -16,7 +18,8 @@ batch kernel of the lockstep runner, and fills the channels (docs/compiled.md).
 
     class PD(CompiledController):
         name = "pd"
-        parameters = (Field("K", 6, default=(800,) * 3 + (60,) * 3), Field("D", 6, default=...))
+        parameters = (Field("K", 6, default=(800,) * 3 + (60,) * 3),
+                      Field("D", 6, default=(60,) * 3 + (6,) * 3))
         channels = (Channel("e_pos", (3,), "m", "position error, TCP frame"),)
         step = pd_step
 

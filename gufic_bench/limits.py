@@ -227,7 +227,8 @@ def new_limits(
     for row in rows:
         if row["status"] != "ok":
             raise BenchError(
-                f"check --update: {row_id(row)} failed ({row.get('reason')}); no limits written"
+                f"check --update: {row_id(row)} {row['status']} ({row.get('reason')}); no limits "
+                "written (--skip-failed leaves such runs out)"
             )
         groups.setdefault(row_id(row), []).append(row)
     for members in groups.values():

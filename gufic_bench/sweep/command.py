@@ -271,14 +271,15 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     figures = write_figures(out, df, sweep)
     print(
         f"sweep {sweep.name}: {len(records)}/{len(sweep.tasks)} runs stored "
-        f"({len(records) - cached} run now, {cached} from {runs_dir}/), {len(failed)} failed; "
+        f"({len(records) - cached} run now, {cached} from {runs_dir}/), "
+        f"{(failed.status == 'failed').sum()} failed, {(failed.status == 'suspect').sum()} suspect; "
         f"{time.perf_counter() - t_start:.1f} s"
     )
     print(f"results: {out}/ (sweep.csv, manifest.json, figures/ with {len(figures)} PNG)")
     for r in list(failed.itertuples())[:10]:
-        print(f"failed: {r.run_id}: {r.reason}", file=sys.stderr)
+        print(f"{r.status}: {r.run_id}: {r.reason}", file=sys.stderr)
     if len(failed) > 10:
-        print(f"failed: ... and {len(failed) - 10} more (see sweep.csv)", file=sys.stderr)
+        print(f"... and {len(failed) - 10} more failed or suspect (see sweep.csv)", file=sys.stderr)
     for line in lost:
         print(f"lost: {line}", file=sys.stderr)
     if lost:
