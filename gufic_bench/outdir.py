@@ -52,6 +52,12 @@ def _manifest(path: Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
+def _is_result_manifest(data: dict | None) -> bool:
+    """Whether ``data`` is the manifest of a result directory of the main command (a list of
+    runs), not a sweep's (``sweep_file``) or another program's."""
+    return isinstance(data, dict) and isinstance(data.get("runs"), list) and "sweep_file" not in data
+
+
 def default_out(root: Path = Path("runs")) -> Path:
     """A new, exclusively created ``runs/<time>`` (``-2``, ``-3``, ... when it exists)."""
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -178,6 +184,14 @@ class ResultDir:
             raise BenchError(
                 f"--out {final}: not empty and not a gufic_bench result directory "
                 "(no manifest.json, summary.csv); choose an empty or a new directory"
+            )
+        if final.is_dir() and held and not _is_result_manifest(_manifest(final)):
+            # a summary.csv of another program, a sweep's directory, a damaged manifest: --force
+            # replaces the whole directory, so it must be one this command wrote
+            raise BenchError(
+                f"--out {final}: holds {', '.join(held)} but not the manifest.json of a "
+                "gufic_bench result directory (a sweep's, another program's, or not JSON); it is "
+                "never replaced, even with --force: choose an empty or a new directory"
             )
         try:
             final.parent.mkdir(parents=True, exist_ok=True)

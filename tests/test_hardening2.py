@@ -223,6 +223,22 @@ def test_a_sweep_never_writes_into_a_non_result_directory(tmp_path, capsys, no_r
     refused(capsys, ["sweep", str(sweep_file(tmp_path)), "--out", str(suite)], "not a sweep's")
 
 
+@pytest.mark.parametrize("files", [
+    {"summary.csv": "a,b\n1,2\n", "thesis.tex": "precious"},  # another program's summary.csv
+    {"manifest.json": '{"sweep_file": "s.toml"}', "sweep.csv": "x\n"},  # a sweep's directory
+    {"manifest.json": "not json", "summary.csv": "a\n"},
+])  # fmt: skip
+def test_force_never_replaces_a_directory_whose_manifest_is_not_a_results(tmp_path, capsys,
+                                                                          no_runs, files):  # fmt: skip
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name, text in files.items():
+        (out / name).write_text(text)
+    refused(capsys, ["--scenario", "plane_regulation", "--out", str(out), "--force"],
+            "not the manifest.json of a gufic_bench result directory", "even with --force")  # fmt: skip
+    assert {p.name: p.read_text() for p in out.iterdir()} == files
+
+
 def test_a_sweep_named_dot_dot_is_refused(tmp_path, capsys, monkeypatch, no_runs):
     monkeypatch.chdir(tmp_path)
     refused(capsys, ["sweep", str(sweep_file(tmp_path, "..")), "--quiet"], "key 'name'")
