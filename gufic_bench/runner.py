@@ -218,7 +218,7 @@ def diverged(verdict: int, speed: float, t: float) -> str:
         return f"diverged at t={t:.3f} s: joint limit reached"
     if not math.isfinite(speed):
         return f"diverged at t={t:.3f} s: non-finite state"
-    return f"diverged at t={t:.3f} s: joint speed {speed:.1f} rad/s > {MAX_JOINT_SPEED}"
+    return f"diverged at t={t:.3f} s: joint speed {speed:.4g} rad/s > {MAX_JOINT_SPEED}"
 
 
 def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
