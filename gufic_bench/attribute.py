@@ -64,6 +64,11 @@ def tank_bounds(manifest: dict) -> dict[str, float]:
     return {"tank_f": TANK_LOWER_J, "tank_i": TANK_LOWER_J}
 
 
+#: The factors' names as the table's headers print them.
+SHORT = {"contact model within engine": "model in engine", "controller x contact model":
+         "controller x model"}  # fmt: skip
+
+
 def split_table(split: pd.DataFrame) -> str:
     """Shares (%) per scenario and metric, one column per factor."""
     if split.empty:
@@ -74,11 +79,16 @@ def split_table(split: pd.DataFrame) -> str:
                         "controller x contact model", "time step") if c in wide]  # fmt: skip
     cols += [c for c in wide.columns if c not in cols and c != "members"] + ["members"]
     wide = wide.reindex(columns=cols, fill_value=0.0)
-    head = f"{'scenario':<17}{'metric':<30}" + "".join(f"{c[:18]:>20}" for c in cols)
+    labels = [SHORT.get(c, c) for c in cols]
+    widths = [max(len(lab), 7) + 2 for lab in labels]
+    head = f"{'scenario':<17}{'metric':<32}" + "".join(
+        f"{lab:>{w}}" for lab, w in zip(labels, widths, strict=True)
+    )
     lines = ["variance split (% of each metric's variance over the runs that finished ok)", head,
              "-" * len(head)]  # fmt: skip
     for (sc, m), r in wide.iterrows():
-        lines.append(f"{sc:<17}{m:<30}" + "".join(f"{100 * r[c]:>19.1f}%" for c in cols))
+        lines.append(f"{sc:<17}{m:<32}" + "".join(
+            f"{100 * r[c]:>{w - 1}.1f}%" for c, w in zip(cols, widths, strict=True)))  # fmt: skip
     return "\n".join(lines)
 
 

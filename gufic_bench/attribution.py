@@ -153,7 +153,9 @@ def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
     d = float(np.mean(a) - np.mean(b))
     if len(a) < 2 or len(b) < 2:
         return d, math.nan, math.nan
-    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    with warnings.catch_warnings():  # members equal to ~1e-15: scipy warns, the interval holds
+        warnings.simplefilter("ignore", RuntimeWarning)
+        ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
     return d, float(ci.low), float(ci.high)
 
 
