@@ -105,6 +105,19 @@ def _scenario_names(wanted: list[str] | None) -> set[str] | None:
     return out
 
 
+def _is_built_in(f: Path, scenario_dir: Path) -> bool:
+    """Whether a run's recorded scenario file is a built-in scenario: the package's own file,
+    or (results written from another checkout of this package) a file of the same name whose
+    text is the built-in's."""
+    own = scenario_dir / f.name
+    if f.resolve().parent == scenario_dir.resolve():
+        return True
+    try:
+        return own.is_file() and f.read_bytes() == own.read_bytes()
+    except OSError:
+        return False
+
+
 def _scenario_files(result_dir: Path, thresholds: Path) -> dict[str, str]:
     """Scenario name -> its file relative to the thresholds file's folder, for the runs of a
     result directory whose scenario is not built in (from its manifest)."""
@@ -117,7 +130,7 @@ def _scenario_files(result_dir: Path, thresholds: Path) -> dict[str, str]:
     out = {}
     for r in runs:
         f = r.get("scenario_file") if isinstance(r, dict) else None
-        if not f or Path(f).resolve().parent == SCENARIO_DIR.resolve():
+        if not f or _is_built_in(Path(f), SCENARIO_DIR):
             continue
         try:
             rel = os.path.relpath(Path(f).resolve(), thresholds.resolve().parent)

@@ -160,3 +160,22 @@ def test_a_rewrite_keeps_the_layout_and_adds_no_blank_lines(tmp_path):
     assert texts[0] == texts[1] == texts[2]
     assert texts[0] == fresh.replace('controller = "b"', 'controller = "b"   # my note')
     assert "\n\n\n" not in path.read_text()
+
+
+def test_a_built_in_scenario_run_from_another_checkout_gets_no_scenario_file(tmp_path):
+    """Results written from another clone record that clone's path to a built-in scenario; the
+    limits name the scenario (the text is the built-in's), not a path into the other clone."""
+    from gufic_bench.thresholds import _scenario_files
+
+    other = tmp_path / "other_clone" / "scenarios"
+    other.mkdir(parents=True)
+    same, changed = other / "plane_circle.toml", other / "sphere_line.toml"
+    same.write_bytes((SCENARIO_DIR / "plane_circle.toml").read_bytes())
+    changed.write_text((SCENARIO_DIR / "sphere_line.toml").read_text() + "\n# edited\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    runs = [{"scenario": "plane_circle", "scenario_file": str(same)},
+            {"scenario": "sphere_line", "scenario_file": str(changed)}]  # fmt: skip
+    (out / "manifest.json").write_text(json.dumps({"runs": runs}))
+    files = _scenario_files(out, tmp_path / "MINE.toml")
+    assert files == {"sphere_line": "other_clone/scenarios/sphere_line.toml"}
