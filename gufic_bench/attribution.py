@@ -182,16 +182,22 @@ def claims(
 ) -> list[Effect]:  # fmt: skip
     """Every claim's effect in every valid model (module docstring), at each time step and
     value of the sweep ``axes`` the directory holds. ``bounds``: each tank channel's lower bound
-    (J); ``dt_errors``: (scenario, controller, backend, model, metric) -> the time-step error of
-    that cell's nominal value, where a convergence study gives one."""
+    (J); ``dt_errors``: (scenario, controller, preset, backend, model, metric) -> the time-step error of
+    that cell's nominal value, where a convergence study gives one. Where the directory holds
+    several presets (the published and the printed law), each is judged on its own."""
     dt_errors = dt_errors or {}
-    valid = valid_models(df, declared)
-    at = [c for c in ["dt", *(axes or [])] if c in df and df[c].nunique() > 1]
+    presets = "preset" in df and df["preset"].nunique() > 1
+    at = [c for c in ["dt", *(["preset"] if presets else []), *(axes or [])]
+          if c in df and df[c].nunique() > 1]  # fmt: skip
+    # a model is valid per preset: one law's suspect runs do not judge the other's
+    valid = ({p: valid_models(x, declared) for p, x in df.groupby("preset")} if presets
+             else {None: valid_models(df, declared)})  # fmt: skip
     out = []
     for key, g in df.groupby(["scenario", "backend", "contact_model", *at], sort=False):
         sc, b, m = key[:3]
         where = ", ".join(f"{c}={v}" for c, v in zip(at, key[3:], strict=True))
-        if (b, m) not in valid:
+        preset = g["preset"].iloc[0] if "preset" in g else None
+        if (b, m) not in valid[preset if presets else None]:
             continue
         by = {c: x for c, x in g.groupby("controller")}
         if "gufic" in by and "gic" in by:
@@ -201,8 +207,8 @@ def claims(
                 if not (len(a) and len(u)):
                     continue
                 d, lo, hi = _welch(a, u)
-                err = abs(dt_errors.get((sc, "gic", b, m, metric), math.nan)) + abs(
-                    dt_errors.get((sc, "gufic", b, m, metric), math.nan))  # fmt: skip
+                err = abs(dt_errors.get((sc, "gic", preset, b, m, metric), math.nan)) + abs(
+                    dt_errors.get((sc, "gufic", preset, b, m, metric), math.nan))  # fmt: skip
                 if math.isfinite(err):
                     lo, hi = lo - err, hi + err
                 out.append(Effect(sc, f"GIC − GUFIC {metric}", b, m, d, lo, hi, err, where))
@@ -214,7 +220,7 @@ def claims(
                 if not len(x) or channel not in bounds:
                     continue
                 mean, lo, hi = _mean_interval(x - bounds[channel])
-                err = abs(dt_errors.get((sc, "gufic", b, m, metric), math.nan))
+                err = abs(dt_errors.get((sc, "gufic", preset, b, m, metric), math.nan))
                 if math.isfinite(err):
                     lo, hi = lo - err, hi + err
                 out.append(Effect(sc, f"GUFIC {metric} − lower bound", b, m, mean, lo, hi, err,

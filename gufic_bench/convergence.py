@@ -97,14 +97,14 @@ def _is_metric(column: str) -> bool:
 
 
 def time_step_errors(result_dir: Path) -> dict:
-    """(scenario, controller, backend, contact model, metric) -> the time-step error of the
-    nominal value, from a convergence study's ``convergence.csv``."""
+    """(scenario, controller, preset, backend, contact model, metric) -> the time-step error of
+    the nominal value, from a convergence study's ``convergence.csv``."""
     path = Path(result_dir) / "convergence.csv"
     if not path.is_file():
         raise BenchError(f"{path}: expected a convergence study (python -m gufic_bench converge DIR)")
     c = pd.read_csv(path)
-    return {(r.scenario, r.controller, r.backend, r.contact_model, r.metric): float(r.error)
-            for r in c.itertuples()}  # fmt: skip
+    return {(r.scenario, r.controller, r.preset, r.backend, r.contact_model, r.metric):
+            float(r.error) for r in c.itertuples()}  # fmt: skip
 
 
 def main_converge(argv: list[str]) -> int:

@@ -244,7 +244,9 @@ def new_limits(
                 if len(x) == 1:
                     bound = mean * (1 + margin) if kind == "max" else mean * (1 - margin)
                 else:
-                    err = abs(float((dt_errors or {}).get((*cell, k), 0.0)))
+                    at = (row["scenario"], row["controller"], row.get("preset") or "published",
+                          row["backend"], row["contact_model"], k)  # fmt: skip
+                    err = abs(float((dt_errors or {}).get(at, 0.0)))
                     width = max(K_SPREAD * float(np.std(x, ddof=1)), err,
                                 REL_FLOOR * abs(mean), ABS_FLOOR)  # fmt: skip
                     bound = mean + width if kind == "max" else mean - width

@@ -117,9 +117,9 @@ def test_a_limit_on_the_model_once_named_default_loads_as_stock_with_a_notice(tm
 
 
 def test_update_from_a_directory_with_failed_runs_refuses_unless_told_to_skip(tmp_path, capsys):
-    """results/paper_law holds runs that failed by the controller's own standard (the printed
-    law drains GUFIC's force tank on Drake's hydroelastic contact): --update refuses them, and
-    with --skip-failed leaves them without limits and names each."""
+    """results/paper_law holds runs that are not ok (the printed law's impacts, suspect by the
+    contact audit): --update refuses them, and with --skip-failed leaves them without limits and
+    names each."""
     from gufic_bench.paths import REPO_ROOT
 
     d = REPO_ROOT / "results" / "paper_law"
@@ -129,7 +129,7 @@ def test_update_from_a_directory_with_failed_runs_refuses_unless_told_to_skip(tm
     assert main(["check", str(d), "--update", "--skip-failed", "--thresholds", str(out)]) == 0
     printed = capsys.readouterr().out
     failed = [ln for ln in printed.splitlines() if ln.startswith("not covered: ")]
-    assert failed and all(" failed (" in ln for ln in failed)
+    assert failed and all(" failed (" in ln or " suspect (" in ln for ln in failed)
     ids = {l.run_id for l in load_thresholds(out)[1]}
     assert not any(ln.split()[2] in ids for ln in failed)
     assert main(["check", str(d), "--thresholds", str(out)]) == 0  # the rest within its limits
