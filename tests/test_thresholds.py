@@ -42,7 +42,10 @@ def test_a_limit_below_the_measured_value_fails_naming_it(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "BREACH" in captured.out
     (breach,) = [l for l in captured.err.splitlines() if l.startswith("breach:")]
-    assert "force_rmse_n" in breach and "plane_circle__gufic__mujoco__published" in breach
+    first = {k: re.search(rf'^{k} = "([^"]+)"', runs[0], flags=re.M).group(1)
+             for k in ("scenario", "controller", "backend", "contact_model")}  # fmt: skip
+    run_id = "__".join(first[k] for k in ("scenario", "controller", "backend", "contact_model"))
+    assert "force_rmse_n" in breach and run_id in breach
 
 
 def test_update_writes_limits_that_then_pass(tmp_path):
