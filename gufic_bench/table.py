@@ -104,18 +104,35 @@ def paper_comparison(df: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def _members_mean(d: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """One row per cell: every numeric column the mean over the members that finished (ok or
+    suspect), the status the worst of its members' (failed, then suspect, then ok)."""
+    rows = []
+    for _, g in d.groupby(keys, sort=False):
+        done = g[g["status"] != "failed"]
+        row = g.iloc[0].to_dict()
+        for c in g.select_dtypes("number").columns:
+            row[c] = float(done[c].mean()) if len(done) else math.nan
+        row["status"] = next((s for s in ("failed", "suspect") if (g["status"] == s).any()), "ok")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def preset_comparison(df: pd.DataFrame, base: str = "published", other: str = "paper") -> str:
     """A Markdown table of Table 1's figures under two presets side by side, per scenario,
     controller, backend and contact model, with the energy created per second (booked audit)
     and whether the paper's two claims hold under each: GUFIC's force RMSE below GIC's, and
-    GUFIC's tanks above their lower bounds (ok status). Empty if the rows lack either preset."""
+    GUFIC's tanks above their lower bounds (no failed run). An ensemble's cells show their
+    members' means. Empty if the rows lack either preset."""
     d = df.assign(preset=[_preset(r) for r in df.to_dict("records")])
     if not {base, other} <= set(d["preset"]):
         return ""
     key = ["scenario", "controller", "backend", "contact_model"]
+    if d.duplicated([*key, "preset"]).any():  # an ensemble: each cell's members' mean
+        d = _members_mean(d, [*key, "preset"])
     a = d[d.preset == base].set_index(key)
     b = d[d.preset == other].set_index(key)
-    both = a.join(b, lsuffix="_a", rsuffix="_b", how="inner")
+    both = a.merge(b, left_index=True, right_index=True, suffixes=("_a", "_b"), how="inner")
     cols = [("trans_rmse_m", ".4f"), ("rot_rmse", ".4f"), ("force_rmse_n", ".3f"),
             ("force_normal_rmse_contact_n", ".3f"), ("created_w", ".3f"),
             ("created_steady_w", ".3f")]  # fmt: skip
@@ -137,7 +154,7 @@ def preset_comparison(df: pd.DataFrame, base: str = "published", other: str = "p
             lower = (
                 by.loc["gufic", f"force_rmse_n{suffix}"] < by.loc["gic", f"force_rmse_n{suffix}"]
             )
-            tanks = by.loc["gufic", f"status{suffix}"] == "ok"
+            tanks = by.loc["gufic", f"status{suffix}"] != "failed"  # suspect: its contact
             claims.append(f"| {sc} | {be} | {cm} | {name} | {'yes' if lower else 'no'} | "
                           f"{'yes' if tanks else 'no'} |")  # fmt: skip
     if claims:

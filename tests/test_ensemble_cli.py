@@ -62,3 +62,28 @@ def test_limits_from_the_members_spread_hold_every_member(ensemble_dir, tmp_path
     text = capsys.readouterr().out
     assert "__m002" in text and "BREACH" not in text
     assert not math.isnan(lim.upper["trans_rmse_m"])
+
+
+def test_the_preset_comparison_of_an_ensemble_shows_each_cells_members_mean():
+    """results/paper_law as an ensemble: one row per cell and preset, the members' mean, and a
+    suspect member (its contact, not its tanks) does not make the tanks claim fail."""
+    import pandas as pd
+
+    from gufic_bench.table import preset_comparison
+
+    rows = []
+    for preset, ctrl, k in [(p, c, k) for p in ("published", "paper") for c in ("gufic", "gic")
+                            for k in range(3)]:  # fmt: skip
+        f = {"gufic": 4.0, "gic": 6.0}[ctrl] + (2.5 if preset == "paper" and ctrl == "gufic" else 0)
+        rows.append({"scenario": "plane_circle", "controller": ctrl, "backend": "mujoco",
+                     "contact_model": "matched", "preset": preset, "member": k,
+                     "status": "suspect" if (preset, ctrl, k) == ("paper", "gufic", 0) else "ok",
+                     "trans_rmse_m": 0.02, "rot_rmse": 0.01, "force_rmse_n": f + 0.1 * k,
+                     "force_normal_rmse_contact_n": 1.0, "created_w": 0.1,
+                     "created_steady_w": 0.0})  # fmt: skip
+    text = preset_comparison(pd.DataFrame(rows))
+    table, claims = text.split("\n\n")
+    assert len(table.splitlines()) == 2 + 2  # header, rule, GUFIC, GIC
+    assert "4.100 / 6.600" in table and "6.100 / 6.100" in table
+    assert "| plane_circle | mujoco | matched | published | yes | yes |" in claims
+    assert "| plane_circle | mujoco | matched | paper | no | yes |" in claims
