@@ -289,7 +289,7 @@ def main_check(argv: list[str]) -> int:
             files = {l.scenario: l.scenario_file for l in chosen if l.scenario_file}
             for sp in specs:
                 f = Path(sp.scenario.file)
-                if sp.scenario.name not in files and f.resolve().parent != SCENARIO_DIR.resolve():
+                if sp.scenario.name not in files and not _is_built_in(f, SCENARIO_DIR):
                     files[sp.scenario.name] = os.path.relpath(
                         f.resolve(), args.thresholds.resolve().parent
                     )
