@@ -33,7 +33,7 @@ from pathlib import Path
 from gufic_bench.errors import BenchError
 from gufic_bench.identity import changed
 from gufic_bench.notes import note
-from gufic_bench.outlock import DirLock
+from gufic_bench.outlock import DirLock, lock_new
 
 #: Files that make a directory a gufic_bench result directory.
 MARKERS = ("manifest.json", "summary.csv")
@@ -193,11 +193,7 @@ class ResultDir:
                 "gufic_bench result directory (a sweep's, another program's, or not JSON); it is "
                 "never replaced, even with --force: choose an empty or a new directory"
             )
-        try:
-            final.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise BenchError(f"--out {final}: cannot write a result directory there: {exc}") from exc
-        lock = DirLock(final).acquire()
+        lock = lock_new(final, "a result directory")
         try:
             return cls._open_locked(final, force, wanted, lock, reserved=out is None)
         except BaseException:

@@ -83,3 +83,13 @@ def _read(fd: int) -> str:
     except (OSError, UnicodeDecodeError):
         return ""
     return f" (pid {text})" if text.isdigit() else ""
+
+
+def lock_new(target: Path, what: str) -> DirLock:
+    """Create ``target``'s parent if need be (one line naming ``what`` could not be written
+    there if not) and take ``target``'s lock."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BenchError(f"--out {target}: cannot write {what} there: {exc}") from exc
+    return DirLock(target).acquire()

@@ -110,7 +110,7 @@ def check_out(out: Path) -> None:
 
 
 def _main(argv: list[str]) -> int:
-    from gufic_bench.outlock import DirLock
+    from gufic_bench.outlock import lock_new
 
     args = sweep_parser().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
@@ -122,11 +122,7 @@ def _main(argv: list[str]) -> int:
         runs.dask_distributed()
     out = args.out or Path("runs") / "sweeps" / sweep.name
     check_out(out)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BenchError(f"--out {out}: cannot write the sweep's results there: {exc}") from exc
-    lock = DirLock(out).acquire()
+    lock = lock_new(out, "the sweep's results")
     try:
         return _sweep(args, argv, sweep, out)
     except OSError as exc:
