@@ -36,16 +36,17 @@ from pathlib import Path
 from tempfile import TemporaryDirectory
 
 import numpy as np
-from gufic_bench.backends.contact_knobs import KNOBS, REFERENCE_FORCE, Knobs
-from gufic_bench.backends.pybullet_armature import press_start
-from gufic_bench.backends.robot_model import load_robot
 
-from gufic_bench.backend import load_backend
-from gufic_bench.contact import PhysicalContact, load_physical
-from gufic_bench.contact_summary import DEPTH, FN
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.scenario import load_scenario
-from gufic_bench.se3 import log_so3
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.config.contact import PhysicalContact, load_physical
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.maths.se3 import log_so3
+from gufic_bench.seam.backend import load_backend
+from gufic_bench.seam.contact_summary import DEPTH, FN
+
+from .contact_knobs import KNOBS, REFERENCE_FORCE, Knobs
+from .pybullet.armature import press_start
+from .robot_model import load_robot
 
 #: The forces of the press curve (N), and the one whose settling is compared.
 FORCES = (5.0, 10.0, 20.0)
@@ -193,7 +194,7 @@ def _overdamped(t: np.ndarray, w: float, z: float) -> np.ndarray:
 
 def models_of(spec: str, scenario: str = SCENARIO) -> list[tuple[str, str]]:
     """(engine, model) of every registered engine's library model fitted to ``spec``."""
-    from gufic_bench.backend import available_backends
+    from gufic_bench.seam.backend import available_backends
 
     sc = load_scenario(scenario)
     out = []

@@ -22,7 +22,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from gufic_bench.contact import PhysicalContact
+from gufic_bench.config.contact import PhysicalContact
 
 #: The press force (N) the first guesses are made for (the fit's settling press).
 REFERENCE_FORCE = 10.0

@@ -19,7 +19,7 @@ table and exits 1 when a tolerance fails. What it checks:
    generalized contact force PyBullet applied in that very step (zero in free space) and
    A_eff = A (+ dt·D with implicit damping). Reported as max_k ‖q̈ − q̈_ref‖∞ / max_k ‖q̈_ref‖∞,
    in free space (tolerance 1e-6) and while pressing 10 N onto the plane for 1 s (reported,
-   no tolerance), for both pre-shaping variants of :mod:`gufic_bench.backends.pybullet_backend`. The
+   no tolerance), for both pre-shaping variants of :mod:`gufic_bench.backends.pybullet.backend`. The
    pressing maximum is set by the first impact (both variants are identical until the first
    contact force exists); the steady figure is the RMS residual over the second half of the
    press relative to the RMS of the acceleration the contact force alone gives,
@@ -42,16 +42,17 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import pinocchio as pin
-from gufic_bench.backends.bullet import pybullet
-from gufic_bench.backends.mujoco_backend import MujocoBackend
-from gufic_bench.backends.pinocchio_model import PinocchioModel
-from gufic_bench.backends.pybullet_armature import armature_residual, rollout_q0, sinusoid
-from gufic_bench.backends.pybullet_backend import PybulletBackend
-from gufic_bench.backends.surface_equivalence import surface_rows
 
-from gufic_bench.scenario import load_scenario
-from gufic_bench.scene import Scene
-from gufic_bench.se3 import log_so3
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.config.scene import Scene
+from gufic_bench.maths.se3 import log_so3
+
+from .mujoco.backend import MujocoBackend
+from .pinocchio_model import PinocchioModel
+from .pybullet.armature import armature_residual, rollout_q0, sinusoid
+from .pybullet.backend import PybulletBackend
+from .pybullet.bullet import pybullet
+from .surface_equivalence import surface_rows
 
 TOL_MUJOCO = 1e-9
 TOL_PYBULLET = 1e-6
@@ -92,7 +93,7 @@ def _mujoco_terms(mb: MujocoBackend, q: np.ndarray, qd: np.ndarray) -> tuple[np.
 
 def _pybullet_terms(pb: PybulletBackend, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, ...]:
     """PyBullet's own rigid-body terms at (q, q̇) (its world is moved there; M without armature).
-    The TCP is the frame ``tcp_placement`` on link ``tcp_link`` (backends/pybullet_robot.py)."""
+    The TCP is the frame ``tcp_placement`` on link ``tcp_link`` (backends/pybullet/robot.py)."""
     c, b, link, X = pb.client, pb.body, pb.tcp_link, pb.tcp_placement
     for j, qj, vj in zip(pb.joints, q, qd, strict=True):
         c.resetJointState(b, j, float(qj), float(vj))
@@ -180,8 +181,8 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
     takes joint damping implicitly as MuJoCo's Euler integrator does); the F/T reading of a
     static 10 N press (point_tamsi), which must read +10 N less the fingers' weight along the
     tool z (backends/contact_fit.py's press)."""
-    from gufic_bench.backends.contact_fit import press
-    from gufic_bench.backends.drake_backend import DrakeBackend
+    from .contact_fit import press
+    from .drake.backend import DrakeBackend
 
     db = DrakeBackend(sc)
     pm = PinocchioModel(db.robot, sc.gravity)
@@ -245,7 +246,7 @@ def format_table(rows: Sequence[Row]) -> str:
 
 
 def _drake_version() -> dict[str, str]:
-    from gufic_bench.backends.drake_backend import DrakeBackend
+    from .drake.backend import DrakeBackend
 
     return DrakeBackend.versions()
 
@@ -263,7 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="rigid-body terms only (no rollouts)")
     args = ap.parse_args(argv)
     sc = load_scenario(args.scenario).scene
-    from gufic_bench.backends.drake_backend import DrakeBackend
+    from .drake.backend import DrakeBackend
 
     for cls in (MujocoBackend, PybulletBackend, DrakeBackend):  # every surface builds, or exit 2
         cls.check_scene(sc, None)

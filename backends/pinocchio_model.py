@@ -4,7 +4,7 @@ Built from the same URDF every engine loads (:func:`gufic_bench.backends.robot_m
 ``model.armature`` set from ``robot.toml``. Fixed joints (F/T adapter, TCP, fingers) become
 Pinocchio frames; their inertia is lumped into link6, which is what the other engines compute.
 
-Conventions, the same as :class:`gufic_bench.backend.RobotState`:
+Conventions, the same as :class:`gufic_bench.seam.backend.RobotState`:
 
 * ``J_b`` is Pinocchio's ``LOCAL`` frame Jacobian of the TCP frame: rows (v, ω) of the TCP
   frame's twist expressed in the TCP frame, linear rows first (checked against MuJoCo in
@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from gufic_bench.backends.robot_model import RobotDescription
+
+from .robot_model import RobotDescription
 
 _LOCAL = pin.ReferenceFrame.LOCAL
 _WORLD = pin.Convention.WORLD

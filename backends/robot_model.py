@@ -11,8 +11,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.schema import Reader, read_toml
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.schema import Reader, read_toml
 
 ROBOT_FILE = "robot.toml"
 

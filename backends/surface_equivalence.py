@@ -25,11 +25,12 @@ from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
-from gufic_bench.backends import mujoco_scene
 
-from gufic_bench.registry import SURFACES
+from gufic_bench.base.registry import SURFACES
 from gufic_bench.surfaces import Surface
 from gufic_bench.surfaces.geometry import GeometryError, checked_pieces, world_vertices
+
+from .mujoco import scene as mujoco_scene
 
 PROBE_RADIUS = 0.001
 TOL_POSE = 1e-12
@@ -110,8 +111,8 @@ def mujoco_distances(s: Surface, points: list[np.ndarray]) -> tuple[float, list[
 def pybullet_distances(s: Surface, points: list[np.ndarray]) -> tuple[float, list[float]]:
     """(pose error of the built bodies, distances Bullet's getClosestPoints gives to the probe:
     the smallest over the surface's bodies)."""
-    from gufic_bench.backends import pybullet_backend
-    from gufic_bench.backends.bullet import connect, pybullet
+    from .pybullet import backend as pybullet_backend
+    from .pybullet.bullet import connect, pybullet
 
     c = connect()
     try:
@@ -140,10 +141,11 @@ def drake_distances(s: Surface, points: list[np.ndarray]) -> tuple[float, list[f
     against a probe sphere goes through FCL's GJK for a ``Convex``, measured up to 0.9 mm off
     near edges and 0.3 mm on a face, while the pads' penetration into a ``Convex`` that contact
     uses agreed with the analytic depth to 1e-16 (docs/engines.md)."""
-    from gufic_bench.backends import drake_scene
     from pydrake.geometry import ProximityProperties
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
+
+    from .drake import scene as drake_scene
 
     builder = DiagramBuilder()
     plant, sg = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
@@ -171,7 +173,7 @@ def _primitives(module: str) -> Callable[[], tuple[str, ...]]:
     def kinds() -> tuple[str, ...]:
         import importlib
 
-        return tuple(importlib.import_module(f"gufic_bench.backends.{module}").SURFACE_BUILDERS)
+        return tuple(importlib.import_module(f".{module}", __package__).SURFACE_BUILDERS)
 
     return kinds
 
@@ -179,9 +181,9 @@ def _primitives(module: str) -> Callable[[], tuple[str, ...]]:
 #: Engine -> (the backend's primitive builders, its distance probe); PyBullet's and Drake's
 #: packages are imported only when their rows are made.
 ENGINES: dict[str, tuple[Callable[[], Sequence[str]], Callable]] = {
-    "MuJoCo": (_primitives("mujoco_scene"), mujoco_distances),
-    "PyBullet": (_primitives("pybullet_backend"), pybullet_distances),
-    "Drake": (_primitives("drake_scene"), drake_distances),
+    "MuJoCo": (_primitives("mujoco.scene"), mujoco_distances),
+    "PyBullet": (_primitives("pybullet.backend"), pybullet_distances),
+    "Drake": (_primitives("drake.scene"), drake_distances),
 }
 #: The Python package each engine's rows need.
 ENGINE_PACKAGES = {"MuJoCo": "mujoco", "PyBullet": "pybullet", "Drake": "pydrake"}

@@ -2,6 +2,6 @@
 
 import sys
 
-from gufic_bench.cli import main
+from gufic_bench.commands.cli import main
 
 sys.exit(main())

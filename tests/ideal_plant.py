@@ -26,10 +26,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.linalg import expm
 
-from gufic_bench.backend import RobotState
+from gufic_bench.config.ik import start_pose
+from gufic_bench.config.scenario import load_scenario
 from gufic_bench.controllers import make_controller
-from gufic_bench.ik import start_pose
-from gufic_bench.scenario import load_scenario
+from gufic_bench.seam.backend import RobotState
 from tests.oracle import hat6, homogeneous, potential
 
 M = np.diag([5.0, 5.0, 5.0, 1.0, 1.0, 1.0])

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.linalg import expm
 
-from gufic_bench.backend import RobotState
+from gufic_bench.seam.backend import RobotState
 
 #: The paper's law as printed (``paper``) and the published implementation's (``published``).
 PAPER = {"p_on_measurement": False, "gate_width": 0.0, "clamp": 0.0, "shaping": False,

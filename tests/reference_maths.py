@@ -1,7 +1,7 @@
 """Matrix forms of the paper's SE(3) maths, written the plain way, for the tests only.
 
 The package computes these quantities in closed, scalar forms on the control loop's hot path
-(gufic_bench/se3.py, gufic_bench/fields.py); the tests check those against the definitions
+(gufic_bench/maths/se3.py, gufic_bench/maths/fields.py); the tests check those against the definitions
 below, and the paper's identities (Ad homomorphism, left invariance of f_G, Ṗ = f_Gᵀe_V) on these.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gufic_bench.se3 import cross, vee_skew
+from gufic_bench.maths.se3 import cross, vee_skew
 
 
 def hat3(w: np.ndarray) -> np.ndarray:
@@ -128,7 +128,7 @@ def psi(R: np.ndarray, p: np.ndarray, R_d: np.ndarray, p_d: np.ndarray) -> float
 
 def velocity_field(R, p, V, des, zeta, sign=1.0):
     """(V_d, V̇_d, e_G) of the package's velocity field (paper eq. 14) for a DesiredState."""
-    from gufic_bench.fields import velocity_field as field
+    from gufic_bench.maths.fields import velocity_field as field
 
     c = np.ascontiguousarray
     return field(c(R, dtype=float), c(p, dtype=float), c(V, dtype=float), c(des.R, dtype=float),
@@ -177,7 +177,7 @@ def pinocchio_model(robot_dir, gravity=(0.0, 0.0, -9.81)):
 
 
 def as_matrix(g) -> np.ndarray:
-    """The 4x4 matrix of a gufic_bench.lie.SE3."""
+    """The 4x4 matrix of a gufic_bench.maths.lie.SE3."""
     out = np.eye(4)
     out[:3, :3], out[:3, 3] = g.R, g.p
     return out

@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gufic_bench import ensemble
-from gufic_bench.attribution import Effect, claims, variance_split, verdicts
+from gufic_bench.analysis.attribution import Effect, claims, variance_split, verdicts
+from gufic_bench.run import ensemble
 
 
 def test_a_members_perturbation_is_seeded_and_micro():
@@ -116,7 +116,7 @@ def test_each_preset_is_judged_on_its_own_with_its_own_time_step_error():
 
 
 def test_richardson_recovers_a_second_order_error():
-    from gufic_bench.convergence import estimate
+    from gufic_bench.analysis.convergence import estimate
 
     h = np.array([1e-3, 5e-4, 2.5e-4, 1.25e-4])
     f = 2.0 + 3e5 * h**2  # f(1 ms) = 2.3: 15% off the limit 2
@@ -127,7 +127,7 @@ def test_richardson_recovers_a_second_order_error():
 
 
 def test_differences_inside_the_noise_are_not_an_order():
-    from gufic_bench.convergence import estimate
+    from gufic_bench.analysis.convergence import estimate
 
     h = np.array([1e-3, 5e-4, 2.5e-4])
     f = np.array([1.00, 1.01, 1.005])

@@ -10,13 +10,13 @@ import re
 
 import numpy as np
 import pytest
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-from gufic_bench.backend import load_backend
-from gufic_bench.bench import format_ratios, format_rows, fused_timing, measure
+from gufic_bench.commands.bench import format_ratios, format_rows, fused_timing, measure
+from gufic_bench.config.ik import solve_ik, start_pose
+from gufic_bench.config.scenario import load_scenario
 from gufic_bench.controllers import make_controller
-from gufic_bench.ik import solve_ik, start_pose
-from gufic_bench.scenario import load_scenario
+from gufic_bench.seam.backend import load_backend
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_bench_command_measures_every_figure():
     assert r.closed_loop_steps_per_s > 0 and r.controller_us > 0 and r.engine_us > 0
     assert 0 < r.engine_in_loop_us < r.adapter_us  # the engine's share of the adapter step
     assert "closed loop" in format_rows(rows)
-    from gufic_bench import jit
+    from gufic_bench.maths import jit
 
     assert math.isnan(r.fused_us)  # a line has no compiled trajectory kernel: not fused
     if jit.COMPILED:  # a circle on MuJoCo runs fused: its loop's cost and the engine's share
@@ -92,8 +92,8 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
     """With the cache filled, a fresh interpreter compiles nothing: every law is loaded from
     the cache (what is asserted is what numba did, not how long it took on this machine); the
     first run's compiling is booked to the laws and to the fused loop."""
-    from gufic_bench import jit
-    from gufic_bench.compile_time import measure_compile_time
+    from gufic_bench.commands.compile_time import measure_compile_time
+    from gufic_bench.maths import jit
 
     ct = measure_compile_time("plane_circle", "mujoco", "gufic")
     if not jit.COMPILED:  # NUMBA_DISABLE_JIT=1 or no numba: nothing compiles, nothing to time
@@ -105,7 +105,7 @@ def test_a_filled_numba_cache_takes_compiling_off_the_second_run():
 
 
 def test_the_bench_table_aligns_every_column_with_its_header():
-    from gufic_bench.bench import BenchRow
+    from gufic_bench.commands.bench import BenchRow
 
     rows = [BenchRow("drake/hydroelastic_sap", "a_long_plugin_name", 5432.1, 5000.0, 18.25,
                      40.0, 30.0, 25.0),

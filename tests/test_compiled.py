@@ -13,21 +13,21 @@ import sys
 
 import numpy as np
 import pytest
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 
+from gufic_bench.config.scenario import load_scenario
 from gufic_bench.controllers import make_controller
-from gufic_bench.runner import _start_configuration
-from gufic_bench.scenario import load_scenario
+from gufic_bench.run.runner import _start_configuration
 
 FIELDS = ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench", "C", "J_b_dot")
 
 REPLAY = """
 import sys
 import numpy as np
-from gufic_bench import jit
-from gufic_bench.backend import RobotState
+from gufic_bench.maths import jit
+from gufic_bench.seam.backend import RobotState
 from gufic_bench.controllers import make_controller
-from gufic_bench.scenario import load_scenario
+from gufic_bench.config.scenario import load_scenario
 assert not jit.COMPILED
 with np.load(sys.argv[1]) as f:
     d = {k: f[k] for k in f.files}  # an NpzFile reads a key from the zip at every access

@@ -1,4 +1,4 @@
-"""The public compiled path (gufic_bench/compiled.py, docs/compiled.md): a parallel
+"""The public compiled path (gufic_bench/controllers/compiled.py, docs/compiled.md): a parallel
 force/position controller written here, in the test file, as one compiled step with declared
 parameters, state and outputs, registered as an installed distribution registers it. It runs
 serially and in lockstep with the same results bit for bit, its compiled step equals the same
@@ -15,7 +15,9 @@ import sys
 import numpy as np
 import pytest
 
-from gufic_bench.compiled import (
+from gufic_bench.base.registry import CONTROLLERS
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.controllers.compiled import (
     Channel,
     CompiledController,
     Field,
@@ -26,8 +28,6 @@ from gufic_bench.compiled import (
     tmatvec,
     velocity_field,
 )
-from gufic_bench.registry import CONTROLLERS
-from gufic_bench.scenario import load_scenario
 
 # --- the third party's code ------------------------------------------------------------------
 
@@ -96,7 +96,7 @@ def _scenario(duration: float, seed: int = 0, gains: dict | None = None):
     if gains:
         raw = dict(sc.raw)
         raw["controllers"] = dict(raw.get("controllers", {})) | {"pfc": gains}
-        from gufic_bench.scenario import parse_scenario
+        from gufic_bench.config.scenario import parse_scenario
 
         sc = dataclasses.replace(parse_scenario(raw, sc.file), duration=duration,
                                  task=dataclasses.replace(sc.task, start=st))  # fmt: skip
@@ -107,7 +107,8 @@ def _scenario(duration: float, seed: int = 0, gains: dict | None = None):
 
 
 def test_the_compiled_plugin_runs_and_presses(pfc):
-    from gufic_bench.runner import RunSpec, run
+    from gufic_bench.run.runner import run
+    from gufic_bench.run.spec import RunSpec
 
     r = run(RunSpec(_scenario(3.0), "pfc", "mujoco"))
     assert r.status == "ok", r.reason
@@ -123,8 +124,9 @@ def test_lockstep_equals_serial_bit_for_bit(pfc, tmp_path):
     four runs one by one: statuses, metrics and every channel of the time series, bit for bit."""
     import pandas as pd
 
-    from gufic_bench.lockstep import compiled_law, run_lockstep
-    from gufic_bench.runner import RunSpec, run
+    from gufic_bench.run.lockstep import compiled_law, run_lockstep
+    from gufic_bench.run.runner import run
+    from gufic_bench.run.spec import RunSpec
 
     specs = [RunSpec(_scenario(d, seed, g), "pfc", "mujoco")
              for d, seed, g in ((1.5, 0, None), (1.2, 3, None), (1.5, 5, {"k_f": 2.0}),
@@ -146,10 +148,10 @@ def test_lockstep_equals_serial_bit_for_bit(pfc, tmp_path):
 REPLAY = """
 import sys
 import numpy as np
-from gufic_bench import jit
-from gufic_bench.backend import RobotState
-from gufic_bench.scenario import load_scenario
-from gufic_bench.schema import Reader
+from gufic_bench.maths import jit
+from gufic_bench.seam.backend import RobotState
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.base.schema import Reader
 from tests.test_compiled_plugin import PFC
 assert jit.COMPILED == (sys.argv[3] == "compiled")
 sc = load_scenario("plane_regulation")
@@ -174,10 +176,10 @@ def test_the_compiled_step_equals_the_plain_python_step_and_is_cached(pfc, tmp_p
     """Snapshots of a MuJoCo run replayed through the controller compiled and with numba
     disabled: the same torques (≤ 1e-12 of their size). The compiled replay runs twice in fresh
     interpreters: the second loads the generated kernels from numba's cache."""
-    from gufic_bench.backends.mujoco_backend import MujocoBackend
+    from gufic_bench.backends.mujoco.backend import MujocoBackend
 
     from gufic_bench.controllers import make_controller
-    from gufic_bench.runner import _start_configuration
+    from gufic_bench.run.runner import _start_configuration
 
     sc = _scenario(2.0)
     backend = MujocoBackend(sc.scene)
@@ -236,7 +238,7 @@ def test_the_contract_holds_for_the_compiled_plugin(pfc):
 
 @pytest.mark.slow
 def test_a_sweep_of_a_gain_element_with_only_a_python_default_says_to_set_it_first(pfc, capsys):
-    from gufic_bench.sweep import main_sweep
+    from gufic_bench.commands.sweep import main_sweep
 
     sweep = pfc / "kp.toml"
     text = ('name = "kp"\nscenario = "plane_regulation"\ncontrollers = ["pfc"]\n'

@@ -9,13 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from gufic_bench import contact_summary as cs
-from gufic_bench import plausibility
-from gufic_bench.backend import load_backend
-from gufic_bench.errors import BenchError, ScenarioError
-from gufic_bench.registry import BACKENDS, METRICS
-from gufic_bench.runlog import RunLog
-from gufic_bench.scenario import load_scenario
+from gufic_bench.base.errors import BenchError, ScenarioError
+from gufic_bench.base.registry import BACKENDS, METRICS
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.run import plausibility
+from gufic_bench.seam import contact_summary as cs
+from gufic_bench.seam.backend import load_backend
+from gufic_bench.seam.runlog import RunLog
 
 # --- the record of one step -------------------------------------------------------------------
 
@@ -152,7 +152,7 @@ def test_without_a_record_the_audit_is_empty():
 
 
 def test_a_declared_criterion_must_be_one_the_audit_knows(tmp_path):
-    from gufic_bench.paths import SCENARIO_DIR
+    from gufic_bench.base.paths import SCENARIO_DIR
 
     path = tmp_path / "s.toml"
     path.write_text((SCENARIO_DIR / "plane_regulation.toml").read_text()
@@ -184,7 +184,7 @@ def test_every_engine_reports_a_press_the_same_way(engine):
     cone, nothing pushes from a distance, and in_contact is "normal force above 0.1 N"; in free
     space the record is empty."""
     from gufic_bench.backends.contact_fit import joint_damping
-    from gufic_bench.backends.pybullet_armature import press_start
+    from gufic_bench.backends.pybullet.armature import press_start
 
     sc = load_scenario("plane_regulation")
     b = load_backend(engine)(sc.scene, "matched")
@@ -218,8 +218,9 @@ def test_compliant_surfaces_break_coulombs_cone_and_the_run_is_suspect(tmp_path)
     plate exceeds what friction can give, and the audit makes the run suspect naming the cone;
     the same run on the library's rigid surfaces is ok."""
     pytest.importorskip("pydrake")
-    from gufic_bench.paths import SCENARIO_DIR
-    from gufic_bench.runner import RunSpec, run
+    from gufic_bench.base.paths import SCENARIO_DIR
+    from gufic_bench.run.runner import run
+    from gufic_bench.run.spec import RunSpec
 
     text = (SCENARIO_DIR / "plane_circle.toml").read_text().replace("duration = 10.0", "duration = 2.5")
     rigid = tmp_path / "rigid.toml"

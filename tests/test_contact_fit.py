@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from gufic_bench.backends import contact_fit
 
-from gufic_bench.contact import PhysicalContact, load_physical
+from gufic_bench.config.contact import PhysicalContact, load_physical
 
 
 def test_the_specifications_name_tool_plate_and_three_numbers():

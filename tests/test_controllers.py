@@ -17,8 +17,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from gufic_bench.config.scenario import load_scenario
 from gufic_bench.controllers import make_controller
-from gufic_bench.scenario import load_scenario
 from gufic_bench.testing.contracts import snapshots
 from tests.oracle import PAPER, PUBLISHED, OracleGIC, OracleGUFIC, homogeneous
 
@@ -47,7 +47,7 @@ def oracle_for(sc, g, preset):
 def with_tanks(g, tanks):
     if tanks is None:
         return g
-    from gufic_bench.tanks import TankSpec
+    from gufic_bench.maths.tanks import TankSpec
 
     spec = TankSpec(*tanks)
     return replace(g, force_tank=spec, impedance_tank=spec)
@@ -107,9 +107,9 @@ def test_gufic_equals_the_oracle_along_a_closed_loop(preset):
     """1 s of plane_circle on MuJoCo (start, approach, first contact), the snapshot's C and J̇_b
     from Pinocchio: each step the oracle, carried along with the same snapshots, gives the same
     torque."""
-    from gufic_bench.backends.mujoco_backend import MujocoBackend
+    from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-    from gufic_bench.runner import _start_configuration
+    from gufic_bench.run.runner import _start_configuration
 
     sc = load_scenario("plane_circle")
     g = sc.controller_config("gufic")

@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from gufic_bench.ensemble import is_ensemble
-from gufic_bench.paths import REPO_ROOT
-from gufic_bench.table import cell_means, ensemble_table, paper_comparison, summary_table
+from gufic_bench.analysis.table import cell_means, ensemble_table, paper_comparison, summary_table
+from gufic_bench.base.paths import REPO_ROOT
+from gufic_bench.run.ensemble import is_ensemble
 
 SKIP = {".git", ".venv", "build", "runs", "__pycache__", ".pytest_cache", ".ruff_cache"}
 TEXT = {".py", ".md", ".toml", ".txt", ".cfg", ".yml", ".yaml", ""}

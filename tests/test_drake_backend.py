@@ -1,4 +1,4 @@
-"""The Drake adapter: the seam's quantities (gufic_bench/backend.py) with the same robot as
+"""The Drake adapter: the seam's quantities (gufic_bench/seam/backend.py) with the same robot as
 Pinocchio, the F/T sign on a static press, the contact flag and wrench, the passive torque the
 plant applied, and the fitted contact models."""
 
@@ -11,14 +11,14 @@ pytest.importorskip("pydrake")
 pytest.importorskip("pinocchio")
 
 from gufic_bench.backends import contact_fit, equivalence
-from gufic_bench.backends.drake_backend import DrakeBackend
-from gufic_bench.backends.drake_scene import read_contact_model
+from gufic_bench.backends.drake.backend import DrakeBackend
+from gufic_bench.backends.drake.scene import read_contact_model
 from gufic_bench.backends.pinocchio_model import PinocchioModel
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.ik import solve_ik
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.scenario import load_scenario
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.config.ik import solve_ik
+from gufic_bench.config.scenario import load_scenario
 
 FINGER_WEIGHT = 0.02 * 9.81  # N: what the sensor carries besides the contact
 Q_GUESS = np.array([0.0, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 1.5707963267948966])

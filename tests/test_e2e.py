@@ -1,5 +1,5 @@
 """End to end: ``python -m gufic_bench --backend mujoco`` rebuilds the paper's Table 1 within the
-bands of gufic_bench/reference.py and writes the result directory of the output contract
+bands of gufic_bench/analysis/reference.py and writes the result directory of the output contract
 (docs/design.md)."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import json
 import pandas as pd
 import pytest
 
-from gufic_bench.cli import main
-from gufic_bench.reference import PAPER_TABLE1, TABLE1_TOLERANCE
-from gufic_bench.results import summary_columns
-from gufic_bench.scenario import load_scenario
+from gufic_bench.analysis.reference import PAPER_TABLE1, TABLE1_TOLERANCE
+from gufic_bench.commands.cli import main
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.store.results import summary_columns
 
 pytestmark = pytest.mark.slow
 

@@ -10,7 +10,7 @@ import math
 import pandas as pd
 import pytest
 
-from gufic_bench.cli import main
+from gufic_bench.commands.cli import main
 
 pytestmark = pytest.mark.slow
 
@@ -48,7 +48,7 @@ def test_lockstep_members_equal_members_run_one_at_a_time(ensemble_dir, tmp_path
 
 
 def test_limits_from_the_members_spread_hold_every_member(ensemble_dir, tmp_path, capsys):
-    from gufic_bench.limits import K_SPREAD, REL_FLOOR, load_thresholds
+    from gufic_bench.analysis.limits import K_SPREAD, REL_FLOOR, load_thresholds
 
     limits = tmp_path / "limits.toml"
     assert main(["check", str(ensemble_dir), "--thresholds", str(limits), "--update"]) == 0
@@ -69,7 +69,7 @@ def test_the_preset_comparison_of_an_ensemble_shows_each_cells_members_mean():
     suspect member (its contact, not its tanks) does not make the tanks claim fail."""
     import pandas as pd
 
-    from gufic_bench.table import preset_comparison
+    from gufic_bench.analysis.table import preset_comparison
 
     rows = []
     for preset, ctrl, k in [(p, c, k) for p in ("published", "paper") for c in ("gufic", "gic")

@@ -10,10 +10,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from gufic_bench import registry, suite
-from gufic_bench.cli import main
-from gufic_bench.errors import BackendUnavailable
-from gufic_bench.paths import SCENARIO_DIR
+from gufic_bench.base import registry
+from gufic_bench.base.errors import BackendUnavailable
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
+from gufic_bench.orchestration import suite
 
 BASE = (SCENARIO_DIR / "plane_regulation.toml").read_text()
 
@@ -103,10 +104,11 @@ def test_an_engine_that_cannot_take_a_step_fails_the_run_not_the_suite():
     engine's reason and no metrics, like a run that diverged."""
     import math
 
-    from gufic_bench.backends.mujoco_backend import MujocoBackend
+    from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-    from gufic_bench.errors import EngineFailure
-    from gufic_bench.runner import RunSpec, _run
+    from gufic_bench.base.errors import EngineFailure
+    from gufic_bench.run.runner import _run
+    from gufic_bench.run.spec import RunSpec
 
     class Failing(MujocoBackend):
         def step(self, tau):
@@ -114,7 +116,7 @@ def test_an_engine_that_cannot_take_a_step_fails_the_run_not_the_suite():
                 raise EngineFailure("the discrete update solver failed to converge")
             return super().step(tau)
 
-    from gufic_bench.scenario import load_scenario
+    from gufic_bench.config.scenario import load_scenario
 
     spec = RunSpec(load_scenario("plane_regulation"), "gufic", "mujoco")
     b = Failing(spec.scenario.scene)

@@ -1,4 +1,4 @@
-"""The fused loop (gufic_bench/fused.py, backends/mujoco_fused.py) equals the step-by-step
+"""The fused loop (gufic_bench/run/fused.py, backends/mujoco/fused.py) equals the step-by-step
 runner bit for bit: the engine kernel's snapshot equals the adapter's step, and a fused run's
 record and metrics equal the same run stepped through Backend.step and the controller's call."""
 
@@ -8,11 +8,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-from gufic_bench import fused, jit
-from gufic_bench.runner import RunSpec, run
-from gufic_bench.scenario import load_scenario
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.maths import jit
+from gufic_bench.run import fused
+from gufic_bench.run.runner import run
+from gufic_bench.run.spec import RunSpec
 
 pytestmark = pytest.mark.skipif(not jit.COMPILED, reason="the fused loop needs compiled laws")
 
@@ -25,7 +27,7 @@ def test_the_engine_kernel_snapshot_equals_the_adapters_step():
     step(), one through the fused loop's compiled engine step; every field, bit for bit."""
     sc = load_scenario("plane_regulation")
     a, b = MujocoBackend(sc.scene), MujocoBackend(sc.scene)
-    from gufic_bench.backends.pybullet_armature import press_start
+    from gufic_bench.backends.pybullet.armature import press_start
 
     q0 = press_start(a, sc.scene, 0.002)
     sa, sb = a.reset(q0), b.reset(q0)
@@ -80,7 +82,7 @@ def test_a_fused_run_equals_the_step_by_step_run(monkeypatch, tmp_path, controll
 
 def test_a_run_that_leaves_the_safe_set_stops_where_the_step_by_step_run_stops(monkeypatch):
     """A joint-speed limit the run crosses: the same step, the same reason."""
-    from gufic_bench import runner
+    from gufic_bench.run import runner
 
     monkeypatch.setattr(runner, "MAX_JOINT_SPEED", 0.05)
     spec = RunSpec(dataclasses.replace(load_scenario("plane_circle"), duration=1.0), "gufic",

@@ -19,12 +19,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from gufic_bench import outdir, plausibility
-from gufic_bench.cli import main
+from gufic_bench.base.paths import REPO_ROOT, SCENARIO_DIR
+from gufic_bench.base.registry import CONTROLLERS
+from gufic_bench.commands.cli import main
 from gufic_bench.controllers import controller_class
-from gufic_bench.paths import REPO_ROOT, SCENARIO_DIR
-from gufic_bench.recorder import Recorder
-from gufic_bench.registry import CONTROLLERS
+from gufic_bench.run import plausibility
+from gufic_bench.run.recorder import Recorder
+from gufic_bench.store import outdir
 
 BASE = (SCENARIO_DIR / "plane_regulation.toml").read_text()
 
@@ -47,7 +48,7 @@ def one_error_line(capsys) -> str:
 @pytest.fixture
 def no_runs(monkeypatch):
     """Any run that starts fails the test: refusals must come before anything runs."""
-    from gufic_bench import suite
+    from gufic_bench.orchestration import suite
 
     monkeypatch.setattr(suite, "run", lambda *a, **k: pytest.fail("a run started"))
 
@@ -94,8 +95,9 @@ def test_a_start_inside_a_surface_names_the_depth_and_the_engine(tmp_path, capsy
 
 def test_a_start_in_light_contact_is_allowed(tmp_path):
     """The pads 0.5 mm into the box: allowed (1 mm tolerance)."""
-    from gufic_bench.runner import RunSpec, preflight
-    from gufic_bench.scenario import load_scenario
+    from gufic_bench.config.scenario import load_scenario
+    from gufic_bench.run.runner import preflight
+    from gufic_bench.run.spec import RunSpec
 
     path = variant(tmp_path, "offset = [0.05, -0.05, -0.10]\nrotation_zyx_deg = [15.0, -15.0, 15.0]",
                    "offset = [0.0, 0.0, -0.003]\nrotation_zyx_deg = [0.0, 0.0, 0.0]")  # fmt: skip
@@ -248,7 +250,7 @@ def test_an_absurd_run_is_suspect_in_the_table_the_report_and_check(tmp_path, ca
 def test_no_committed_run_that_is_ok_breaks_a_criterion_its_model_does_not_declare():
     """Every committed result with status ok passes the contact audit (or breaks only what its
     contact model declares) and created less energy than the passivity limit."""
-    from gufic_bench.scenario import load_scenario
+    from gufic_bench.config.scenario import load_scenario
 
     files = ["results/paper_suite/summary.csv", "results/paper_law/summary.csv",
              "results/scenes/summary.csv"]  # fmt: skip
@@ -267,7 +269,7 @@ def test_no_committed_run_that_is_ok_breaks_a_criterion_its_model_does_not_decla
 
 @pytest.mark.parametrize("name", CONTROLLERS.names())
 def test_the_record_keeps_under_a_kilobyte_per_step(name):
-    from gufic_bench.scenario import load_scenario
+    from gufic_bench.config.scenario import load_scenario
 
     sc = load_scenario("plane_circle")
     ctrl = controller_class(name)(sc.task, sc.controller_config(name), sc.dt)
@@ -290,7 +292,7 @@ def test_a_300_s_run_stays_under_the_stated_memory_bound(tmp_path):
         'name = "free_motion"', 'name = "soak"'))  # fmt: skip
     # The peak of this process's own memory (VmHWM, kB): getrusage's ru_maxrss would also count
     # the parent's (pytest's) high-water mark, which Linux folds into the child's at exec.
-    code = ("import re, sys; from gufic_bench.cli import main; "
+    code = ("import re, sys; from gufic_bench.commands.cli import main; "
             f"c = main(['--scenario', {str(path)!r}, '--controller', 'gic', '--out', "
             f"{str(tmp_path / 'out')!r}, '--quiet']); "
             "print(re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read()).group(1)); "

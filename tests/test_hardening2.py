@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from gufic_bench import registry
-from gufic_bench.cli import main
-from gufic_bench.paths import SCENARIO_DIR
+from gufic_bench.base import registry
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
 
 BASE = (SCENARIO_DIR / "plane_regulation.toml").read_text()
 
@@ -41,7 +41,7 @@ def one_error_line(capsys) -> str:
 @pytest.fixture
 def no_runs(monkeypatch):
     """Any run that starts fails the test: refusals must come before anything runs."""
-    from gufic_bench import suite
+    from gufic_bench.orchestration import suite
 
     monkeypatch.setattr(suite, "run", lambda *a, **k: pytest.fail("a run started"))
 
@@ -285,7 +285,7 @@ def test_backend_all_runs_the_engines_that_import_and_names_each_skipped(monkeyp
         return eps
 
     monkeypatch.setattr(registry, "entry_points", without_drake)
-    from gufic_bench.backend import installed_backends
+    from gufic_bench.seam.backend import installed_backends
 
     assert installed_backends("--backend all") == ["mujoco", "pybullet"]
     (line,) = capsys.readouterr().err.splitlines()
@@ -296,7 +296,7 @@ def test_backend_all_runs_the_engines_that_import_and_names_each_skipped(monkeyp
 
 
 def test_a_scenario_with_the_old_default_model_loads_as_stock_with_a_notice(tmp_path, capsys):
-    from gufic_bench.scenario import load_scenario
+    from gufic_bench.config.scenario import load_scenario
 
     path = variant(tmp_path, '[contact.mujoco]\ndefault = "published"',
                    '[contact.mujoco]\ndefault = "default"\n\n[contact.mujoco.models.default]\n'

@@ -19,9 +19,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from gufic_bench import suite
-from gufic_bench.cli import main
-from gufic_bench.paths import SCENARIO_DIR
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
+from gufic_bench.orchestration import suite
 
 BASE = (SCENARIO_DIR / "plane_regulation.toml").read_text()
 
@@ -92,12 +92,12 @@ def test_an_unchanged_resume_keeps_the_stored_run(tmp_path, monkeypatch):
 
 def test_an_identity_covers_every_field_of_a_run_spec_and_names_what_changed():
     """A field added to RunSpec (an ensemble member, say) is part of the identity without a
-    change to gufic_bench/identity.py; the default contact model and preset hash as resolved."""
+    change to gufic_bench/run/identity.py; the default contact model and preset hash as resolved."""
     from dataclasses import dataclass
 
-    from gufic_bench.identity import changed, identity
-    from gufic_bench.runner import RunSpec
-    from gufic_bench.scenario import load_scenario
+    from gufic_bench.config.scenario import load_scenario
+    from gufic_bench.run.identity import changed, identity
+    from gufic_bench.run.spec import RunSpec
 
     @dataclass(frozen=True)
     class Member(RunSpec):
@@ -179,7 +179,7 @@ def test_check_refuses_a_summary_cut_in_half_or_edited(tmp_path, capsys):
 # --- 5: one command per directory -----------------------------------------------------------------
 
 
-HOLD = ("import sys, time; from pathlib import Path; from gufic_bench.outlock import DirLock; "
+HOLD = ("import sys, time; from pathlib import Path; from gufic_bench.store.outlock import DirLock; "
         "DirLock(Path(sys.argv[1])).acquire(); print('locked', flush=True); time.sleep(600)")  # fmt: skip
 
 
@@ -278,7 +278,7 @@ def test_a_file_size_limit_keeps_the_finished_runs_marked_partial(tmp_path):
 
 def test_no_room_for_the_summary_keeps_the_work_directory_for_the_next_command(tmp_path, monkeypatch,
                                                                                capsys):  # fmt: skip
-    from gufic_bench import results
+    from gufic_bench.store import results
 
     path, out = scenario(tmp_path), tmp_path / "out"
 
@@ -300,7 +300,7 @@ def test_no_room_for_the_summary_keeps_the_work_directory_for_the_next_command(t
 
 
 def test_a_full_disk_during_a_sweep_keeps_every_stored_run(tmp_path, monkeypatch, capsys):
-    from gufic_bench.sweep import command
+    from gufic_bench.commands import sweep as command
 
     sweep = tmp_path / "s.toml"
     sweep.write_text(f'name = "s"\nscenario = "{scenario(tmp_path, duration=0.05)}"\n'

@@ -16,8 +16,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from gufic_bench.cli import main
-from gufic_bench.paths import SCENARIO_DIR
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
 
 BASE = (SCENARIO_DIR / "plane_regulation.toml").read_text()
 
@@ -140,10 +140,10 @@ def test_a_non_finite_torque_fails_the_run_on_every_engine(tmp_path, monkeypatch
 def batch(path: Path, controller: str, **variants: tuple[str, str]) -> list:
     """Runs of one scene in one lockstep batch (as a sweep makes them: one scenario document,
     a key changed per world)."""
-    from gufic_bench.lockstep import run_lockstep
-    from gufic_bench.runner import RunSpec
-    from gufic_bench.scenario import parse_scenario
-    from gufic_bench.schema import parse_toml
+    from gufic_bench.base.schema import parse_toml
+    from gufic_bench.config.scenario import parse_scenario
+    from gufic_bench.run.lockstep import run_lockstep
+    from gufic_bench.run.spec import RunSpec
 
     specs = []
     for old, new in variants.values():
@@ -244,7 +244,7 @@ def test_check_update_names_the_metrics_it_dropped(tmp_path, capsys):
 
 COMPILE = """
 import multiprocessing, sys
-from gufic_bench.jit import jit, jit_seconds
+from gufic_bench.maths.jit import jit, jit_seconds
 @jit
 def f(x):
     return x + 1
@@ -263,7 +263,7 @@ print(jit_seconds() > 0, p.exitcode)
 
 
 def test_the_first_compile_is_said_once_also_by_forked_workers(tmp_path):
-    from gufic_bench import jit
+    from gufic_bench.maths import jit
 
     if not jit.COMPILED:
         pytest.skip("the laws run uncompiled here (NUMBA_DISABLE_JIT or no numba): nothing compiles")
@@ -278,7 +278,7 @@ def test_the_first_compile_is_said_once_also_by_forked_workers(tmp_path):
 
 @pytest.mark.slow
 def test_a_cold_cache_reports_the_compile_beside_steps_per_s(tmp_path):
-    from gufic_bench import jit
+    from gufic_bench.maths import jit
 
     if not jit.COMPILED:
         pytest.skip("the laws run uncompiled here (NUMBA_DISABLE_JIT or no numba): nothing compiles")

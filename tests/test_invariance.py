@@ -13,9 +13,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.runner import RunSpec, run
-from gufic_bench.scenario import parse_scenario
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.config.scenario import parse_scenario
+from gufic_bench.run.runner import run
+from gufic_bench.run.spec import RunSpec
 
 pytestmark = pytest.mark.slow
 

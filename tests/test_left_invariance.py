@@ -13,9 +13,9 @@ from types import MappingProxyType
 
 import numpy as np
 
+from gufic_bench.config.scenario import load_scenario
 from gufic_bench.controllers import make_controller
-from gufic_bench.scenario import load_scenario
-from gufic_bench.se3 import exp_so3
+from gufic_bench.maths.se3 import exp_so3
 from gufic_bench.testing.contracts import snapshots
 from gufic_bench.trajectories import DesiredState
 

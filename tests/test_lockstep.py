@@ -1,4 +1,4 @@
-"""Runs in lockstep (gufic_bench/lockstep.py) equal the same runs done one by one: every world
+"""Runs in lockstep (gufic_bench/run/lockstep.py) equal the same runs done one by one: every world
 of a batch sees the serial adapter's snapshot, and its run gives the serial run's metrics."""
 
 from __future__ import annotations
@@ -7,12 +7,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-from gufic_bench.backends.pybullet_armature import press_start
+from gufic_bench.backends.pybullet.armature import press_start
 
-from gufic_bench.backend import load_backend
-from gufic_bench.lockstep import groups, run_lockstep
-from gufic_bench.runner import RunSpec, run
-from gufic_bench.scenario import load_scenario
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.run.lockstep import groups, run_lockstep
+from gufic_bench.run.runner import run
+from gufic_bench.run.spec import RunSpec
+from gufic_bench.seam.backend import load_backend
 
 BATCHED = [name for name in ("mujoco", "pybullet") if load_backend(name).batched]
 
@@ -116,7 +117,7 @@ def test_runs_are_grouped_by_scene_and_capped():
 
 def test_long_runs_make_smaller_batches():
     """The record of a batch stays under lockstep.MEMORY_BUDGET."""
-    from gufic_bench.lockstep import BYTES_PER_STEP, MEMORY_BUDGET
+    from gufic_bench.run.lockstep import BYTES_PER_STEP, MEMORY_BUDGET
 
     sc = variant(0, 1000.0)
     cap = MEMORY_BUDGET // (BYTES_PER_STEP * sc.steps)
@@ -125,7 +126,7 @@ def test_long_runs_make_smaller_batches():
 
 
 def test_batches_are_spread_over_the_cores():
-    from gufic_bench.lockstep import spread
+    from gufic_bench.run.lockstep import spread
 
     assert spread([[0, 1, 2, 3, 4]], 2) == [[0, 1], [2, 3, 4]]
     assert spread([[0, 1, 2, 3], [4]], 2) == [[0, 1, 2, 3], [4]]

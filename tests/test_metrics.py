@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gufic_bench.metrics import compute
-from gufic_bench.runlog import RunLog
+from gufic_bench.seam.runlog import RunLog
 
 R_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # tool z down
 

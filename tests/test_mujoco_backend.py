@@ -1,4 +1,4 @@
-"""The MuJoCo adapter gives the core the quantities of the seam (gufic_bench/backend.py), with
+"""The MuJoCo adapter gives the core the quantities of the seam (gufic_bench/seam/backend.py), with
 the same robot as Pinocchio, and an F/T reading with the documented sign."""
 
 from __future__ import annotations
@@ -7,15 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from gufic_bench.backends import mujoco_scene
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends.mujoco import scene as mujoco_scene
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 from gufic_bench.backends.robot_model import load_robot
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.ik import solve_ik
-from gufic_bench.paths import ROBOT_DIR, SCENARIO_DIR
-from gufic_bench.scenario import load_scenario
-from gufic_bench.se3 import log_so3
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import ROBOT_DIR, SCENARIO_DIR
+from gufic_bench.config.ik import solve_ik
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.maths.se3 import log_so3
 from tests.reference_maths import e_G
 
 pin = pytest.importorskip("pinocchio", reason="pin (Pinocchio) is part of the test extra")
@@ -183,11 +183,11 @@ def test_the_contact_wrench_from_the_constraint_force_is_the_contact_lists(conta
     contact list of the forces and moments the pads exert about the TCP, at every step of a
     15 N press (to 1e-12 of its size); the contact sensors report the same contacts (their
     forces sum to the list's); the contact flag is "the normal force exceeds 0.1 N"."""
-    from gufic_bench.backends.mujoco_scene import CONTACT_SLOT, CONTACT_SLOTS
-    from gufic_bench.backends.mujoco_snapshot import contact_points
-    from gufic_bench.backends.pybullet_armature import press_start
+    from gufic_bench.backends.mujoco.scene import CONTACT_SLOT, CONTACT_SLOTS
+    from gufic_bench.backends.mujoco.snapshot import contact_points
+    from gufic_bench.backends.pybullet.armature import press_start
 
-    from gufic_bench.contact_summary import CONTACT_FORCE_N, FN, POINTS
+    from gufic_bench.seam.contact_summary import CONTACT_FORCE_N, FN, POINTS
 
     sc = load_scenario("plane_regulation")
     b = MujocoBackend(sc.scene, contact_model)

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from gufic_bench.cli import main
+from gufic_bench.analysis.limits import load_thresholds
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.base.registry import CONTROLLERS
+from gufic_bench.commands.cli import main
 from gufic_bench.controllers import Controller
-from gufic_bench.limits import load_thresholds
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.registry import CONTROLLERS
-from gufic_bench.se3 import vee_skew
+from gufic_bench.maths.se3 import vee_skew
 
 pytestmark = pytest.mark.slow
 
@@ -129,8 +129,8 @@ def test_a_hand_written_list_of_runs_gets_its_limits_and_a_preset_keeps_its_name
 
 
 def test_the_committed_thresholds_file_keeps_loading_and_round_trips(tmp_path):
-    from gufic_bench.limits import write_thresholds
-    from gufic_bench.thresholds import DEFAULT_PATH
+    from gufic_bench.analysis.limits import write_thresholds
+    from gufic_bench.commands.check import DEFAULT_PATH
 
     meta, limits = load_thresholds(DEFAULT_PATH)
     copy = tmp_path / "t.toml"
@@ -146,7 +146,7 @@ def test_a_rewrite_keeps_the_layout_and_adds_no_blank_lines(tmp_path):
     """Rewriting a thresholds file with the same runs changes only ``[meta]``'s time: tomlkit
     parses the blank line between two runs into the first, and every rewrite used to add
     another one per run. A note beside a run stays."""
-    from gufic_bench.limits import Limits, write_thresholds
+    from gufic_bench.analysis.limits import Limits, write_thresholds
 
     path = tmp_path / "MINE.toml"
     runs = [Limits("s", c, "mujoco", "published", {"trans_rmse_m": 0.1}) for c in "abc"]
@@ -165,7 +165,7 @@ def test_a_rewrite_keeps_the_layout_and_adds_no_blank_lines(tmp_path):
 def test_a_built_in_scenario_run_from_another_checkout_gets_no_scenario_file(tmp_path):
     """Results written from another clone record that clone's path to a built-in scenario; the
     limits name the scenario (the text is the built-in's), not a path into the other clone."""
-    from gufic_bench.thresholds import _scenario_files
+    from gufic_bench.commands.check import _scenario_files
 
     other = tmp_path / "other_clone" / "scenarios"
     other.mkdir(parents=True)

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 import gufic_bench
-from gufic_bench.paths import REPO_ROOT
+from gufic_bench.base.paths import REPO_ROOT
 
 pytestmark = pytest.mark.slow
 
@@ -93,15 +93,15 @@ def test_the_wheel_has_one_top_level_name_and_its_data(wheel):
     for scenario in (REPO_ROOT / "scenarios").glob("*.toml"):
         assert f"gufic_bench/scenarios/{scenario.name}" in names
     for data in ("robots/indy7/indy7.urdf", "robots/indy7/robot.toml",
-                 "reference_results/thresholds.toml", "backends/mujoco_backend.py"):  # fmt: skip
+                 "reference_results/thresholds.toml", "backends/mujoco/backend.py"):  # fmt: skip
         assert f"gufic_bench/{data}" in names
     entry_points = (
         zipfile.ZipFile(wheel)
         .read(f"gufic_bench-{gufic_bench.__version__}.dist-info/entry_points.txt")
         .decode()
     )
-    assert "gufic_bench.backends.mujoco_backend:MujocoBackend" in entry_points
-    assert "gufic-bench = gufic_bench.cli:main" in entry_points
+    assert "gufic_bench.backends.mujoco.backend:MujocoBackend" in entry_points
+    assert "gufic-bench = gufic_bench.commands.cli:main" in entry_points
 
 
 def test_the_installed_wheel_runs_from_an_empty_directory(installed, tmp_path):
@@ -191,7 +191,7 @@ def test_the_dirty_flag_counts_inputs_and_not_committed_results(tmp_path, monkey
     (code, scenarios, the thresholds file), not when another committed result directory did."""
     import subprocess
 
-    from gufic_bench import results
+    from gufic_bench.store import results
 
     repo = tmp_path / "repo"
     (repo / "results" / "old").mkdir(parents=True)

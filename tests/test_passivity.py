@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-from gufic_bench.cli import main
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.scenario import load_scenario
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
+from gufic_bench.config.scenario import load_scenario
 
 pin = pytest.importorskip("pinocchio", reason="pin (Pinocchio) is part of the test extra")
 from tests import reference_maths as rm  # noqa: E402

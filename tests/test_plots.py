@@ -12,10 +12,11 @@ import sys
 import pandas as pd
 import pytest
 
-from gufic_bench.cli import main
-from gufic_bench.errors import BenchError
-from gufic_bench.plots import KINDS, load_manifest, load_runs, plot_results, variant_colours
-from gufic_bench.report import main_plot, write_report
+from gufic_bench.analysis.plots import KINDS, plot_results, variant_colours
+from gufic_bench.analysis.report import main_plot, write_report
+from gufic_bench.analysis.result_dir import load_manifest, load_runs
+from gufic_bench.base.errors import BenchError
+from gufic_bench.commands.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +152,7 @@ def test_forces_agg_without_display(small, mplbackend):
     if mplbackend:
         env["MPLBACKEND"] = mplbackend
     code = (
-        "import sys, matplotlib; from pathlib import Path; from gufic_bench.plots import plot_results;"
+        "import sys, matplotlib; from pathlib import Path; from gufic_bench.analysis.plots import plot_results;"
         "chosen = matplotlib.rcParams['backend'];"  # right after import, before any figure
         "files = plot_results(Path(sys.argv[1]), ('png',)); print(chosen, len(files))"
     )
@@ -174,7 +175,7 @@ def test_every_declared_channel_is_drawn(suite):
     report.md links it."""
     import matplotlib.image as mpimg
 
-    from gufic_bench.channel_figures import channel_panels
+    from gufic_bench.analysis.channel_figures import channel_panels
 
     out, _, report = suite
     runs = load_runs(out, load_manifest(out))
@@ -190,7 +191,7 @@ def test_every_declared_channel_is_drawn(suite):
 
 
 def test_a_variant_drawn_later_is_thinner_so_agreeing_engines_stay_visible(small):
-    from gufic_bench.plots import Styles
+    from gufic_bench.analysis.plots import Styles
 
     runs = load_runs(small, load_manifest(small))
     styles = Styles.of_runs(runs)

@@ -14,14 +14,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gufic_bench.cli import main
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.base.registry import CONTROLLERS, METRICS, SURFACES
+from gufic_bench.base.schema import Reader
+from gufic_bench.commands.cli import main
 from gufic_bench.controllers import Channel, Controller
+from gufic_bench.maths.se3 import vee_skew
 from gufic_bench.metrics import metric
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.provenance import code_sha256
-from gufic_bench.registry import CONTROLLERS, METRICS, SURFACES
-from gufic_bench.schema import Reader
-from gufic_bench.se3 import vee_skew
+from gufic_bench.store.provenance import code_sha256
 from gufic_bench.surfaces.base import Surface
 
 # --- the third party's code ------------------------------------------------------------------
@@ -174,7 +174,7 @@ def test_a_third_party_controller_runs_through_suite_table_plots_and_check(third
 
 
 def test_a_sweep_finds_the_third_party_controller_and_metric_by_name(third_party):
-    from gufic_bench.sweep import main_sweep
+    from gufic_bench.commands.sweep import main_sweep
 
     sweep = third_party / "stiffness.toml"
     sweep.write_text(
@@ -234,7 +234,7 @@ def test_the_code_hash_follows_every_module_of_the_plugin_package(tmp_path, monk
 def test_the_vcs_commit_comes_from_direct_url_or_the_checkout(tmp_path, monkeypatch):
     import subprocess
 
-    from gufic_bench.provenance import plugins_used
+    from gufic_bench.store.provenance import plugins_used
 
     code = tmp_path / "src"
     (code / "vcspkg").mkdir(parents=True)
@@ -258,7 +258,7 @@ def test_the_vcs_commit_comes_from_direct_url_or_the_checkout(tmp_path, monkeypa
     subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q",
                     "--allow-empty", "-m", "x"], **run)  # fmt: skip
     head = subprocess.run(["git", "rev-parse", "HEAD"], text=True, **run).stdout.strip()
-    from gufic_bench import provenance
+    from gufic_bench.store import provenance
 
     provenance._git.cache_clear()
     (rec,) = plugins_used([("metrics", "always_one")])

@@ -11,17 +11,18 @@ import pytest
 pytest.importorskip("pybullet")
 pytest.importorskip("pinocchio")
 
-from gufic_bench.backends import equivalence, pybullet_armature
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends import equivalence
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 from gufic_bench.backends.pinocchio_model import PinocchioModel
-from gufic_bench.backends.pybullet_backend import PybulletBackend
-from gufic_bench.backends.pybullet_contact import read_contact_model
+from gufic_bench.backends.pybullet import armature as pybullet_armature
+from gufic_bench.backends.pybullet.backend import PybulletBackend
+from gufic_bench.backends.pybullet.contact import read_contact_model
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.ik import solve_ik
-from gufic_bench.paths import scenario_files
-from gufic_bench.scenario import load_scenario, parse_scenario
-from gufic_bench.se3 import log_so3
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import scenario_files
+from gufic_bench.config.ik import solve_ik
+from gufic_bench.config.scenario import load_scenario, parse_scenario
+from gufic_bench.maths.se3 import log_so3
 from tests import reference_maths as rm
 
 R_DOWN = pybullet_armature.R_DOWN
@@ -281,7 +282,7 @@ def test_contact_wrench_is_the_contact_points_force(scenario):
 def test_free_motion_has_no_contact_force(scenario):
     """In free space the recovered generalized contact force is rounding, far below the floor
     that flags a contact."""
-    from gufic_bench.backends.pybullet_backend import CONTACT_TORQUE_FLOOR
+    from gufic_bench.backends.pybullet.backend import CONTACT_TORQUE_FLOOR
 
     b = PybulletBackend(scenario.scene)
     try:
@@ -298,9 +299,9 @@ def test_free_motion_has_no_contact_force(scenario):
 
 
 def test_lumped_body_is_pinocchios_robot(pybullet_backend, pinocchio_model):
-    """The multibody built from Pinocchio (backends/pybullet_robot.py) has Pinocchio's M and bias
+    """The multibody built from Pinocchio (backends/pybullet/robot.py) has Pinocchio's M and bias
     to rounding, and the tool below the sensor is the two 0.01 kg fingers."""
-    from gufic_bench.backends.pybullet_robot import subtree_inertia, tool_collision_shapes
+    from gufic_bench.backends.pybullet.robot import subtree_inertia, tool_collision_shapes
 
     lo, hi = pybullet_backend.joint_limits
     A = np.diag(pinocchio_model.armature)
@@ -395,10 +396,10 @@ def test_tool_geometry_pybullet_cannot_build_is_refused(tmp_path):
     """A tool collision shape the multibody builder does not know names the URDF and the link."""
     import shutil
 
-    from gufic_bench.backends.pybullet_robot import tool_collision_shapes
+    from gufic_bench.backends.pybullet.robot import tool_collision_shapes
     from gufic_bench.backends.robot_model import load_robot
 
-    from gufic_bench.paths import ROBOT_DIR
+    from gufic_bench.base.paths import ROBOT_DIR
 
     d = tmp_path / "indy7"
     shutil.copytree(ROBOT_DIR / "indy7", d)

@@ -10,8 +10,8 @@ import sys
 import pytest
 from gufic_bench.backends.robot_model import load_robot
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.paths import ROBOT_DIR
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import ROBOT_DIR
 
 INDY7 = ROBOT_DIR / "indy7"
 

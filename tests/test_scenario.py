@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from gufic_bench.backends.mujoco_backend import MujocoBackend
+from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-from gufic_bench.cli import main
-from gufic_bench.contact import load_library
-from gufic_bench.errors import ScenarioError
-from gufic_bench.paths import SCENARIO_DIR, scenario_files
-from gufic_bench.scenario import load_scenario
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import SCENARIO_DIR, scenario_files
+from gufic_bench.commands.cli import main
+from gufic_bench.config.contact import load_library
+from gufic_bench.config.scenario import load_scenario
 
 BASE = (SCENARIO_DIR / "plane_circle.toml").read_text()
 

@@ -7,17 +7,17 @@ from __future__ import annotations
 import copy
 import tomllib
 
-from gufic_bench.backends.drake_backend import DrakeBackend
-from gufic_bench.backends.mujoco_backend import MujocoBackend
-from gufic_bench.backends.pybullet_backend import PybulletBackend
+from gufic_bench.backends.drake.backend import DrakeBackend
+from gufic_bench.backends.mujoco.backend import MujocoBackend
+from gufic_bench.backends.pybullet.backend import PybulletBackend
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from gufic_bench.contact import load_library
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.config.contact import load_library
+from gufic_bench.config.scenario import parse_scenario
 from gufic_bench.controllers import make_controller
-from gufic_bench.errors import ScenarioError
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.scenario import parse_scenario
 
 FILE = "fuzz.toml"
 #: The shipped scenarios, one with the contact models written out in full (as older files did).

@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import expm
 
-from gufic_bench import se3
-from gufic_bench.lie import SE3
+from gufic_bench.maths import se3
+from gufic_bench.maths.lie import SE3
 from tests import reference_maths as rm
 from tests.strategies import pose, rotation, spd3, twist, vec3
 
@@ -211,7 +211,7 @@ def test_quaternion_of_a_rotation_rebuilds_it(R):
 
 def test_log_so3_rows_is_log_so3_of_each_matrix():
     """The stacked form gives every row exactly what log_so3 gives its matrix (near 0 and π too)."""
-    from gufic_bench.se3 import exp_so3, log_so3, log_so3_rows
+    from gufic_bench.maths.se3 import exp_so3, log_so3, log_so3_rows
 
     rng = np.random.default_rng(5)
     w = rng.normal(size=(300, 3))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from gufic_bench.cli import main
+from gufic_bench.commands.cli import main
 
 #: Everything in summary.csv that a run computes (not its wall time).
 METRICS = [

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from gufic_bench.cli import main
-from gufic_bench.errors import ScenarioError
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.registry import SURFACES
-from gufic_bench.scenario import load_scenario
-from gufic_bench.se3 import rotation_zyx_deg
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.base.registry import SURFACES
+from gufic_bench.commands.cli import main
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.maths.se3 import rotation_zyx_deg
 from gufic_bench.surfaces.base import Surface
 from gufic_bench.surfaces.geometry import (
     box_vertices,
@@ -291,9 +291,9 @@ def test_piece_names_map_back_to_their_surface():
 
 
 def test_every_engine_registers_each_piece_as_environment_geometry(kinds, tmp_path):
-    from gufic_bench.backends.drake_backend import DrakeBackend
-    from gufic_bench.backends.mujoco_backend import MujocoBackend
-    from gufic_bench.backends.pybullet_backend import PybulletBackend
+    from gufic_bench.backends.drake.backend import DrakeBackend
+    from gufic_bench.backends.mujoco.backend import MujocoBackend
+    from gufic_bench.backends.pybullet.backend import PybulletBackend
 
     path = _scenario(tmp_path, "plane_regulation", STEP, 1.0)
     sc = load_scenario(path).scene
@@ -350,7 +350,7 @@ def test_a_kind_with_bad_pieces_is_refused_naming_the_surface(kinds, tmp_path):
     path = _scenario(tmp_path, "plane_regulation", STEP, 1.0)
     from dataclasses import replace
 
-    from gufic_bench.backends.mujoco_backend import MujocoBackend
+    from gufic_bench.backends.mujoco.backend import MujocoBackend
 
     @dataclass(frozen=True, eq=False)
     class FlatStep(Step):

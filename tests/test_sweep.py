@@ -12,9 +12,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.sweep import docpath, load_sweep, main_sweep
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.sweep import main_sweep
+from gufic_bench.sweep import docpath, load_sweep
 from gufic_bench.sweep import runs as sweep_runs
 
 #: Columns a run computes (not its wall time): equal, as written text, however it was run.

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from gufic_bench import tanks
-from gufic_bench.filters import WrenchFilter
-from gufic_bench.tanks import EnergyTank
+from gufic_bench.maths import tanks
+from gufic_bench.maths.filters import WrenchFilter
+from gufic_bench.maths.tanks import EnergyTank
 
 
 def tank(T: float, lower=0.5, margin=1.0, upper=20.0, integration="state") -> EnergyTank:
@@ -136,7 +136,7 @@ def test_passivity_audit_of_a_conservative_and_an_active_system():
     energy that appears from nowhere shows up as the residual and as energy created."""
     from types import SimpleNamespace
 
-    from gufic_bench.passivity import Audit, audit, impedance_storage
+    from gufic_bench.maths.passivity import Audit, audit, impedance_storage
 
     n, dt = 200, 1e-3
     eye = np.tile(np.eye(6), (n, 1, 1))

@@ -7,10 +7,10 @@ import re
 
 import pytest
 
-from gufic_bench.cli import main
-from gufic_bench.errors import ScenarioError
-from gufic_bench.limits import load_thresholds
-from gufic_bench.thresholds import DEFAULT_PATH
+from gufic_bench.analysis.limits import load_thresholds
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.commands.check import DEFAULT_PATH
+from gufic_bench.commands.cli import main
 
 pytestmark = pytest.mark.slow
 
@@ -88,7 +88,7 @@ def test_check_dir_judges_committed_results_without_running(tmp_path, capsys, mo
 
     import pandas as pd
 
-    from gufic_bench import thresholds
+    from gufic_bench.commands import check as thresholds
 
     monkeypatch.setattr(thresholds, "run_all", lambda *a, **k: pytest.fail("check DIR ran"))
     committed = DEFAULT_PATH.parent / "paper_suite"
@@ -123,7 +123,7 @@ def test_update_from_a_directory_with_failed_runs_refuses_unless_told_to_skip(tm
     """results/paper_law holds runs that are not ok (the printed law's impacts, suspect by the
     contact audit): --update refuses them, and with --skip-failed leaves them without limits and
     names each."""
-    from gufic_bench.paths import REPO_ROOT
+    from gufic_bench.base.paths import REPO_ROOT
 
     d = REPO_ROOT / "results" / "paper_law"
     out = tmp_path / "t.toml"

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gufic_bench import se3
-from gufic_bench.fields import transported_wrench
-from gufic_bench.registry import TRAJECTORIES as REGISTRY
+from gufic_bench.base.registry import TRAJECTORIES as REGISTRY
+from gufic_bench.maths import se3
+from gufic_bench.maths.fields import transported_wrench
 from gufic_bench.trajectories import DesiredState
 from gufic_bench.trajectories.circle import CircleTrajectory
 from gufic_bench.trajectories.sphere_arc import SphereArcTrajectory

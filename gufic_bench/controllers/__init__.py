@@ -3,10 +3,10 @@
 
 from __future__ import annotations
 
+from gufic_bench.base.errors import BenchError
+from gufic_bench.base.registry import CONTROLLERS
+from gufic_bench.base.schema import words
 from gufic_bench.controllers.base import Channel, Controller, joint_torque
-from gufic_bench.errors import BenchError
-from gufic_bench.registry import CONTROLLERS
-from gufic_bench.schema import words
 
 __all__ = [
     "Channel",

@@ -28,22 +28,22 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from gufic_bench.backend import RobotState
-from gufic_bench.filters import FilterSpec, WrenchFilter
-from gufic_bench.linalg import solve6
-from gufic_bench.schema import Reader, words
-from gufic_bench.task import Task
+from gufic_bench.base.schema import Reader, words
+from gufic_bench.config.task import Task
+from gufic_bench.maths.filters import FilterSpec, WrenchFilter
+from gufic_bench.maths.linalg import solve6
+from gufic_bench.seam.snapshot import RobotState
 from gufic_bench.trajectories import DesiredState
 
 if TYPE_CHECKING:
-    from gufic_bench.runlog import RunLog
+    from gufic_bench.seam.runlog import RunLog
 
 
 def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> np.ndarray:
     """τ = J_bᵀ(M̃ a + F) with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper eq. 1).
 
     For a square J_b (6 joints) J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one 6x6 solve and
-    no inverse (:func:`~gufic_bench.linalg.solve6`). For redundant arms the general form uses
+    no inverse (:func:`~gufic_bench.maths.linalg.solve6`). For redundant arms the general form uses
     two solves.
     """
     if J.shape[0] == J.shape[1]:
@@ -121,7 +121,7 @@ class Controller(ABC):
         getter = attrgetter(*attrs) if attrs else (lambda obj: ())
         self._values = (lambda obj: (getter(obj),)) if len(attrs) == 1 else getter
 
-    #: The law over a batch of worlds, compiled (gufic_bench.lockstep), or None: the lockstep
+    #: The law over a batch of worlds, compiled (gufic_bench.run.lockstep), or None: the lockstep
     #: runner then calls each world's controller. Signature: ``(R, p, J_b, qd, M, bias, R_d,
     #: p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau)``, every argument stacked over the worlds
     #: (the law's parameter, state and output rows P, S, O of :meth:`law_arrays`); it writes
@@ -159,12 +159,12 @@ class Controller(ABC):
     def booked_power(self, log: RunLog) -> np.ndarray | None:
         """Per logged step, the power (W) the law's own energy account sends out of its storage
         by design (damping it does not refund to a tank, a full tank's overflow), for the audit's
-        booked balance (gufic_bench/passivity.py); None: the law books nothing."""
+        booked balance (gufic_bench/maths/passivity.py); None: the law books nothing."""
         return None
 
     def unmetered_power(self, log: RunLog) -> dict[str, np.ndarray] | None:
         """Named mechanisms by which the loop creates energy that the law's account does not
-        meter, as power per logged step (W; e.g. gufic_bench.passivity.reference_power); the
+        meter, as power per logged step (W; e.g. gufic_bench.maths.passivity.reference_power); the
         audit reports what they leave unexplained. None: none named."""
         return None
 
@@ -186,9 +186,9 @@ class Controller(ABC):
 
     @classmethod
     def batch_law(cls, st, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau) -> None:
-        """The law over the worlds ``ids`` of batch snapshot ``st`` (gufic_bench.batch), writing
+        """The law over the worlds ``ids`` of batch snapshot ``st`` (gufic_bench.seam.batch), writing
         each world's torque into ``tau[i]``; default: :attr:`batch_kernel` on the snapshot's
-        fields (gufic_bench.compiled.CompiledController builds its own)."""
+        fields (gufic_bench.controllers.compiled.CompiledController builds its own)."""
         cls.batch_kernel(st.R, st.p, st.J_b, st.qd, st.M, st.bias, R_d, p_d, V_d, dV_d, f_m,
                          fdot, P, S, O, ids, tau)  # fmt: skip
 
@@ -228,7 +228,7 @@ class Controller(ABC):
     def figures(cls, scenario: str, runs: list, line) -> Mapping[str, Any]:
         """Figures of your own for ``plot DIR``: ``{name: matplotlib Figure}`` drawn from this
         controller's runs of ``scenario`` in the directory (each a
-        :class:`gufic_bench.plots.Run`: ``entry`` its manifest entry, ``data`` its time series
+        :class:`gufic_bench.analysis.result_dir.Run`: ``entry`` its manifest entry, ``data`` its time series
         downsampled with its channels, ``columns(names)`` other columns, ``label``), every
         variant in the directory's colour and line style (``line(run)``: plot keywords).
         Written as ``<scenario>_<controller>_<name>.<format>`` and linked in report.md.

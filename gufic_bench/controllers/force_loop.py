@@ -1,7 +1,7 @@
 """The force loop GUFIC and UFIC share: the PID on the filtered wrench with the published
 implementation's integral gate and clamp (paper eq. 7), and the direction shaping ρ that fades the
 force command once the tool is past its target along the desired force. Compiled with the laws
-(:mod:`gufic_bench.jit`).
+(:mod:`gufic_bench.maths.jit`).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from gufic_bench.jit import jit
+from gufic_bench.maths.jit import jit
 
 
 @jit

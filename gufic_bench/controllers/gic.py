@@ -13,16 +13,16 @@ from types import MappingProxyType
 
 import numpy as np
 
-from gufic_bench.backend import RobotState
+from gufic_bench.base.schema import Reader
+from gufic_bench.config.task import Task
 from gufic_bench.controllers.base import Channel, Controller
-from gufic_bench.fields import velocity_field
-from gufic_bench.filters import PAPER_FILTER
-from gufic_bench.jit import jit
-from gufic_bench.linalg import lu, lu_solve, matvec, tmatvec
-from gufic_bench.passivity import impedance_storage, reference_power
-from gufic_bench.schema import Reader
-from gufic_bench.se3 import f_G
-from gufic_bench.task import Task
+from gufic_bench.maths.fields import velocity_field
+from gufic_bench.maths.filters import PAPER_FILTER
+from gufic_bench.maths.jit import jit
+from gufic_bench.maths.linalg import lu, lu_solve, matvec, tmatvec
+from gufic_bench.maths.passivity import impedance_storage, reference_power
+from gufic_bench.maths.se3 import f_G
+from gufic_bench.seam.backend import RobotState
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ class GIC(Controller):
 
     def unmetered_power(self, log) -> dict[str, np.ndarray]:
         """The reference's work against the true wrench beyond GIC meters no wrench, and
-        against the engine's damping (gufic_bench.passivity.reference_power)."""
+        against the engine's damping (gufic_bench.maths.passivity.reference_power)."""
         return reference_power(log, None)
 
     def booked_power(self, log) -> np.ndarray:

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from gufic_bench.backend import RobotState
+from gufic_bench.base.schema import Reader
+from gufic_bench.config.task import Task
 from gufic_bench.controllers import gufic_law as law
 from gufic_bench.controllers.base import (
     Channel,
@@ -26,11 +27,10 @@ from gufic_bench.controllers.base import (
     setpoint_tank_channels,
 )
 from gufic_bench.controllers.gufic_options import CHOICES, PRESETS, GUFICOptions
-from gufic_bench.filters import PAPER_FILTER
-from gufic_bench.passivity import impedance_storage, reference_power
-from gufic_bench.schema import Reader
-from gufic_bench.tanks import TankSpec, read_tank, tank_failure
-from gufic_bench.task import Task
+from gufic_bench.maths.filters import PAPER_FILTER
+from gufic_bench.maths.passivity import impedance_storage, reference_power
+from gufic_bench.maths.tanks import TankSpec, read_tank, tank_failure
+from gufic_bench.seam.backend import RobotState
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,7 @@ class GUFIC(Controller):
 
     def unmetered_power(self, log) -> dict[str, np.ndarray]:
         """The reference's work against the true wrench beyond the filtered reading its impedance tank meters, and
-        against the engine's damping (gufic_bench.passivity.reference_power)."""
+        against the engine's damping (gufic_bench.maths.passivity.reference_power)."""
         return reference_power(log, log.f_m)
 
     def booked_power(self, log) -> np.ndarray:

@@ -1,9 +1,9 @@
-"""One step of the GUFIC law (paper Sec. III, eq. 7-20), compiled (:mod:`gufic_bench.jit`).
+"""One step of the GUFIC law (paper Sec. III, eq. 7-20), compiled (:mod:`gufic_bench.maths.jit`).
 
 For the snapshot (g, V^b = J_b q̇, M, bias) and the filtered wrench f_m (what the tool exerts on
 the surface, TCP frame; the environment's wrench on the robot is F_e = −f_m):
 
-1. velocity field V_d(t, g) and V̇_d from the nominal g_d(t) (eq. 14, :mod:`gufic_bench.fields`);
+1. velocity field V_d(t, g) and V̇_d from the nominal g_d(t) (eq. 14, :mod:`gufic_bench.maths.fields`);
 2. force PID F_f = F_d − k_p e_f − k_d ḟ_m − k_i ∫e_f, e_f = f_m − F_d (eq. 7; options
    p_on_measurement, integral_gate_width_n, integral_clamp);
 3. direction shaping F_f ← ρ ⊙ F_f (option direction_shaping);
@@ -26,11 +26,11 @@ from __future__ import annotations
 import numpy as np
 
 from gufic_bench.controllers.force_loop import direction_shaping, force_pid
-from gufic_bench.fields import transported_wrench, velocity_field
-from gufic_bench.jit import jit
-from gufic_bench.linalg import dot, lu, lu_solve, matvec, tmatvec
-from gufic_bench.se3 import Ad_inv_relative, exp_se3, f_G, mul, mvec
-from gufic_bench.tanks import alpha_slope, force_port, impedance_port, step_state
+from gufic_bench.maths.fields import transported_wrench, velocity_field
+from gufic_bench.maths.jit import jit
+from gufic_bench.maths.linalg import dot, lu, lu_solve, matvec, tmatvec
+from gufic_bench.maths.se3 import Ad_inv_relative, exp_se3, f_G, mul, mvec
+from gufic_bench.maths.tanks import alpha_slope, force_port, impedance_port, step_state
 
 # parameters: gains, tank bounds, dt, F_d, option values and switches (1.0 on, 0.0 off)
 P_KP, P_KR, P_KD, P_FIELD = 0, 3, 6, 12  # K_p (3), K_R (3), K_d (6), s·ζ

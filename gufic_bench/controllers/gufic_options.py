@@ -4,7 +4,7 @@ the paper's text (docs/model-reference.md, "Controller options"). Three presets:
 * ``published`` (default) — reproduces the published setup that produced the paper's Table 1;
 * ``paper`` — the equations as printed: eq. 7 without gate, clamp or shaping, eq. 18 with
   C̃ and J̇_b, V̇_d' with its k̇V_d term, the set-point from g_d(0), and the paper's F/T filter
-  (:data:`gufic_bench.filters.PAPER_FILTER`); the velocity field keeps its descent sign (the
+  (:data:`gufic_bench.maths.filters.PAPER_FILTER`); the velocity field keeps its descent sign (the
   printed +ζ∇₁Ψ is an ascent);
 * ``exact`` — ``published`` with the exact operational-space term C̃V_d' + G̃ of eq. 18.
 

@@ -1,5 +1,5 @@
 """One step of UFIC (gufic_bench/controllers/ufic.py has the law's sources and steps), compiled
-(:mod:`gufic_bench.jit`).
+(:mod:`gufic_bench.maths.jit`).
 
 Parameters in one float array (``P_*``), the law's state in another (``S_*``: tank states, the
 PID integral, the modified trajectory x_d' = (p_d', R_d')); the step returns τ and writes ẋ_d'
@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from gufic_bench.controllers.force_loop import direction_shaping, force_pid
-from gufic_bench.jit import jit
-from gufic_bench.linalg import dot, lu, lu_solve, matvec, tmatvec
-from gufic_bench.se3 import cross, exp_so3, log_so3, mul, mvec, tvec
-from gufic_bench.tanks import force_port, impedance_port, step_state
+from gufic_bench.maths.jit import jit
+from gufic_bench.maths.linalg import dot, lu, lu_solve, matvec, tmatvec
+from gufic_bench.maths.se3 import cross, exp_so3, log_so3, mul, mvec, tvec
+from gufic_bench.maths.tanks import force_port, impedance_port, step_state
 
 P_K, P_D = 0, 6  # K = (K_p, K_R) (6), D = K_d (6)
 P_FKP, P_FKD, P_FKI = 12, 13, 14

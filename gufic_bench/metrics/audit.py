@@ -1,7 +1,7 @@
 """The contact-physics audit of a run: was the simulator's contact physical?
 
 Every figure reads the engine's own contact record of each step (the snapshot's ``contact``,
-gufic_bench/contact_summary.py), so each criterion is written once for every engine. A run
+gufic_bench/seam/contact_summary.py), so each criterion is written once for every engine. A run
 whose engine gave no contact record has none of these figures.
 
 * **Coulomb's cone** — a loaded step (touching) breaks it when the friction load exceeds what
@@ -19,7 +19,7 @@ whose engine gave no contact record has none of these figures.
 * **Chatter** — ``chatter_hz``, breaks of touching per second after first contact (a contact
   flag bridges breaks shorter than 10 ms; they are counted here).
 
-The tolerances beyond which a run is ``suspect`` are in gufic_bench/plausibility.py.
+The tolerances beyond which a run is ``suspect`` are in gufic_bench/run/plausibility.py.
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ import math
 
 import numpy as np
 
-from gufic_bench import contact_summary as cs
 from gufic_bench.metrics.base import metric
 from gufic_bench.metrics.contact import first_contact_index
+from gufic_bench.seam import contact_summary as cs
 
 #: A loaded step breaks Coulomb's cone beyond this multiple of μ f_n (plus 1e-6 f_n, so that
 #: rounding in the split of a force into normal and tangential parts never counts, μ = 0 too).

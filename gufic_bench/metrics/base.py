@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gufic_bench.errors import BenchError
-from gufic_bench.notes import note
-from gufic_bench.registry import METRICS, one_line
+from gufic_bench.base.errors import BenchError
+from gufic_bench.base.notes import note
+from gufic_bench.base.registry import METRICS, one_line
 
 if TYPE_CHECKING:
-    from gufic_bench.runlog import RunLog
+    from gufic_bench.seam.runlog import RunLog
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """When the tool touches, and what happens when it stops touching for good.
 
-The contact flag these read is the run's (gufic_bench/contact_summary.py): the contact-only
+The contact flag these read is the run's (gufic_bench/seam/contact_summary.py): the contact-only
 normal force above 0.1 N in every engine, breaks shorter than 10 ms bridged."""
 
 from __future__ import annotations

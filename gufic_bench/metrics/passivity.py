@@ -1,4 +1,4 @@
-"""The passivity audit's verdicts (gufic_bench/passivity.py); NaN for a controller that states no
+"""The passivity audit's verdicts (gufic_bench/maths/passivity.py); NaN for a controller that states no
 storage function. The gap figures are the paper's inequality as stated; the booked figures close
 the account with the engine's damping and the law's own dissipation, so that nothing hides
 creation, and ``created_w`` is the headline."""
@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import math
 
+from gufic_bench.maths.passivity import largest_window_rate
 from gufic_bench.metrics.base import metric
-from gufic_bench.passivity import largest_window_rate
 
 
 @metric("passivity_residual_j", "J", "passivity residual, max_t [S(t) − S(0) − ∫V^bᵀF_e dt]",

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from gufic_bench.registry import SURFACES
-from gufic_bench.schema import Reader, words
+from gufic_bench.base.registry import SURFACES
+from gufic_bench.base.schema import Reader, words
 from gufic_bench.surfaces.base import Surface, read_pose, unique_names
 
 __all__ = ["Surface", "read_surfaces"]

@@ -18,10 +18,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.lie import SE3
-from gufic_bench.schema import Reader
-from gufic_bench.se3 import rotation_zyx_deg
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.schema import Reader
+from gufic_bench.maths.lie import SE3
+from gufic_bench.maths.se3 import rotation_zyx_deg
 
 #: Keys that older scenario files used for a surface's orientation, with the migration text.
 _LEGACY_ORIENTATION = {

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gufic_bench.schema import Reader
-from gufic_bench.se3 import rotation_zyx_deg
+from gufic_bench.base.schema import Reader
+from gufic_bench.maths.se3 import rotation_zyx_deg
 from gufic_bench.surfaces.base import Surface
 
 

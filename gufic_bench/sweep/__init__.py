@@ -4,17 +4,10 @@
 run it asks for; :mod:`.docpath` edits
 scenario documents by dotted key paths; :mod:`.store` names and stores each run; :mod:`.runs`
 executes runs on a local pool or a Dask cluster; :mod:`.table` writes sweep.csv; :mod:`.figures`
-draws them; :mod:`.command` is the command line.
+draws them. The command line is :mod:`gufic_bench.commands.sweep`.
 """
 
 from gufic_bench.sweep.spec import RunTask, Sweep
 from gufic_bench.sweep.variants import load_sweep
 
-__all__ = ["RunTask", "Sweep", "load_sweep", "main_sweep"]
-
-
-def main_sweep(argv: list[str]) -> int:
-    """The ``sweep`` subcommand (imported lazily: the command pulls in pandas and the pool)."""
-    from gufic_bench.sweep.command import main_sweep as main
-
-    return main(argv)
+__all__ = ["RunTask", "Sweep", "load_sweep"]

@@ -9,8 +9,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from gufic_bench.atomic import atomic_write
-from gufic_bench.sweep.columns import accuracy_metrics, cell_value, metric_labels
+from gufic_bench.base.atomic import atomic_write
+from gufic_bench.store.columns import accuracy_metrics, cell_value, metric_labels
 from gufic_bench.sweep.spec import Axis, Sweep
 
 
@@ -114,7 +114,7 @@ def figure_metric_vs_axis(df, sweep: Sweep, metric: str, axis: Axis):
     """``metric`` against ``axis``: rows scenarios, columns controllers, a line per
     backend/contact model; the mean over the other axes with a min-max band when they vary;
     failed runs as an ``x`` at the bottom (with their count)."""
-    from gufic_bench import plots  # Agg backend and the repository's style constants
+    from gufic_bench.analysis import plots  # Agg backend and the repository's style constants
 
     plt = plots.plt
     scen, ctrls = _panels(df, metric, sweep)
@@ -222,7 +222,7 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    from gufic_bench import plots
+    from gufic_bench.analysis import plots
 
     plt = plots.plt
     scen, ctrls = _panels(df, metric, sweep)
@@ -287,7 +287,7 @@ def figure_metric_vs_wall_time(df, sweep: Sweep, metric: str):
 
 def write_figures(out: Path, df, sweep: Sweep) -> list[Path]:
     """Every figure of the sweep as ``out/figures/*.png``; returns the files written."""
-    from gufic_bench import plots
+    from gufic_bench.analysis import plots
 
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)

@@ -12,9 +12,9 @@ from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from typing import Any, TextIO
 
-from gufic_bench.errors import BenchError
-from gufic_bench.results import json_safe
-from gufic_bench.scenario import parse_scenario
+from gufic_bench.base.errors import BenchError
+from gufic_bench.config.scenario import parse_scenario
+from gufic_bench.run.identity import json_safe
 from gufic_bench.sweep.spec import RunTask
 
 
@@ -22,8 +22,8 @@ def execute(task: RunTask) -> dict[str, Any]:
     """Run one task (in a worker process or on a Dask worker) and return its record: the summary
     row (no time series), the axis values and the engine versions. An exception inside the run
     becomes a failed row with ``error: true`` (retried when the sweep is started again)."""
-    from gufic_bench.runner import run
-    from gufic_bench.suite import interrupted
+    from gufic_bench.run.interrupts import interrupted
+    from gufic_bench.run.runner import run
 
     t0 = time.perf_counter()
     try:
@@ -37,16 +37,16 @@ def execute(task: RunTask) -> dict[str, Any]:
 
 def spec_of(task: RunTask):
     """The task's RunSpec (its scenario parsed from the task's document)."""
-    from gufic_bench.runner import RunSpec
+    from gufic_bench.run.spec import RunSpec
 
     sc = parse_scenario(copy.deepcopy(task.doc), task.file)
     return RunSpec(sc, task.controller, task.backend, task.contact_model, task.preset, task.member)
 
 
 def execute_batch(job: tuple[list[RunTask], int]) -> list[dict[str, Any]]:
-    """The tasks of one lockstep batch (gufic_bench.lockstep) on ``threads`` threads, as
+    """The tasks of one lockstep batch (gufic_bench.run.lockstep) on ``threads`` threads, as
     :func:`execute` would record them one by one; a batch that raises is run task by task."""
-    from gufic_bench.lockstep import run_lockstep
+    from gufic_bench.run.lockstep import run_lockstep
 
     tasks, threads = job
     if len(tasks) == 1:
@@ -122,12 +122,12 @@ def run_local(
     tasks: Sequence[RunTask], jobs: int, on_record: Callable[[dict], None], batch: int = 1
 ) -> list[str]:
     """Run ``tasks`` serially (jobs 1) or on a fork pool, runs of one engine model in lockstep
-    batches of at most ``batch`` (gufic_bench.lockstep); returns the runs that were lost."""
-    from gufic_bench.suite import default_jobs, pool_context, worker_init
+    batches of at most ``batch`` (gufic_bench.run.lockstep); returns the runs that were lost."""
+    from gufic_bench.orchestration.suite import default_jobs, pool_context, worker_init
 
     jobs_: list[tuple[list[RunTask], int]] = [([t], 1) for t in tasks]
     if batch > 1:
-        from gufic_bench.lockstep import spread
+        from gufic_bench.run.lockstep import spread
 
         batches = spread(_batches(tasks, batch), jobs)
         workers = max(1, min(jobs, len(batches)))
@@ -148,7 +148,7 @@ def run_local(
 
 def _batches(tasks: Sequence[RunTask], cap: int) -> list[list[int]]:
     """Task indices in lockstep batches (a task whose scenario does not parse: alone)."""
-    from gufic_bench.lockstep import groups
+    from gufic_bench.run.lockstep import groups
 
     specs, alone = [], []
     for i, t in enumerate(tasks):

@@ -16,8 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.schema import Reader, words
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.schema import Reader, words
 from gufic_bench.sweep import docpath
 
 #: Keys of a sweep file and of its ``[[axis]]`` tables.
@@ -58,9 +58,9 @@ class RunTask:
     doc: dict[str, Any] = field(repr=False)
     file: str = ""
     scenario_sha256: str = ""
-    #: The ensemble member this run is (gufic_bench/ensemble.py); None: the variant's own start.
+    #: The ensemble member this run is (gufic_bench/run/ensemble.py); None: the variant's own start.
     member: int | None = None
-    #: What produces the run (gufic_bench/identity.py): a stored run is reused while it is equal.
+    #: What produces the run (gufic_bench/run/identity.py): a stored run is reused while it is equal.
     identity: dict[str, str] = field(default_factory=dict, repr=False)
 
 

@@ -9,8 +9,8 @@ import re
 from pathlib import Path
 from typing import Any
 
-from gufic_bench.atomic import atomic_write
-from gufic_bench.identity import changed
+from gufic_bench.base.atomic import atomic_write
+from gufic_bench.run.identity import changed
 
 
 def sha(obj: Any) -> str:
@@ -47,7 +47,7 @@ def stored_record(runs_dir: Path, task) -> dict | None:
 def lookup(runs_dir: Path, task) -> tuple[dict | None, str]:
     """(the stored record of ``task``, "") if it can be reused, else (None, why it runs again;
     empty when there is simply none). A record is reused while its identity
-    (gufic_bench/identity.py) is the task's: a change of the scenario, the controller's
+    (gufic_bench/run/identity.py) is the task's: a change of the scenario, the controller's
     configuration or defaults, the package version or a plug-in's code runs it again."""
     p = runs_dir / f"{task.run_id}.json"
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from gufic_bench.sweep.columns import METRIC_COLUMNS, cell_value
+from gufic_bench.store.columns import METRIC_COLUMNS, cell_value
 
 #: Columns that say which run a row is (after the axis columns).
 IDENTITY_COLUMNS = ["scenario", "backend", "contact_model", "controller", "preset", "status"]

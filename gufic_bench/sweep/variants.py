@@ -12,13 +12,18 @@ import copy
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from gufic_bench.contact import select
-from gufic_bench.errors import BenchError, ScenarioError
-from gufic_bench.notes import note
-from gufic_bench.scenario import Scenario, load_scenario, parse_scenario, resolve_scenario_path
-from gufic_bench.schema import SAFE_NAME, SAFE_NAME_TEXT, Reader, parse_toml, words
+from gufic_bench.base.errors import BenchError, ScenarioError
+from gufic_bench.base.notes import note
+from gufic_bench.base.schema import SAFE_NAME, SAFE_NAME_TEXT, Reader, parse_toml, words
+from gufic_bench.config.contact import select
+from gufic_bench.config.scenario import (
+    Scenario,
+    load_scenario,
+    parse_scenario,
+    resolve_scenario_path,
+)
+from gufic_bench.store.columns import METRIC_COLUMNS, default_figure_metrics
 from gufic_bench.sweep import docpath
-from gufic_bench.sweep.columns import METRIC_COLUMNS, default_figure_metrics
 from gufic_bench.sweep.docpath import Missing, set_path
 from gufic_bench.sweep.spec import (
     MAX_RUNS,
@@ -84,8 +89,8 @@ def _check_variant(
     preset: str | None,
 ) -> Scenario:
     """Everything a run checks before it starts, without building a scene."""
-    from gufic_bench.backend import load_backend
     from gufic_bench.controllers import make_controller
+    from gufic_bench.seam.backend import load_backend
 
     sc = parse_scenario(doc, file)
     for b, names in models.items():
@@ -170,11 +175,11 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file and every variant it makes; raise :class:`ScenarioError`
     (naming the sweep file, and the axis and value when a value is refused) or
     :class:`BenchError` (a backend that is not installed)."""
-    from gufic_bench.backend import available_backends, installed_backends, load_backend
+    from gufic_bench.base.registry import CONTROLLERS
     from gufic_bench.controllers import controller_class
-    from gufic_bench.identity import identity
-    from gufic_bench.registry import CONTROLLERS
-    from gufic_bench.runner import RunSpec
+    from gufic_bench.run.identity import identity
+    from gufic_bench.run.spec import RunSpec
+    from gufic_bench.seam.backend import available_backends, installed_backends, load_backend
 
     path = Path(path)
     file = str(path)
@@ -233,7 +238,7 @@ def load_sweep(path: str | Path) -> Sweep:
         if m not in METRIC_COLUMNS():
             raise top.fail("metrics", f"summary metrics ({', '.join(METRIC_COLUMNS())})", m)
     wall_fig = top.boolean("wall_time_figure", False)
-    members = top.integer("ensemble", 1, positive=True)  # runs per variant (gufic_bench/ensemble.py)
+    members = top.integer("ensemble", 1, positive=True)  # runs per variant (gufic_bench/run/ensemble.py)
     fixed = fixed_of(file, data.get("set", {}), controllers)
     axes = axes_of(file, data.get("axis"), controllers)
     for ax in axes:
@@ -335,7 +340,7 @@ def load_sweep(path: str | Path) -> Sweep:
 
 def check_names(file: str, sc: Scenario, backends, models: dict, controllers) -> None:
     """The sweep's run ids of scenario ``sc`` fit in a file name (store.run_id)."""
-    from gufic_bench.outdir import MAX_RUN_ID
+    from gufic_bench.store.outdir import MAX_RUN_ID
 
     for b in backends:
         for m in models[b]:
@@ -348,7 +353,8 @@ def check_names(file: str, sc: Scenario, backends, models: dict, controllers) ->
 
 def _preflight(file: str, sc: Scenario, backend: str, model: str, combo: dict) -> None:
     """The start pose is reachable and not inside a surface, in ``backend``'s world."""
-    from gufic_bench.runner import RunSpec, preflight
+    from gufic_bench.run.runner import preflight
+    from gufic_bench.run.spec import RunSpec
 
     try:
         preflight(RunSpec(sc, next(iter(sc.controllers)), backend, model))

@@ -19,7 +19,7 @@ import os
 import re
 from importlib.metadata import EntryPoint
 
-from gufic_bench.registry import Registry
+from gufic_bench.base.registry import Registry
 
 #: The environment variable that restricts the kit to some distributions' entries.
 ONLY = "GUFIC_BENCH_TEST_ONLY"

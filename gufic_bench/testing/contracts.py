@@ -31,13 +31,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from gufic_bench.errors import ScenarioError
-from gufic_bench.paths import SCENARIO_DIR
-from gufic_bench.registry import BACKENDS, METRICS, SURFACES, TRAJECTORIES
-from gufic_bench.runlog import RunLog
-from gufic_bench.scenario import Scenario, load_scenario, parse_scenario
-from gufic_bench.se3 import exp_so3, log_se3, relative
-from gufic_bench.snapshot import RobotState
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.base.registry import BACKENDS, METRICS, SURFACES, TRAJECTORIES
+from gufic_bench.config.scenario import Scenario, load_scenario, parse_scenario
+from gufic_bench.maths.se3 import exp_so3, log_se3, relative
+from gufic_bench.seam.runlog import RunLog
+from gufic_bench.seam.snapshot import RobotState
 from gufic_bench.surfaces.geometry import checked_pieces, inside_pieces
 from gufic_bench.trajectories import DesiredState
 
@@ -268,7 +268,7 @@ def check_engine(name: str, scenario: str = "plane_regulation", steps: int = 20)
     """The engine builds the scenario's scene, and its snapshots keep the seam's definitions
     where they can be checked without a second engine: shapes, finite values, t advancing by
     dt, M symmetric positive definite (the equivalence report checks the values)."""
-    from gufic_bench.runner import _start_configuration
+    from gufic_bench.run.runner import _start_configuration
 
     sc = load_scenario(scenario)
     cls = BACKENDS.load(name)

@@ -10,8 +10,8 @@ import importlib
 
 import pytest
 
-from gufic_bench.errors import EntryUnavailable
-from gufic_bench.registry import BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES
+from gufic_bench.base.errors import EntryUnavailable
+from gufic_bench.base.registry import BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES
 from gufic_bench.testing import ONLY, distributions_seen, entries, wanted_distributions
 from gufic_bench.testing.contracts import (
     check_controller,

@@ -3,8 +3,8 @@ the reader of a task's ``[trajectory]`` table."""
 
 from __future__ import annotations
 
-from gufic_bench.registry import TRAJECTORIES
-from gufic_bench.schema import Reader, words
+from gufic_bench.base.registry import TRAJECTORIES
+from gufic_bench.base.schema import Reader, words
 from gufic_bench.trajectories.base import DesiredState, Trajectory
 
 __all__ = ["DesiredState", "Trajectory", "read_trajectory"]

@@ -17,9 +17,9 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from gufic_bench.jit import jit
-from gufic_bench.schema import Reader
-from gufic_bench.se3 import rotation_zyx_deg
+from gufic_bench.base.schema import Reader
+from gufic_bench.maths.jit import jit
+from gufic_bench.maths.se3 import rotation_zyx_deg
 
 
 class DesiredState(NamedTuple):
@@ -66,7 +66,7 @@ class Trajectory(ABC):
     @classmethod
     def batch_kernel(cls, trajectories: Sequence[Trajectory]) -> tuple[Any, tuple] | None:
         """g_d of many trajectories of this kind as a compiled function and its arguments, for
-        the fused loop (gufic_bench.fused): ``(kernel, args)`` with ``kernel(args, t, ids, R, p,
+        the fused loop (gufic_bench.run.fused): ``(kernel, args)`` with ``kernel(args, t, ids, R, p,
         V, dV)`` doing what :meth:`batch`'s ``fill`` does, or None (the default: the run then
         steps through the trajectory's ``__call__``)."""
         return None

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gufic_bench.schema import Reader
+from gufic_bench.base.schema import Reader
 from gufic_bench.trajectories.base import DesiredState, Trajectory, tool_orientation
 
 

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gufic_bench.schema import Reader
-from gufic_bench.se3 import rot_y
+from gufic_bench.base.schema import Reader
+from gufic_bench.maths.se3 import rot_y
 from gufic_bench.trajectories.base import DesiredState, Trajectory, body_twists, tool_orientation
 
 

@@ -1,0 +1,363 @@
+"""Regression limits: the thresholds file, and judging summary rows against it.
+
+``results/thresholds.toml`` holds, per scenario x controller x backend x contact model, an upper
+limit for each metric registered with ``limit = "max"`` (errors) and a lower limit for each with
+``limit = "min"`` (margins such as tank minima), with the engine versions the limits were set
+on. A limit file may cover any subset of the metrics; one that names a metric nobody registers
+is refused, naming the file and the key. A ``[[run]]`` may name its scenario's file
+(``scenario_file``, relative to the thresholds file) for a scenario that is not built in, and
+may carry no limits at all (``check --update`` fills them in).
+
+The file is rewritten with tomlkit (:func:`write_thresholds`): comments and the order of the
+runs already in it are kept, only the limits, the runs added and ``[meta]`` change.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import tomlkit
+import tomlkit.items
+
+from gufic_bench.base.errors import BenchError, ScenarioError
+from gufic_bench.base.notes import note
+from gufic_bench.base.schema import Reader, read_toml, words
+from gufic_bench.config.contact import ALL, DEFAULT, RENAMED, RENAMED_ENGINE
+from gufic_bench.controllers import is_default_preset
+from gufic_bench.metrics import all_metrics
+
+KEYS = ("scenario", "controller", "backend", "contact_model")
+
+
+def limited_metrics(kind: str) -> tuple[str, ...]:
+    """Metrics with an upper (``"max"``: errors) or a lower (``"min"``: margins) limit."""
+    return tuple(m.name for m in all_metrics() if m.limit == kind)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The limits of one run."""
+
+    scenario: str
+    controller: str
+    backend: str
+    contact_model: str
+    upper: dict[str, float] = field(default_factory=dict)
+    lower: dict[str, float] = field(default_factory=dict)
+    #: The controller's preset; None: its default (its first preset).
+    preset: str | None = None
+    #: The scenario's file as the thresholds file names it (relative to that file), for a
+    #: scenario that is not built in; None: the built-in scenario ``scenario``.
+    scenario_file: str | None = None
+
+    @property
+    def run_id(self) -> str:
+        base = f"{self.scenario}__{self.controller}__{self.backend}__{self.contact_model}"
+        return base if is_default_preset(self.controller, self.preset) else f"{base}__{self.preset}"
+
+
+def row_id(row: Mapping) -> str:
+    """The run id of a summary row (as :attr:`Limits.run_id` names it)."""
+    base = "__".join(str(row[k]) for k in KEYS)
+    preset = row.get("preset")
+    return base if is_default_preset(str(row["controller"]), preset) else f"{base}__{preset}"
+
+
+def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
+    """(meta, limits) from a thresholds file; errors name the file and the key."""
+    file = str(path)
+    if not path.is_file():
+        raise ScenarioError(
+            file, "<file>", "an existing thresholds file (create one: check --update)"
+        )
+    top = Reader(file, read_toml(path, "thresholds file"))
+    meta = _meta(top.table("meta", {}))
+    runs = top.get("run", None)
+    if not isinstance(runs, list) or not runs:
+        raise top.fail("run", "one or more [[run]] tables", None)
+    top.done()
+    out = []
+    allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
+    for i, raw in enumerate(runs):
+        r = Reader(file, raw, f"run[{i}]")
+        ident = [r.string(k) for k in KEYS]
+        ident[3] = _model_name(r, ident[2], ident[3])
+        preset = r.string("preset", "") or None
+        scenario_file = r.string("scenario_file", "") or None
+        upper = _limits(r.table("max", {}), allowed_max)
+        lower = _limits(r.table("min", {}), allowed_min)
+        r.done()
+        if is_default_preset(ident[1], preset):
+            preset = None
+        out.append(Limits(*ident, upper, lower, preset, scenario_file))
+    return meta, out
+
+
+def _meta(r: Reader) -> dict:
+    """``[meta]``, a table: the margin, when the limits were written, the versions and plug-in
+    distributions they were set on (tables of strings); other keys of one's own stay as they
+    are (the file is one's own: gufic_bench rewrites only these)."""
+    meta = dict(r.data)
+    if r.has("margin"):
+        meta["margin"] = r.number("margin", nonneg=True)
+    if r.has("created_utc"):
+        meta["created_utc"] = r.string("created_utc")
+    for key in ("versions", "plugins"):
+        t = r.table(key, {})
+        for k in list(t.data):
+            t.string(k)
+        meta[key] = dict(t.data)
+    return meta
+
+
+def _model_name(r: Reader, backend: str, name: str) -> str:
+    """A limit names one model; "default" and "all" are selection words, not names (a MuJoCo
+    limit written before the rename reads "default" as "stock", with a notice)."""
+    if name in RENAMED and backend == RENAMED_ENGINE:
+        new = RENAMED[name]
+        note(f"{r.file}: key '{r.key('contact_model')}': the MuJoCo model '{name}' is now "
+             f"called '{new}'; read as '{new}'")  # fmt: skip
+        return new
+    if name in (ALL, DEFAULT):
+        raise r.fail("contact_model", "a model name, not 'default' or 'all'", name)
+    return name
+
+
+def _limits(r: Reader, allowed: tuple[str, ...]) -> dict[str, float]:
+    out = {}
+    for k in list(r.data):
+        if k not in allowed:
+            raise r.fail(k, f"a metric with such a limit ({words(allowed)})", None)
+        out[k] = r.number(k)
+    return out
+
+
+@dataclass(frozen=True)
+class Verdict:
+    run_id: str
+    metric: str
+    value: float
+    limit: float
+    kind: str  # "max" | "min" | "status" | "missing"
+    ok: bool
+
+
+def judge(limits: Iterable[Limits], rows: Mapping[str, Mapping | list[Mapping]]) -> list[Verdict]:
+    """Every limit against the summary row of its run (``rows`` by run id; a list: the members
+    of an ensemble, each judged); a run that failed, or that ``rows`` lacks, is a breach too."""
+    out = []
+    for lim in limits:
+        found = rows.get(lim.run_id)
+        if found is None:
+            out.append(Verdict(lim.run_id, "run missing", math.nan, math.nan, "missing", False))
+            continue
+        for row in found if isinstance(found, list) else [found]:
+            rid = lim.run_id if _float(row.get("member")) != _float(row.get("member")) else (
+                f"{lim.run_id}__m{int(_float(row['member'])):03d}")  # fmt: skip
+            if row["status"] != "ok":
+                out.append(Verdict(rid, f"status ({row.get('reason')})", math.nan, math.nan,
+                                   "status", False))  # fmt: skip
+            for k, v in lim.upper.items():
+                x = _float(row.get(k))
+                out.append(Verdict(rid, k, x, v, "max", x <= v))  # NaN fails
+            for k, v in lim.lower.items():
+                x = _float(row.get(k))
+                out.append(Verdict(rid, k, x, v, "min", x >= v))
+    return out
+
+
+def _float(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def format_verdicts(verdicts: list[Verdict]) -> str:
+    w = max([46, *(len(v.run_id) + 2 for v in verdicts)])
+    head = f"{'run':<{w}}{'metric':<30}{'value':>12}{'limit':>14}  result"
+    lines = [head, "-" * len(head)]
+    for v in verdicts:
+        op = "<=" if v.kind == "max" else ">="
+        limit = f"{op} {v.limit:.6g}" if v.kind in ("max", "min") else ""
+        lines.append(
+            f"{v.run_id:<{w}}{v.metric:<30}{v.value:>12.6g}{limit:>14}  {'ok' if v.ok else 'BREACH'}"
+        )
+    return "\n".join(lines)
+
+
+def _round(x: float, up: bool, digits: int = 4) -> float:
+    """``x`` rounded outward (up for upper limits, down for lower) to ``digits`` significant
+    digits, so the file stays readable and no limit tightens by rounding."""
+    if x == 0 or not math.isfinite(x):
+        return x
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(abs(x))))
+    return (math.ceil if up else math.floor)(x * scale) / scale
+
+
+#: Limits from an ensemble (docs/design.md, "Regression limits from data"): each metric's
+#: members' mean ± the largest of K_SPREAD standard deviations of the members, the time-step
+#: error of the cell's value where a convergence study gives one, and a floor of REL_FLOOR of
+#: the mean (ABS_FLOOR for a mean of zero). 4 standard deviations: a member of a normal spread
+#: falls outside once in 16,000; chaotic contact's spread is heavier-tailed than that.
+K_SPREAD = 4.0
+REL_FLOOR = 0.02
+ABS_FLOOR = 1e-9
+
+
+def new_limits(
+    rows: Iterable[Mapping], margin: float, scenario_files: Mapping[str, str] | None = None,
+    dt_errors: Mapping | None = None,
+) -> list[Limits]:  # fmt: skip
+    """Limits from summary rows, one entry per run (the members of an ensemble together): a run
+    alone gets errors x (1 + margin) and margins x (1 − margin); an ensemble's members get
+    mean ± the largest of K_SPREAD standard deviations, the time-step error (``dt_errors``:
+    (scenario, controller, backend, contact model, metric) -> error) and the floor. Rounded
+    outward to 4 significant digits; every run must have status ok. ``scenario_files``: the
+    file to name for a scenario that is not built in (scenario name -> path)."""
+    files = scenario_files or {}
+    out = []
+    allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
+    groups: dict[str, list[Mapping]] = {}
+    for row in rows:
+        if row["status"] != "ok":
+            raise BenchError(
+                f"check --update: {row_id(row)} {row['status']} ({row.get('reason')}); no limits "
+                "written (--skip-failed leaves such runs out)"
+            )
+        groups.setdefault(row_id(row), []).append(row)
+    for members in groups.values():
+        row = members[0]
+        cell = tuple(str(row[k]) for k in KEYS)
+        upper, lower = {}, {}
+        for kind, names in (("max", allowed_max), ("min", allowed_min)):
+            for k in names:
+                x = np.array([_float(m.get(k)) for m in members])
+                if not len(x) or not np.isfinite(x).all():
+                    continue
+                mean = float(np.mean(x))
+                if len(x) == 1:
+                    bound = mean * (1 + margin) if kind == "max" else mean * (1 - margin)
+                else:
+                    at = (row["scenario"], row["controller"], row.get("preset") or "published",
+                          row["backend"], row["contact_model"], k)  # fmt: skip
+                    err = abs(float((dt_errors or {}).get(at, 0.0)))
+                    width = max(K_SPREAD * float(np.std(x, ddof=1)), err,
+                                REL_FLOOR * abs(mean), ABS_FLOOR)  # fmt: skip
+                    bound = mean + width if kind == "max" else mean - width
+                (upper if kind == "max" else lower)[k] = _round(bound, kind == "max")
+        preset = row.get("preset")
+        default = is_default_preset(str(row["controller"]), preset)
+        out.append(Limits(*cell, upper, lower, None if default else str(preset),
+                          files.get(str(row["scenario"]))))  # fmt: skip
+    return out
+
+
+def merge(old: list[Limits], new: list[Limits]) -> list[Limits]:
+    """``old`` with the runs of ``new`` replaced or added (``new``'s order for added runs)."""
+    by_id = {l.run_id: l for l in new}
+    out = [by_id.pop(l.run_id, l) for l in old]
+    return out + list(by_id.values())
+
+
+#: The comment a new thresholds file starts with.
+HEADER = """\
+Regression limits for `python -m gufic_bench check` (gufic_bench/analysis/limits.py, docs/plugins.md).
+Upper limits on errors, lower limits on margins (tank minima), per scenario x controller x
+backend x contact model (x preset, when not the controller's default). Rewrite from fresh runs:
+check --thresholds FILE --update; from a result directory: check DIR --thresholds FILE --update
+(its runs replace or join the ones here). Comments in this file are kept on rewrite."""
+
+
+def _inline(d: Mapping, comment: str = "") -> tomlkit.items.InlineTable:
+    t = tomlkit.inline_table()
+    t.update(dict(d))
+    if comment:
+        t.comment(comment)
+    return t
+
+
+def _drop_trailing_blank_lines(t: tomlkit.items.Table) -> None:
+    """Remove the blank lines at the end of a parsed table's body. tomlkit parses the blank line
+    before the next ``[[run]]`` into the end of this table, and the array of tables the file is
+    rewritten with puts one before every run but the first again: without this, every rewrite
+    added a blank line per run. A comment there (a note above the next run) stays."""
+    body = t.value.body
+    while body and body[-1][0] is None and isinstance(body[-1][1], tomlkit.items.Whitespace):
+        body.pop()
+
+
+def _run_table(l: Limits, old: tomlkit.items.Table | None) -> tomlkit.items.Table:
+    """``l`` as a ``[[run]]`` table: ``old`` updated in place (its comments and key order
+    kept), or a new one."""
+    t = old if old is not None else tomlkit.table()
+    if old is not None:
+        _drop_trailing_blank_lines(t)
+    for k in KEYS:
+        t[k] = getattr(l, k)
+    for key, value in (("preset", l.preset), ("scenario_file", l.scenario_file)):
+        if value is not None:
+            t[key] = value
+        elif key in t and key == "preset":
+            del t[key]
+    for key, limits in (("max", l.upper), ("min", l.lower)):
+        was = t.get(key)
+        note = was.trivia.comment.lstrip("#").strip() if was is not None else ""
+        if limits or key == "max":
+            t[key] = _inline(limits, note)
+        elif key in t:
+            del t[key]
+    return t
+
+
+def write_thresholds(
+    path: Path,
+    limits: list[Limits],
+    margin: float,
+    versions: dict[str, str],
+    plugins: Mapping[str, str] | None = None,
+) -> None:
+    """The thresholds file ``path`` with exactly the runs ``limits``, in that order: an existing
+    file is rewritten in place with tomlkit, so its comments (the header, a note above or beside
+    a run) stay; ``[meta]`` gets the margin, the time and the versions the limits were set on
+    (``plugins``: third-party plug-in distribution -> version). Written atomically."""
+    doc = tomlkit.parse(path.read_text(encoding="utf-8")) if path.is_file() else None
+    if doc is None:
+        doc = tomlkit.document()
+        for line in HEADER.splitlines():
+            doc.add(tomlkit.comment(line))
+        doc.add(tomlkit.nl())
+    meta = doc.get("meta")
+    if not isinstance(meta, tomlkit.items.Table):
+        meta = tomlkit.table()
+        doc["meta"] = meta
+    meta["margin"] = margin
+    meta["created_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
+    meta["versions"] = _inline(versions)
+    if plugins:
+        meta["plugins"] = _inline(plugins)
+    elif "plugins" in meta:
+        del meta["plugins"]
+    old = {}
+    existing = doc.get("run")
+    for t in existing if isinstance(existing, tomlkit.items.AoT) else []:
+        try:
+            key = Limits(*(str(t[k]) for k in KEYS), preset=t.get("preset")).run_id
+        except KeyError:
+            continue
+        old.setdefault(key, t)
+    runs = tomlkit.aot()
+    for l in limits:
+        runs.append(_run_table(l, old.get(l.run_id)))
+    if "run" in doc:
+        del doc["run"]
+    doc["run"] = runs
+    text = tomlkit.dumps(doc)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
+    tmp.replace(path)

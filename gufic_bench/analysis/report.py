@@ -1,0 +1,323 @@
+"""``DIR/report.md`` of a result directory: how it was made, the summary table (every metric
+with a table header, gufic_bench.metrics), failed runs, and each scenario's figures; and the
+``plot DIR`` command that writes figures and report."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+from pathlib import Path
+
+import pandas as pd
+
+from gufic_bench.analysis.plots import FORMATS, KINDS, plot_results
+from gufic_bench.analysis.result_dir import load_manifest
+from gufic_bench.analysis.table import preset_comparison, presets_differ
+from gufic_bench.base.errors import BenchError
+from gufic_bench.metrics import all_metrics
+from gufic_bench.run.ensemble import cell_columns, fmt_interval, is_ensemble, summarize
+
+_EMPTY = "—"
+
+
+def report_columns() -> dict[str, str | None]:
+    """Summary columns of the report table and their number formats."""
+    cols: dict[str, str | None] = dict.fromkeys(
+        ("scenario", "controller", "backend", "contact_model", "preset", "status")
+    )
+    cols |= {m.name: m.fmt for m in all_metrics() if m.header}
+    cols["steps_per_s"] = ",.0f"
+    return cols
+
+
+# --- report --------------------------------------------------------------------------------------
+
+
+def _cell(value, fmt: str | None) -> str:
+    """A table cell: numbers formatted with ``fmt``, missing values as a dash, pipes escaped."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return _EMPTY
+    if fmt is not None:
+        try:
+            return format(float(value), fmt)
+        except (TypeError, ValueError):
+            pass
+    return str(value).replace("|", "\\|")
+
+
+def ensemble_markdown(summary: pd.DataFrame) -> str:
+    """Per cell of an ensemble, every table metric as mean ± the half-width of its 95%
+    interval of the mean (gufic_bench/run/ensemble.py), as a Markdown table."""
+    metrics = [m for m in all_metrics() if m.header]
+    stats = summarize(summary, [m.name for m in metrics])
+    keys = [c for c in cell_columns(summary) if c in stats]
+    head = "| " + " | ".join([*keys, "ok/n", *(m.name for m in metrics)]) + " |"
+    align = "|" + "|".join([":---"] * (len(keys) + 1) + ["---:"] * len(metrics)) + "|"
+    rows = []
+    for _, g in stats.groupby(keys, dropna=False, sort=False):
+        by, r = g.set_index("metric"), g.iloc[0]
+        cells = [_cell(r[k], None) for k in keys] + [f"{int(r['ok'])}/{int(r['members'])}"]
+        for m in metrics:
+            ok = m.name in by.index
+            cells.append(
+                fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
+                if ok else _EMPTY
+            )  # fmt: skip
+        rows.append("| " + " | ".join(cells) + " |")
+    note = ("Each cell: the mean of its members that finished ok ± the half-width of the 95% "
+            "confidence interval of the mean (Student's t); every member is a row of the summary "
+            "below and of `ensemble.csv`.")  # fmt: skip
+    return "\n".join([note, "", head, align, *rows])
+
+
+#: Table 1 by phase: (column, metric, format).
+PHASES = (
+    ("trans approach", "trans_rmse_approach_m", ".4f"), ("trans impact", "trans_rmse_impact_m", ".4f"),
+    ("trans steady", "trans_rmse_contact_m", ".4f"), ("force whole run", "force_rmse_n", ".3f"),
+    ("force approach", "force_rmse_approach_n", ".3f"), ("force impact", "force_rmse_impact_n", ".3f"),
+    ("force steady", "force_rmse_contact_n", ".3f"),
+    ("steady normal", "force_normal_rmse_contact_n", ".3f"),
+    ("steady across", "force_tangential_rmse_contact_n", ".3f"),
+)  # fmt: skip
+
+
+def phases_markdown(summary: pd.DataFrame) -> str:
+    """Table 1 by phase (m, N): the approach, the impact transient (first 0.5 s of contact) and
+    the steady contact, the steady force error along and across F_d; mean ± half-width of the
+    95% interval per cell when the runs are ensembles."""
+    names = [m for _, m, _ in PHASES if m in summary]
+    stats = summarize(summary, names) if is_ensemble(summary) else None
+    keys = ["scenario", "controller", "backend", "contact_model"]
+    head = "| " + " | ".join([*keys, *(c for c, m, _ in PHASES if m in names)]) + " |"
+    align = "|" + "|".join([":---"] * len(keys) + ["---:"] * len(names)) + "|"
+    rows = []
+    if stats is not None:
+        for _, g in stats.groupby(["scenario", "controller", "backend", "contact_model", "preset"],
+                                  dropna=False, sort=False):  # fmt: skip
+            by, r = g.set_index("metric"), g.iloc[0]
+            cells = [str(r[k]) for k in keys]
+            cells += [fmt_interval(by.loc[m, "mean"], by.loc[m, "half_width"], f)
+                      if m in by.index else _EMPTY for _, m, f in PHASES if m in names]  # fmt: skip
+            rows.append("| " + " | ".join(cells) + " |")
+    else:
+        for _, r in summary.iterrows():
+            cells = [_cell(r[k], None) for k in keys]
+            cells += [_cell(r[m], f) for _, m, f in PHASES if m in names]
+            rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join([head, align, *rows])
+
+
+def attribution_markdown(result_dir: Path) -> list[str]:
+    """The variance split and the verdicts `attribute DIR` wrote, if it did."""
+    split_path, verdict_path = result_dir / "attribution.csv", result_dir / "verdicts.csv"
+    if not (split_path.is_file() and verdict_path.is_file()):
+        return []
+    try:
+        split, verdicts = pd.read_csv(split_path), pd.read_csv(verdict_path)
+    except pd.errors.EmptyDataError:
+        return []
+    wide = split.pivot_table(index=["scenario", "metric"], columns="factor", values="share",
+                             aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
+    cols = list(wide.columns)
+    lines = ["## Attribution", "",
+             "Each metric's variance over the runs that finished ok, split over the factors the "
+             "directory varies (`python -m gufic_bench attribute`, docs/design.md): % of the "
+             "variance each factor explains; `members` is what is left, the ensembles' spread.", "",
+             "| scenario | metric | " + " | ".join(cols) + " |",
+             "|:---|:---|" + "---:|" * len(cols)]  # fmt: skip
+    for (sc, m), r in wide.iterrows():
+        lines.append(f"| {sc} | {m} | " + " | ".join(f"{100 * r[c]:.1f}" for c in cols) + " |")
+    lines += ["", "The paper's claims, per physically valid contact model (every member ok, no "
+              "contact criterion broken or declared): the verdict, and in how many models the "
+              "95% interval of the controller effect holds the claim, fails it, or holds zero.", "",
+              "| scenario | at | claim | verdict | holds / fails / unresolved (of) |",
+              "|:---|:---|:---|:---|---:|"]  # fmt: skip
+    seen = set()
+    for r in verdicts.itertuples():
+        key = (r.scenario, r.where, r.claim)
+        if key in seen:
+            continue
+        seen.add(key)
+        at = "" if not isinstance(r.where, str) else r.where
+        lines.append(f"| {r.scenario} | {at} | {r.claim} | {r.verdict} | "
+                     f"{r.holds_in} / {r.fails_in} / {r.unresolved_in} ({r.models}) |")  # fmt: skip
+    return [*lines, ""]
+
+
+def summary_markdown(summary: pd.DataFrame) -> str:
+    """The summary table (columns :func:`report_columns`) as a GitHub Markdown table."""
+    columns = report_columns()
+    if not presets_differ(summary):
+        del columns["preset"]  # every run under its controller's default preset: no column
+    df = summary.reindex(columns=list(columns))
+    head = "| " + " | ".join(columns) + " |"
+    align = "|" + "|".join("---:" if f else ":---" for f in columns.values()) + "|"
+    rows = [
+        "| " + " | ".join(_cell(row[c], f) for c, f in columns.items()) + " |"
+        for _, row in df.iterrows()
+    ]
+    return "\n".join([head, align, *rows])
+
+
+#: The contact-physics audit's columns (gufic_bench/metrics/audit.py) and their formats.
+AUDIT_COLUMNS = {
+    "cone_exceed_frac": ".3f", "cone_ratio_max": ".3f", "force_at_distance_n": ".3g",
+    "contact_gap_max_m": ".2e", "penetration_max_m": ".2e", "friction_work_frac": ".3f",
+    "impact_impulse_ns": ".3f", "peak_force_n": ".1f", "chatter_hz": ".1f",
+    "contact_loss_frac": ".3f",
+}  # fmt: skip
+
+
+def audit_markdown(summary: pd.DataFrame, manifest: dict) -> list[str]:
+    """The contact audit of every run (a table), and the criteria each contact model breaks on
+    purpose, as its library entry declares them."""
+    cols = [c for c in AUDIT_COLUMNS if c in summary]
+    if not cols:
+        return []
+    ident = ["scenario", "controller", "backend", "contact_model", "status"]
+    head = "| " + " | ".join(ident + cols) + " |"
+    align = "|" + "|".join([":---"] * len(ident) + ["---:"] * len(cols)) + "|"
+    cells = [
+        [_cell(r[c], None) for c in ident] + [_cell(r[c], AUDIT_COLUMNS[c]) for c in cols]
+        for _, r in summary.iterrows()
+    ]
+    rows = ["| " + " | ".join(c) + " |" for c in cells]
+    declared = {}
+    for run in manifest.get("runs", []):
+        for criterion, why in (run.get("contact_declared") or {}).items():
+            declared[(run.get("backend"), run.get("contact_model"), criterion)] = why
+    notes = [f"- {b} `{m}` breaks {c} on purpose: {why}" for (b, m, c), why in declared.items()]
+    return [
+        "## Contact audit", "",
+        "From each engine's own contact data (docs/design.md, \"Contact\"): `cone_exceed_frac` the "
+        "share of loaded steps with friction beyond 1.02 μ f_n; `force_at_distance_n` the normal "
+        "force of contacts more than 0.1 mm away; `penetration_max_m` the deepest penetration; "
+        "`friction_work_frac` the share of sliding steps with friction doing positive work; "
+        "`impact_impulse_ns` the normal impulse of the first 20 ms of contact (the peak force, a "
+        "per-step figure, beside it); `chatter_hz` breaks of contact per second.", "",
+        head, align, *rows, "", *notes, *([""] if notes else []),
+    ]  # fmt: skip
+
+
+def _failures(summary: pd.DataFrame) -> list[str]:
+    """One bullet per failed run, with its reason."""
+    if "status" not in summary:
+        return []
+    bad = summary[summary["status"] != "ok"]
+    return [
+        f"- {r.scenario}/{r.controller}/{r.backend}/{r.contact_model}: {_cell(getattr(r, 'reason', None), None)}"
+        for r in bad.itertuples()
+    ]
+
+
+def _figure_links(
+    result_dir: Path, scenario: str, figures: list[Path], controllers: list[str] = ()
+) -> list[str]:
+    """Image links of a scenario's figures that exist (PNG preferred, else SVG): the paper's
+    kinds, then each controller's channels and own figures (``controllers``: the scenario's)."""
+    from gufic_bench.analysis.channel_figures import caption
+
+    by_stem: dict[str, dict[str, Path]] = {}
+    for f in figures:
+        by_stem.setdefault(Path(f).stem, {})[Path(f).suffix.lstrip(".")] = Path(f)
+    captions = {f"{scenario}_{kind}": (text, f"{scenario} {kind}") for kind, text in KINDS.items()}
+    for stem in by_stem:
+        if stem not in captions and (text := caption(stem, scenario, list(controllers))):
+            captions[stem] = (text, stem)
+    lines = []
+    for stem, (text, alt) in captions.items():
+        files = by_stem.get(stem, {})
+        path = next((files[x] for x in ("png", "svg") if x in files and files[x].is_file()), None)
+        if path is not None:
+            rel = path.resolve().relative_to(result_dir.resolve()).as_posix()
+            lines += [f"**{text}**", "", f"![{alt}]({rel})", ""]
+    return lines
+
+
+def _header(manifest: dict) -> list[str]:
+    """Title, when and how the results were made, and the versions."""
+    cmd = manifest.get("command")
+    cmd_text = shlex.join(cmd) if isinstance(cmd, list) else str(cmd or "unknown")
+    git = manifest.get("git", {})
+    commit = git.get("commit", "unknown")
+    versions = ", ".join(f"{k} {v}" for k, v in manifest.get("versions", {}).items())
+    return [
+        "# gufic_bench results",
+        "",
+        f"- created (UTC): {manifest.get('created_utc', 'unknown')}",
+        f"- command: `{cmd_text}`",
+        f"- git commit: `{commit}`" + (" (uncommitted changes)" if git.get("dirty") else ""),
+        f"- versions: {versions or 'unknown'}",
+        "",
+    ]
+
+
+def write_report(result_dir: Path, figures: list[Path]) -> Path:
+    """Write ``result_dir/report.md``: header, summary table, then each scenario's figures."""
+    result_dir = Path(result_dir)
+    manifest = load_manifest(result_dir)
+    summary = pd.read_csv(result_dir / "summary.csv")
+    lines = [*_header(manifest)]
+    if is_ensemble(summary):
+        lines += ["## Ensemble", "", ensemble_markdown(summary), ""]
+    lines += ["## Table 1 by phase", "",
+              "Tracking (m) and force (N) RMSE in the approach (before first contact), the impact "
+              "(the first 0.5 s of contact) and the steady contact (from then on); the steady "
+              "force error along F_d's direction and across it (a sliding tool's friction)."
+              + (" Mean ± half-width of the 95% interval of the mean." if is_ensemble(summary) else ""),
+              "", phases_markdown(summary), ""]  # fmt: skip
+    lines += attribution_markdown(result_dir)
+    lines += ["## Summary", "", summary_markdown(summary), ""]
+    if side_by_side := preset_comparison(summary):
+        lines += ["## Table 1 under the published and the printed law", "",
+                  "Each cell: `published / paper`. Energy the closed loop created per second, "
+                  "booked audit (docs/passivity.md): `created_w` the largest net rise over any "
+                  "1 s window, `created_steady_w` the mean rate over the second half of the run.",
+                  "", side_by_side, ""]  # fmt: skip
+    if failures := _failures(summary):
+        lines += ["Failed runs:", "", *failures, ""]
+    lines += audit_markdown(summary, manifest)
+    scenarios = dict.fromkeys(r["scenario"] for r in manifest["runs"])
+    for sc in scenarios:
+        desc = next(
+            (
+                r.get("scenario_config", {}).get("description")
+                for r in manifest["runs"]
+                if r["scenario"] == sc
+            ),
+            None,
+        )
+        lines += [f"## {sc}", ""] + ([desc, ""] if desc else [])
+        ctrls = list(dict.fromkeys(r["controller"]["controller"] for r in manifest["runs"]
+                                   if r["scenario"] == sc))  # fmt: skip
+        lines += _figure_links(result_dir, sc, figures, ctrls) or ["(no figures)", ""]
+    path = result_dir / "report.md"
+    path.write_text("\n".join(lines).rstrip() + "\n")
+    return path
+
+
+# --- command line --------------------------------------------------------------------------------
+
+
+def plot_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python -m gufic_bench plot",
+        description="Rebuild the paper's figures and a report.md from a result directory.",
+    )
+    ap.add_argument("result_dir", type=Path, help="a result directory (summary.csv, manifest.json)")
+    ap.add_argument("--format", default="png,svg", help=f"comma list of: {', '.join(FORMATS)}")
+    return ap
+
+
+def main_plot(argv: list[str]) -> int:
+    """``plot RESULT_DIR [--format png,svg]``: write the figures and report.md; print their paths."""
+    args = plot_parser().parse_args(argv)
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    if not formats:
+        raise BenchError(f"--format: expected a comma list of {', '.join(FORMATS)}")
+    figures = plot_results(args.result_dir, formats)
+    report = write_report(args.result_dir, figures)
+    for path in [*figures, report]:
+        print(path)
+    return 0

@@ -1,0 +1,2 @@
+"""The command line: ``cli`` parses and dispatches; each subcommand has its module (``check``,
+``attribute``, ``bench``, ``sweep``; ``converge`` and ``plot`` with their analysis)."""

@@ -1,0 +1,340 @@
+"""``python -m gufic_bench check [DIR] [--thresholds PATH] [--update [--margin M]]
+[--controller NAMES] [--scenario NAMES]``.
+
+``check`` runs exactly what the thresholds file covers (gufic_bench/analysis/limits.py), prints every
+metric beside its limit and exits 1 naming each breach (a failed run is a breach too).
+``check DIR`` judges an existing result directory (its summary.csv) without running anything:
+the limits of the runs DIR holds. ``--update`` rewrites limits instead of judging them, from
+fresh runs (``check --update``) or from DIR's rows (``check DIR --update``, which replaces or
+adds those runs' limits and keeps the others): upper = value·(1 + margin), lower =
+value·(1 − margin). A thresholds file that does not exist yet is created by ``--update``: with
+DIR, for the runs DIR holds; without, for the runs of ``--scenario`` (default: the paper suite)
+on every engine. ``--controller`` and ``--scenario`` keep only those runs, in every mode. The
+package's own limits file is rewritten only from a checkout of the repository; an installed
+package names the file to write (``--thresholds MINE.toml``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import io
+import json
+import os
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from gufic_bench.analysis.limits import (
+    KEYS,
+    Limits,
+    format_verdicts,
+    judge,
+    limited_metrics,
+    load_thresholds,
+    merge,
+    new_limits,
+    row_id,
+    write_thresholds,
+)
+from gufic_bench.base.errors import BenchError, ScenarioError
+from gufic_bench.base.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
+from gufic_bench.base.registry import one_line
+from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
+from gufic_bench.orchestration.suite import Progress, default_jobs, run_all
+from gufic_bench.run.spec import RunSpec
+from gufic_bench.seam.backend import installed_backends, load_backend
+from gufic_bench.store.results import package_versions
+
+DEFAULT_PATH = THRESHOLDS
+
+
+def specs_for(path: Path, limits: list[Limits]) -> list[RunSpec]:
+    """The runs a thresholds file covers (a run's preset, or the controller's default); a
+    ``scenario_file`` is read relative to the thresholds file."""
+    scenarios = {}
+    for i, l in enumerate(limits):
+        where = l.scenario_file or l.scenario
+        if where not in scenarios:
+            key = f"run[{i}].scenario_file" if l.scenario_file else f"run[{i}].scenario"
+            source = path.parent / l.scenario_file if l.scenario_file else l.scenario
+            try:
+                sc = scenarios[where] = load_scenario(source)
+            except ScenarioError as exc:
+                if exc.key != "<file>":
+                    raise
+                raise ScenarioError(str(path), key, f"a scenario ({exc.expected})", where) from exc
+            if sc.name != l.scenario:
+                raise ScenarioError(str(path), key, f"the file of scenario '{l.scenario}' "
+                                    f"(it holds '{sc.name}')", where)  # fmt: skip
+    return [
+        RunSpec(scenarios[l.scenario_file or l.scenario], l.controller, l.backend,
+                l.contact_model, l.preset)
+        for l in limits
+    ]  # fmt: skip
+
+
+def default_specs(scenarios: list[str] | None = None) -> list[RunSpec]:
+    """With no thresholds file yet: the scenarios named (default: the paper suite), every
+    controller each configures, every registered backend and every contact model the scenario
+    has for it."""
+    specs = []
+    for name in scenarios or PAPER_SUITE:
+        sc = load_scenario(name)
+        for backend in installed_backends("check"):
+            if backend not in sc.scene.contact:
+                continue
+            for model in sc.scene.contact[backend].models:
+                specs += [RunSpec(sc, c, backend, model) for c in sc.controllers]
+    return specs
+
+
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _scenario_names(wanted: list[str] | None) -> set[str] | None:
+    """The scenario names a --scenario list means (a path is a scenario file: its name)."""
+    if wanted is None:
+        return None
+    out = set()
+    for w in wanted:
+        p = Path(w)
+        out.add(load_scenario(w).name if p.suffix == ".toml" or "/" in w else w)
+    return out
+
+
+def _is_built_in(f: Path, scenario_dir: Path) -> bool:
+    """Whether a run's recorded scenario file is a built-in scenario: the package's own file,
+    or (results written from another checkout of this package) a file of the same name whose
+    text is the built-in's."""
+    own = scenario_dir / f.name
+    if f.resolve().parent == scenario_dir.resolve():
+        return True
+    try:
+        return own.is_file() and f.read_bytes() == own.read_bytes()
+    except OSError:
+        return False
+
+
+def _scenario_files(result_dir: Path, thresholds: Path) -> dict[str, str]:
+    """Scenario name -> its file relative to the thresholds file's folder, for the runs of a
+    result directory whose scenario is not built in (from its manifest)."""
+    from gufic_bench.base.paths import SCENARIO_DIR
+
+    try:
+        runs = json.loads((result_dir / "manifest.json").read_text()).get("runs", [])
+    except (OSError, ValueError):
+        return {}
+    out = {}
+    for r in runs:
+        f = r.get("scenario_file") if isinstance(r, dict) else None
+        if not f or _is_built_in(Path(f), SCENARIO_DIR):
+            continue
+        try:
+            rel = os.path.relpath(Path(f).resolve(), thresholds.resolve().parent)
+        except ValueError:  # another drive
+            rel = str(Path(f).resolve())
+        out[str(r.get("scenario"))] = Path(rel).as_posix()
+    return out
+
+
+def _plugin_versions(result_dir: Path | None, specs: list[RunSpec]) -> dict[str, str]:
+    """Third-party plug-in distribution -> version, of a result directory's manifest or of
+    the runs about to run (gufic_bench.store.provenance)."""
+    if result_dir is not None:
+        try:
+            plugins = json.loads((result_dir / "manifest.json").read_text()).get("plugins", [])
+        except (OSError, ValueError):
+            plugins = []
+    else:
+        from gufic_bench.store.provenance import entries_used, plugins_used
+
+        plugins = plugins_used(e for sp in specs for e in entries_used(
+            dict(sp.scenario.raw), sp.controller, sp.backend))  # fmt: skip
+    return {str(p.get("name")): str(p.get("version")) for p in plugins if isinstance(p, dict)}
+
+
+def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict], dict[str, str]]:
+    for sp in specs:
+        load_backend(sp.backend).check_scene(sp.scenario.scene, sp.contact_model)
+    progress = Progress(len(specs), enabled=not quiet)
+    results = run_all(specs, jobs, progress)
+    versions: dict[str, str] = {}
+    for b in sorted({sp.backend for sp in specs}):
+        versions |= load_backend(b).versions()
+    return [r.summary_row() for r in results], versions
+
+
+def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
+    """The summary rows and recorded versions of an existing result directory, verified
+    against its manifest: a summary.csv cut short, edited or garbled, or a directory an
+    interruption left partial, is refused (exit 2) instead of judged."""
+    summary = result_dir / "summary.csv"
+    if not summary.is_file():
+        raise BenchError(
+            f"{summary}: missing (check DIR wants a result directory with summary.csv)"
+        )
+
+    def corrupt(what: str) -> BenchError:
+        return BenchError(f"{result_dir}: corrupt or incomplete result directory: {what}")
+
+    try:
+        manifest = json.loads((result_dir / "manifest.json").read_text())
+    except (OSError, ValueError):
+        raise corrupt("manifest.json is missing or not JSON") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("runs"), list):
+        raise corrupt("manifest.json has no list of runs")
+    if manifest.get("partial"):
+        raise corrupt(f"an interrupted command's results ({len(manifest.get('missing') or [])} "
+                      "runs missing); run the same command again to complete them")  # fmt: skip
+    data = summary.read_bytes()
+    recorded = manifest.get("summary")
+    if isinstance(recorded, dict) and recorded.get("sha256") != hashlib.sha256(data).hexdigest():
+        raise corrupt(f"summary.csv is not the file its manifest recorded ({len(data)} bytes, "
+                      "sha256 differs)")  # fmt: skip
+    try:
+        df = pd.read_csv(io.BytesIO(data))
+    except (ValueError, UnicodeDecodeError) as exc:  # EmptyDataError, ParserError are ValueErrors
+        raise corrupt(f"summary.csv is not a table ({one_line(exc)})") from None
+    lacking = [c for c in (*KEYS, "status") if c not in df.columns]
+    if lacking:
+        raise corrupt(f"summary.csv lacks the columns {', '.join(lacking)}")
+    if len(df) != len(manifest["runs"]):
+        raise corrupt(f"summary.csv has {len(df)} rows, its manifest {len(manifest['runs'])} runs")
+    versions = manifest.get("versions")
+    return df.to_dict("records"), versions if isinstance(versions, dict) else {}
+
+
+def main_check(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m gufic_bench check",
+        description="Judge runs against the regression limits of a thresholds file: run what it "
+        "covers, or judge an existing result directory DIR; --update rewrites the limits.",
+    )
+    ap.add_argument("result_dir", nargs="?", type=Path, default=None,
+                    help="judge this existing result directory instead of running")  # fmt: skip
+    ap.add_argument("--thresholds", type=Path, default=DEFAULT_PATH, help="thresholds file")
+    ap.add_argument("--update", action="store_true", help="rewrite the limits instead of judging")
+    ap.add_argument("--margin", type=float, default=0.1, help="relative margin for --update")
+    ap.add_argument(
+        "--skip-failed", action="store_true",
+        help="with --update: leave the runs that failed without limits (listed) instead of "
+        "refusing; a result such as a tank drained on one contact model stays a finding, not a "
+        "regression limit",
+    )  # fmt: skip
+    ap.add_argument(
+        "--convergence", type=Path, action="append", default=None,
+        help="with --update on an ensemble: a convergence study's directory, whose time-step "
+        "errors widen the limits (repeatable)",
+    )  # fmt: skip
+    ap.add_argument("--controller", default=None,
+                    help="comma list: only the runs of these controllers")  # fmt: skip
+    ap.add_argument("--scenario", default=None,
+                    help="comma list of scenario names or files: only their runs (with --update "
+                    "and no thresholds file yet: the scenarios to run)")  # fmt: skip
+    ap.add_argument("--jobs", type=int, default=None, help="parallel runs (default: cores)")
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args(argv)
+    if not 0 <= args.margin < 1:
+        raise BenchError("--margin: expected a number in [0, 1)")
+    if args.skip_failed and not args.update:
+        raise BenchError("--skip-failed: only with --update")
+    if args.update and args.thresholds == DEFAULT_PATH and not (REPO_ROOT / ".git").exists():
+        raise BenchError(
+            "check --update: the package's own limits are not rewritten in an installed package; "
+            "name your own file: --thresholds MINE.toml (created if missing)"
+        )
+    controllers, scenarios = _names(args.controller), _names(args.scenario)
+    names = _scenario_names(scenarios)
+
+    def kept(scenario: str, controller: str) -> bool:
+        return (names is None or scenario in names) and (
+            controllers is None or controller in controllers
+        )
+
+    exists = args.thresholds.exists()
+    meta, limits = load_thresholds(args.thresholds) if exists or not args.update else ({}, [])
+    chosen = [l for l in limits if kept(l.scenario, l.controller)]
+    jobs = args.jobs or default_jobs()
+    specs: list[RunSpec] = []
+    if args.result_dir is not None:
+        rows, versions = _directory_rows(args.result_dir)
+        rows = [r for r in rows if kept(str(r["scenario"]), str(r["controller"]))]
+        if not rows:
+            raise BenchError(
+                f"{args.result_dir}: no run of it is selected by --scenario/--controller"
+            )
+    else:
+        if limits:
+            specs = specs_for(args.thresholds, chosen)
+        else:
+            specs = [sp for sp in default_specs(scenarios) if kept(sp.scenario.name, sp.controller)]
+        if not specs:
+            raise BenchError(
+                f"{args.thresholds}: no run of it is selected by --scenario/--controller"
+            )
+        rows, versions = _fresh_rows(specs, jobs, args.quiet)
+    if args.update:
+        skipped: set[str] = set()
+        if args.skip_failed:
+            for r in rows:
+                if r["status"] != "ok":
+                    print(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
+                    skipped.add(row_id(r))
+            rows = [r for r in rows if r["status"] == "ok"]
+        files = _scenario_files(args.result_dir, args.thresholds) if args.result_dir else {}
+        if args.result_dir is None:
+            files = {l.scenario: l.scenario_file for l in chosen if l.scenario_file}
+            for sp in specs:
+                f = Path(sp.scenario.file)
+                if sp.scenario.name not in files and not _is_built_in(f, SCENARIO_DIR):
+                    files[sp.scenario.name] = os.path.relpath(
+                        f.resolve(), args.thresholds.resolve().parent
+                    )
+        dt_errors: dict = {}
+        for d in args.convergence or []:
+            from gufic_bench.analysis.convergence import time_step_errors
+
+            dt_errors |= time_step_errors(d)
+        fresh = new_limits(rows, args.margin, files, dt_errors)
+        for lim in fresh:
+            dropped = [k for k in (*limited_metrics("max"), *limited_metrics("min"))
+                       if k not in lim.upper and k not in lim.lower]  # fmt: skip
+            if dropped:
+                print(f"no limit: {lim.run_id}: {', '.join(dropped)} (no value in "
+                      f"{args.result_dir or 'the fresh run'}: NaN or missing)")  # fmt: skip
+        # DIR's runs replace or join the file's; fresh runs replace theirs, and a fresh run left
+        # without limits by --skip-failed leaves the file
+        if args.result_dir is None:
+            limits = [l for l in limits if l.run_id not in skipped]
+        out = merge(limits, fresh)
+        plugins = _plugin_versions(args.result_dir, specs)
+        write_thresholds(args.thresholds, out, args.margin, package_versions(versions), plugins)
+        print(f"{'wrote' if exists else 'created'} {args.thresholds} ({len(fresh)} runs from "
+              f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
+        return 0
+    by_id: dict[str, list] = {}
+    for r in rows:  # the members of an ensemble share their run's id: each is judged
+        by_id.setdefault(row_id(r), []).append(r)
+    limits = chosen
+    covered = [l for l in limits if l.run_id in by_id] if args.result_dir is not None else limits
+    if not covered:
+        raise BenchError(f"{args.result_dir}: none of its runs has limits in {args.thresholds}")
+    set_on = meta.get("versions", {})
+    moved = {k: (set_on[k], v) for k, v in versions.items() if k in set_on and set_on[k] != v}
+    verdicts = judge(covered, by_id)
+    print(format_verdicts(verdicts))
+    for k, (old, new) in moved.items():
+        print(f"note: limits were set on {k} {old}; this is {k} {new}", file=sys.stderr)
+    if args.result_dir is not None and len(covered) < len(limits):
+        print(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
+              f"{args.result_dir}", file=sys.stderr)  # fmt: skip
+    breaches = [v for v in verdicts if not v.ok]
+    for v in breaches:
+        what = v.metric if v.kind in ("status", "missing") else (
+            f"{v.metric} = {v.value:.6g}, limit {v.kind} {v.limit:.6g}")  # fmt: skip
+        print(f"breach: {v.run_id}: {what}", file=sys.stderr)
+    print(f"{len(verdicts) - len(breaches)}/{len(verdicts)} within limits ({args.thresholds})")
+    return 1 if breaches else 0

@@ -1,0 +1,289 @@
+"""``python -m gufic_bench sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--quiet]``.
+
+Each run is stored as soon as it finishes in ``DIR/runs/<id>.json`` (:mod:`.store`); a sweep
+started again skips the runs already stored, so one killed halfway does only what is missing. At
+the end ``DIR/sweep.csv``, ``DIR/manifest.json`` and ``DIR/figures/<metric>_vs_<axis>.png`` are
+written. A failed run (diverged, tank violated) is a result: a row with status ``failed`` and its
+reason, marked in the figures. Runs go to a local fork process pool (``--jobs``) or, with
+``--scheduler ADDRESS``, to an existing Dask distributed cluster (imported only then).
+
+Exit codes: 0 every run is stored (whatever its status); 1 some runs could not be executed
+(a worker was lost; start the same command again to finish them); 2 bad input or interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from gufic_bench.base.atomic import atomic_write
+from gufic_bench.base.errors import BenchError, is_storage_full
+from gufic_bench.base.notes import note
+from gufic_bench.orchestration.suite import DEFAULT_BATCH
+from gufic_bench.run.identity import json_safe
+from gufic_bench.run.interrupts import interruptible
+from gufic_bench.store.machine import cpu_identity
+from gufic_bench.store.provenance import entries_used, plugins_used
+from gufic_bench.store.results import git_commit, package_versions
+from gufic_bench.sweep import runs
+from gufic_bench.sweep.spec import RunTask
+from gufic_bench.sweep.store import lookup, store_record
+from gufic_bench.sweep.table import sweep_frame
+from gufic_bench.sweep.variants import load_sweep
+
+
+def _previous_invocations(out: Path) -> list[dict]:
+    """The invocation history of an earlier manifest in ``out`` (a resumed sweep keeps it)."""
+    try:
+        old = json.loads((out / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return []
+    inv = old.get("invocations") if isinstance(old, dict) else None
+    return [i for i in inv if isinstance(i, dict)] if isinstance(inv, list) else []
+
+
+def sweep_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python -m gufic_bench sweep",
+        description="Run a parameter sweep (a TOML sweep file); store each run as it finishes "
+        "and resume where a previous invocation stopped; write sweep.csv, manifest.json, figures/.",
+    )
+    ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/convergence.toml")
+    ap.add_argument(
+        "--out", type=Path, default=None, help="result directory (default: runs/sweeps/<name>)"
+    )
+    ap.add_argument(
+        "--jobs", type=int, default=None, help="local parallel runs (default: the number of cores)"
+    )
+    ap.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on an existing Dask distributed cluster, e.g. tcp://127.0.0.1:8786",
+    )
+    ap.add_argument(
+        "--batch", type=int, default=DEFAULT_BATCH,
+        help=f"at most N runs of one engine model stepped in lockstep (default {DEFAULT_BATCH}; "
+        "1: one run at a time; local runs only); the results are the same",
+    )  # fmt: skip
+    ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    return ap
+
+
+def main_sweep(argv: list[str]) -> int:
+    """``sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--quiet]``; returns the exit
+    code (bad input: one line on stderr and 2)."""
+    try:
+        return _main(argv)
+    except BenchError as exc:
+        print(f"gufic_bench: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+
+
+#: What makes a directory a sweep's result directory.
+SWEEP_MARKERS = ("sweep.csv", "runs", "manifest.json")
+
+
+def check_out(out: Path) -> None:
+    """Refuse a sweep ``--out`` that is a file, or a non-empty directory that is not a sweep's
+    (a sweep writes into its directory, so it must never be another's)."""
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {out}: exists and is not a directory")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    manifest = out / "manifest.json"
+    if manifest.is_file():
+        try:
+            data = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            data = None
+        if not (isinstance(data, dict) and "sweep_file" in data):
+            raise BenchError(f"--out {out}: holds a manifest.json that is not a sweep's; choose "
+                             "another directory (a sweep never writes into other results)")  # fmt: skip
+    elif not any((out / m).exists() for m in SWEEP_MARKERS):
+        raise BenchError(f"--out {out}: not empty and not a sweep's result directory (no "
+                         "sweep.csv, runs/, manifest.json); choose an empty or a new directory")  # fmt: skip
+
+
+def _main(argv: list[str]) -> int:
+    from gufic_bench.store.outlock import lock_new
+
+    args = sweep_parser().parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        raise BenchError("--jobs: expected a positive integer")
+    if args.batch < 1:
+        raise BenchError("--batch: expected a positive integer")
+    sweep = load_sweep(args.file)
+    if args.scheduler:  # before anything is written or said
+        runs.dask_distributed()
+    out = args.out or Path("runs") / "sweeps" / sweep.name
+    check_out(out)
+    lock = lock_new(out, "the sweep's results")
+    try:
+        return _sweep(args, argv, sweep, out)
+    except OSError as exc:
+        if not is_storage_full(exc):
+            raise
+        raise BenchError(
+            f"the disk is full (no room to write {exc.filename}: {exc.strerror}); every run "
+            f"finished so far is stored in {out / 'runs'}/: free some space and run the same "
+            "command again to finish the others"
+        ) from None
+    finally:
+        lock.release()
+
+
+def _sweep(args, argv: list[str], sweep, out: Path) -> int:
+    from gufic_bench.orchestration.suite import default_jobs
+
+    t_start = time.perf_counter()
+    started_utc = datetime.now(UTC).isoformat(timespec="seconds")
+    runs_dir = out / "runs"
+    try:
+        runs_dir.mkdir(parents=True, exist_ok=True)
+        probe = runs_dir / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise BenchError(f"--out {out}: cannot write the sweep's results there: {exc}") from exc
+
+    records: dict[str, dict] = {}
+    todo: list[RunTask] = []
+    stale: list[str] = []
+    for t in sweep.tasks:
+        rec, why = lookup(runs_dir, t)
+        if rec is None:
+            todo.append(t)
+            if why:
+                stale.append(f"{t.run_id} ({why})")
+        else:
+            records[t.run_id] = rec
+    cached = len(records)
+    if stale:
+        shown = "; ".join(stale[:5]) + (f"; and {len(stale) - 5} more" if len(stale) > 5 else "")
+        note(f"sweep {sweep.name}: {len(stale)} stored runs run again: {shown}")
+    progress = runs.SweepProgress(len(todo), enabled=not args.quiet)
+    where = (
+        f"Dask scheduler {args.scheduler}"
+        if args.scheduler
+        else f"{args.jobs or default_jobs()} local jobs"
+    )
+    progress.note(
+        f"sweep {sweep.name}: {len(sweep.tasks)} runs, {cached} already stored in {runs_dir}/, "
+        f"{len(todo)} to run on {where}"
+    )
+
+    def on_record(rec: dict) -> None:
+        store_record(runs_dir, rec)
+        records[rec["run_id"]] = rec
+        progress.finished(rec)
+
+    extra_versions: dict[str, str] = {}
+    t0 = time.perf_counter()
+    try:
+        with interruptible():
+            if args.scheduler:
+                lost, extra_versions = runs.run_dask(todo, args.scheduler, on_record)
+            else:
+                lost = runs.run_local(todo, args.jobs or default_jobs(), on_record, args.batch)
+    except BaseException as exc:
+        from gufic_bench.run.interrupts import interrupted
+
+        if not (isinstance(exc, KeyboardInterrupt) or interrupted()):
+            raise
+        done = len(records) - cached
+        print(
+            f"gufic_bench: error: interrupted; {len(records)} of {len(sweep.tasks)} runs are "
+            f"stored in {runs_dir}/ ({done} from this invocation): run the same command again "
+            "to finish the others",
+            file=sys.stderr,
+        )
+        return 2
+    t_runs = time.perf_counter() - t0
+
+    df = sweep_frame(sweep.axes, sweep.tasks, records)
+    atomic_write(out / "sweep.csv", lambda p: df.to_csv(p, index=False))
+    engine_versions: dict[str, str] = {}
+    for rec in records.values():
+        engine_versions |= rec.get("engine_versions") or {}
+    failed = df[df["status"] != "ok"]
+    invocation = {
+        "started_utc": started_utc,
+        "ran": len(records) - cached,
+        "from_cache": cached,
+        "lost": len(lost),
+        "scheduler": args.scheduler,
+        "jobs": None if args.scheduler else (args.jobs or default_jobs()),
+        "batch": None if args.scheduler else args.batch,
+        "execution_wall_time_s": round(t_runs, 2),
+    }
+    manifest = {
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": ["python", "-m", "gufic_bench", "sweep", *argv],
+        "sweep_file": sweep.file,
+        "sweep_text": sweep.text,
+        "sweep": json_safe(sweep.data),
+        "scenarios": sweep.scenarios,
+        "axes": [{"key": a.key, "values": json_safe(list(a.values))} for a in sweep.axes],
+        "set": json_safe(sweep.fixed),
+        "versions": package_versions(engine_versions | extra_versions),
+        "git": git_commit(),
+        "plugins": plugins_used(
+            e for t in sweep.tasks for e in entries_used(t.doc, t.controller, t.backend)
+        ),
+        "execution": {
+            "scheduler": args.scheduler,
+            "jobs": None if args.scheduler else (args.jobs or default_jobs()),
+            "hosts": sorted({r.get("host", "?") for r in records.values()}),
+            "run_wall_time_s_sum": round(float(df["wall_time_s"].fillna(0.0).sum()), 2),
+        },
+        "invocations": [*_previous_invocations(out), invocation],
+        "platform": {
+            "machine": platform.machine(),
+            "system": platform.system(),
+            "cpu_count": os.cpu_count(),
+            "cpu": cpu_identity(),
+            "python_executable": sys.executable,
+        },
+        "counts": {
+            "runs": len(sweep.tasks),
+            "stored": len(records),
+            "ran_now": len(records) - cached,
+            "from_cache": cached,
+            "failed": len(failed),
+            "lost": len(lost),
+        },
+    }
+    atomic_write(
+        out / "manifest.json",
+        lambda p: p.write_text(json.dumps(manifest, indent=2, default=str) + "\n"),
+    )
+    from gufic_bench.sweep.figures import write_figures  # matplotlib only when drawing
+
+    figures = write_figures(out, df, sweep)
+    print(
+        f"sweep {sweep.name}: {len(records)}/{len(sweep.tasks)} runs stored "
+        f"({len(records) - cached} run now, {cached} from {runs_dir}/), "
+        f"{(failed.status == 'failed').sum()} failed, {(failed.status == 'suspect').sum()} suspect; "
+        f"{time.perf_counter() - t_start:.1f} s"
+    )
+    print(f"results: {out}/ (sweep.csv, manifest.json, figures/ with {len(figures)} PNG)")
+    for r in list(failed.itertuples())[:10]:
+        print(f"{r.status}: {r.run_id}: {r.reason}", file=sys.stderr)
+    if len(failed) > 10:
+        print(f"... and {len(failed) - 10} more failed or suspect (see sweep.csv)", file=sys.stderr)
+    for line in lost:
+        print(f"lost: {line}", file=sys.stderr)
+    if lost:
+        print(
+            f"gufic_bench: {len(lost)} runs were not executed; run the same command again",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

@@ -1,0 +1,206 @@
+"""Scenario files (TOML) -> validated, frozen configuration objects.
+
+A scenario is data: a :class:`~gufic_bench.config.scene.Scene` (what an engine gets: robot, surfaces,
+contact models, gravity, dt), a :class:`~gufic_bench.config.task.Task` (what a controller gets:
+trajectory, desired wrench, start, F/T filter), the run's duration and sensor noise, and one
+table of gains and options per controller, each validated by its controller. Anything wrong is
+refused before a run starts, with a :class:`ScenarioError` naming the file, the key and what was
+expected. ``scenarios/plane_circle.toml`` is a commented example; docs/scenarios.md lists
+every key.
+"""
+
+from __future__ import annotations
+
+import copyreg
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from gufic_bench.base import schema
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.paths import ROBOT_DIR, SCENARIO_DIR, scenario_files
+from gufic_bench.base.registry import CONTROLLERS
+from gufic_bench.base.schema import Reader, read_toml, words
+from gufic_bench.config.contact import load_library, merge_contact
+from gufic_bench.config.scene import Scene
+from gufic_bench.config.task import Task, read_task
+from gufic_bench.surfaces import read_surfaces
+
+
+def _frozen_mapping(data: dict) -> MappingProxyType:
+    """Rebuild a read-only mapping (the pickle reducer below refers to this function)."""
+    return MappingProxyType(data)
+
+
+# Scenarios hold read-only mappings (MappingProxyType), which pickle cannot handle by default;
+# runs cross process boundaries (--jobs), so teach pickle (and copy.deepcopy) to rebuild them.
+copyreg.pickle(MappingProxyType, lambda m: (_frozen_mapping, (dict(m),)))
+
+#: The paper suite: ``python -m gufic_bench`` with no --scenario runs these.
+PAPER_SUITE = ("plane_circle", "sphere_line")
+#: What a name in a scenario may be (a scenario, a robot, a contact model): it becomes part of
+#: file names, so no path separators, no leading dot and a bounded length.
+SAFE_NAME = schema.SAFE_NAME
+#: The longest run a scenario may ask for: 2 M control steps (2,000 s at dt = 1 ms). A run keeps
+#: about 0.8 kB per step in memory (gufic_bench/run/recorder.py), so no scenario can exhaust the
+#: machine; docs/design.md, "Memory".
+MAX_STEPS = 2_000_000
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """White Gaussian noise added to the raw F/T reading before the filter, per component and
+    per step (N for forces, N·m for moments), drawn from ``seed``. Zero: no noise."""
+
+    force_std_n: float = 0.0
+    torque_std_nm: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``file`` is where it came from (for error messages and records)."""
+
+    name: str
+    file: str
+    description: str
+    duration: float
+    scene: Scene
+    task: Task
+    sensor: SensorNoise
+    #: Controller name -> its validated configuration, in file order (``[controllers.<name>]``).
+    controllers: Mapping[str, Any]
+    raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def dt(self) -> float:
+        return self.scene.dt
+
+    @property
+    def steps(self) -> int:
+        """Number of control steps of the run."""
+        return round(self.duration / self.dt)
+
+    def controller_config(self, name: str) -> Any:
+        """The configuration of controller ``name``: its ``[controllers.<name>]`` table, or, for
+        a controller this file does not configure, the controller's defaults (a controller whose
+        keys are all required then names the first missing key of this file)."""
+        if name in self.controllers:
+            return self.controllers[name]
+        r = Reader(self.file, {}, f"controllers.{name}")
+        config = CONTROLLERS.load(name).read_config(r)
+        r.done()
+        return config
+
+
+def _sensor(r: Reader) -> SensorNoise:
+    n = SensorNoise(
+        force_std_n=r.number("force_noise_std_n", 0.0, nonneg=True),
+        torque_std_nm=r.number("torque_noise_std_nm", 0.0, nonneg=True),
+        seed=r.integer("seed", 0, nonneg=True),
+    )
+    r.done()
+    return n
+
+
+def _controllers(r: Reader) -> dict[str, Any]:
+    registered = CONTROLLERS.names()
+    out: dict[str, Any] = {}
+    for name in list(r.data):
+        if name not in registered:
+            raise r.fail(
+                name,
+                f"a table of a registered controller ({words(registered)}; is the package that "
+                f"provides '{name}' installed?)",
+                None,
+            )
+        t = r.table(name)
+        out[name] = CONTROLLERS.load(name).read_config(t)
+        t.done()
+    if not out:
+        raise r.fail("gufic", "at least one [controllers.<name>] table", None)
+    r.done()
+    return out
+
+
+def _robot(r: Reader) -> Path:
+    """``robot``: a name of a built-in robot (a folder under robots/), or, with a "/" in it, a
+    path to a folder holding a robot.toml, relative to the scenario file's folder."""
+    robot = r.string("robot")
+    if "/" in robot or "\\" in robot:
+        d = Path(robot) if Path(robot).is_absolute() else Path(r.file).parent / robot
+        if not (d / "robot.toml").is_file():
+            raise r.fail("robot", f"a folder with a robot.toml (looked in {d})", robot)
+        return d
+    known = sorted(p.name for p in ROBOT_DIR.iterdir() if (p / "robot.toml").is_file())
+    if not SAFE_NAME.fullmatch(robot) or not (ROBOT_DIR / robot / "robot.toml").is_file():
+        raise r.fail(
+            "robot",
+            f"the name of a robot under robots/ (known: {words(known)}), or a path to a folder "
+            "with a robot.toml (relative to this file)",
+            robot,
+        )
+    return ROBOT_DIR / robot
+
+
+def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
+    """Validate a parsed TOML document; raise :class:`ScenarioError` on the first problem."""
+    top = Reader(file, data)
+    name = top.string("name")
+    if not SAFE_NAME.fullmatch(name):
+        raise top.fail("name", f"{schema.SAFE_NAME_TEXT}; it names result files", name)
+    robot_dir = _robot(top)
+    dt = top.number("dt", positive=True, hi=0.1)
+    duration = top.number("duration", positive=True)
+    if duration < dt:
+        raise top.fail("duration", f"at least one step (>= dt = {dt})", duration)
+    if round(duration / dt) > MAX_STEPS:
+        raise top.fail(
+            "duration",
+            f"at most {MAX_STEPS:,} steps of dt (duration <= {MAX_STEPS * dt:g} s at dt = {dt:g} s)",
+            duration,
+        )
+    scene = Scene(
+        name=name,
+        file=file,
+        robot=top.data["robot"],
+        robot_dir=robot_dir,
+        dt=dt,
+        gravity=top.vector("gravity", 3),  # type: ignore[arg-type]
+        surfaces=read_surfaces(file, top.get("surface")),
+        contact=MappingProxyType(merge_contact(file, top.table("contact", {}), load_library())),
+    )
+    sc = Scenario(
+        name=name,
+        file=file,
+        description=top.string("description", default=""),
+        duration=duration,
+        scene=scene,
+        task=read_task(top, dt),
+        sensor=_sensor(top.table("sensor", default={})),
+        controllers=MappingProxyType(_controllers(top.table("controllers"))),
+        raw=MappingProxyType(data),
+    )
+    top.done()
+    return sc
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """A scenario name (file under scenarios/) or a path to a TOML file."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists() or "/" in name_or_path:
+        return p
+    return SCENARIO_DIR / f"{name_or_path}.toml"
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate one scenario file."""
+    path = resolve_scenario_path(str(name_or_path))
+    if not path.is_file():
+        known = ", ".join(p.stem for p in scenario_files())
+        raise ScenarioError(
+            str(path), "<file>", f"an existing scenario file (known names: {known})"
+        )
+    return parse_scenario(read_toml(path, "scenario file"), str(path))

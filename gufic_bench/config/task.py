@@ -1,0 +1,86 @@
+"""What a controller gets: the task of a scenario.
+
+A :class:`Task` is the desired trajectory g_d(t), the desired wrench, the start pose and the F/T
+filter. Controllers never see contact parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gufic_bench.base.errors import ScenarioError
+from gufic_bench.base.schema import Reader
+from gufic_bench.maths.filters import FilterSpec
+from gufic_bench.trajectories import Trajectory, read_trajectory
+
+
+@dataclass(frozen=True)
+class Start:
+    """Start pose relative to the desired one: p(0) = p_d(0) + R_d(0)·offset,
+    R(0) = R_d(0)·R_z(a)·R_y(b)·R_x(c) with (a, b, c) = rotation_zyx_deg. ``q_guess`` seeds the IK."""
+
+    offset: tuple[float, float, float]
+    rotation_zyx_deg: tuple[float, float, float]
+    q_guess: tuple[float, ...]
+    #: Optional random perturbation of that pose (for predictability studies): a position
+    #: offset of uniform random direction and length in [0, perturb_position_m] (world frame)
+    #: and a rotation about a uniform random axis by an angle in [0, perturb_rotation_deg],
+    #: drawn from ``seed``.
+    perturb_position_m: float = 0.0
+    perturb_rotation_deg: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Task:
+    """The desired motion and wrench, the start, and the sensor filter."""
+
+    trajectory: Trajectory
+    #: F_d in the TCP frame: the wrench the tool exerts on the surface.
+    desired_wrench: tuple[float, ...]
+    start: Start
+    filter: FilterSpec
+
+
+def read_start(r: Reader, njoints: int = 6) -> Start:
+    s = Start(
+        offset=r.vector("offset", 3),  # type: ignore[arg-type]
+        rotation_zyx_deg=r.vector("rotation_zyx_deg", 3),  # type: ignore[arg-type]
+        q_guess=r.vector("q_guess", njoints),
+        perturb_position_m=r.number("perturb_position_m", 0.0, nonneg=True, hi=0.1),
+        perturb_rotation_deg=r.number("perturb_rotation_deg", 0.0, nonneg=True, hi=30.0),
+        seed=r.integer("seed", 0, nonneg=True),
+    )
+    if max(abs(x) for x in s.rotation_zyx_deg) > 180:
+        raise ScenarioError(r.file, r.key("rotation_zyx_deg"), "angles within ±180 degrees")
+    r.done()
+    return s
+
+
+def read_task(top: Reader, dt: float) -> Task:
+    """The task tables of a scenario document: ``[trajectory]``, ``[desired_wrench]``,
+    ``[start]`` and ``[filter]``."""
+    wrench = top.table("desired_wrench")
+    fd = wrench.vector("value", 6)
+    wrench.done()
+    filt = top.table("filter")
+    zeta = filt.number("damping_ratio", 1.0, positive=True)
+    if filt.has("cutoff_hz") and filt.has("natural_frequency"):
+        raise filt.fail("cutoff_hz", "either natural_frequency (rad/s) or cutoff_hz, not both")
+    if filt.has("cutoff_hz"):
+        spec = FilterSpec.from_cutoff(filt.number("cutoff_hz", positive=True), zeta)
+    else:
+        spec = FilterSpec(filt.number("natural_frequency", positive=True), zeta)
+    filt.done()
+    wn = spec.natural_frequency
+    if wn * dt > 1.0:
+        raise filt.fail(
+            "cutoff_hz" if filt.has("cutoff_hz") else "natural_frequency",
+            f"ω_n·dt <= 1 (ω_n <= {1 / dt:g} rad/s)",
+        )
+    return Task(
+        trajectory=read_trajectory(top.table("trajectory")),
+        desired_wrench=fd,
+        start=read_start(top.table("start")),
+        filter=spec,
+    )

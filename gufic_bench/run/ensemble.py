@@ -1,0 +1,117 @@
+"""Ensembles: a cell run N times from micro-perturbed starts, and what its members say together.
+
+A *cell* is one (scenario, controller, preset, engine, contact model, time step, and the axis
+values of a sweep); an ensemble runs N *members* of it. Member k starts from the cell's start
+pose moved by a seeded micro-perturbation — a position offset drawn N(0, σ_p²) per world axis
+and a rotation exp(δθ^) R with δθ drawn N(0, σ_R²) per axis, σ_p = 1 µm and σ_R = 1e-5 rad,
+from the seed (ENSEMBLE_SEED, k) — and, where the scenario's sensor is noisy, draws its sensor
+noise from the seed ``sensor.seed + k``. Contact makes these runs chaotic: two members differ by
+what a different CPU's rounding would make of the same run, so the spread of the members is how
+far one run predicts another (docs/design.md, "Ensembles").
+
+Members are plain runs (the runner, lockstep and sweeps do not change); summary.csv keeps every
+member with its ``member`` column, and :func:`summarize` gives per cell and metric the number of
+members that finished ok, the mean, the standard deviation and the 95% confidence interval of
+the mean (Student's t with n − 1 degrees of freedom, scipy.stats).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from gufic_bench.maths.se3 import exp_so3
+
+#: Standard deviations of a member's start perturbation, per world axis.
+POSITION_STD_M = 1e-6
+ROTATION_STD_RAD = 1e-5
+#: The seed every member's perturbation is drawn from, with the member's index.
+ENSEMBLE_SEED = 20261217
+#: Confidence level of the intervals.
+CONFIDENCE = 0.95
+#: The columns besides the metrics that tell a cell's members apart from other cells (sweeps
+#: add their axis columns).
+CELL_COLUMNS = ("scenario", "controller", "preset", "backend", "contact_model", "dt")
+
+
+def perturbation(member: int) -> tuple[np.ndarray, np.ndarray]:
+    """(δp in m, δθ in rad) of member ``member``: world-frame position and rotation vector."""
+    rng = np.random.default_rng([ENSEMBLE_SEED, member])
+    return rng.normal(0.0, POSITION_STD_M, 3), rng.normal(0.0, ROTATION_STD_RAD, 3)
+
+
+def perturb(p: np.ndarray, R: np.ndarray, member: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """The start pose (p, R) of member ``member`` (None: the cell's own start, unchanged)."""
+    if member is None:
+        return p, R
+    dp, dtheta = perturbation(member)
+    return p + dp, exp_so3(dtheta) @ R
+
+
+def cell_columns(df: pd.DataFrame, metrics: list[str] = ()) -> list[str]:
+    """The columns of ``df`` that identify a cell: CELL_COLUMNS present, and any other column
+    that is neither a metric (registered or in ``metrics``), the member, nor a per-run figure
+    (what remains are a sweep's axis columns)."""
+    from gufic_bench.metrics import all_metrics
+
+    per_run = {"member", "status", "reason", "steps", "sim_time_s", "wall_time_s", "steps_per_s",
+               "engine_versions", "run_id", "compile_s"}  # fmt: skip
+    skip = per_run | set(metrics) | {m.name for m in all_metrics()}
+    out = [c for c in CELL_COLUMNS if c in df]
+    out += [c for c in df.columns if c not in out and c not in skip]
+    return out
+
+
+def interval(x: np.ndarray) -> tuple[float, float, float, float]:
+    """(mean, standard deviation, low, high) of the mean's 95% confidence interval of the finite
+    values of ``x``; one value: its own, with an unknown spread (NaN)."""
+    from scipy import stats
+
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    n = len(x)
+    if n == 0:
+        return (math.nan,) * 4
+    mean = float(np.mean(x))
+    if n == 1:
+        return mean, math.nan, math.nan, math.nan
+    sd = float(np.std(x, ddof=1))
+    half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, n - 1)) * sd / math.sqrt(n)
+    return mean, sd, mean - half, mean + half
+
+
+def summarize(df: pd.DataFrame, metrics: list[str]) -> pd.DataFrame:
+    """Per cell and metric of the summary ``df`` (members of failed runs left out): members, the
+    members ok, mean, std, the 95% interval of the mean and its half-width."""
+    keys = cell_columns(df, metrics)
+    rows = []
+    for cell, g in df.groupby(keys, dropna=False, sort=False):
+        ok = g[g["status"] == "ok"] if "status" in g else g
+        base = dict(zip(keys, cell if isinstance(cell, tuple) else (cell,), strict=True))
+        for m in metrics:
+            if m not in g:
+                continue
+            mean, sd, lo, hi = interval(ok[m].to_numpy(dtype=float))
+            rows.append(base | {"metric": m, "members": len(g), "ok": len(ok), "mean": mean,
+                                "std": sd, "ci_low": lo, "ci_high": hi,
+                                "half_width": (hi - lo) / 2})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def is_ensemble(df: pd.DataFrame) -> bool:
+    """Whether the summary holds ensemble members (a ``member`` column with values)."""
+    return "member" in df and df["member"].notna().any()
+
+
+def fmt_interval(mean: float, half: float, spec: str) -> str:
+    """``mean±half`` in the metric's format (the half-width with the same decimals)."""
+    if not math.isfinite(mean):
+        return "-"
+    if not math.isfinite(half):
+        return format(mean, spec)
+    shown = format(half, spec)
+    if half > 0 and float(shown.replace(",", "")) == 0.0:  # below the metric's resolution
+        shown = f"{half:.1g}"
+    return f"{format(mean, spec)}±{shown}"

@@ -1,0 +1,246 @@
+"""The fused closed loop: many control steps in one compiled call (docs/design.md, "The fused
+loop"; what it buys: docs/speed.md).
+
+A run whose three parts each offer a compiled kernel runs its loop compiled, in calls of at most
+:data:`STEPS_PER_CALL` steps:
+
+* the **engine** (:meth:`gufic_bench.seam.backend.Backend.fused_engine`): a :class:`FusedEngine`,
+  whose ``kernel(args, tau, cur, timing)`` applies ``tau[0]`` for one dt, advances, and writes
+  the snapshot of the new state into the buffers ``cur`` (the fields of
+  :class:`~gufic_bench.seam.batch.BatchState` with a world axis of one, in its order), with exactly
+  the arithmetic of the adapter's own :meth:`~gufic_bench.seam.backend.Backend.step`;
+* the **law** (:attr:`gufic_bench.controllers.base.Controller.batch_kernel` with the
+  controller's :meth:`~gufic_bench.controllers.base.Controller.law_arrays`): the compiled step
+  the lockstep runner loops over a batch, here over a batch of one world;
+* the **trajectory** (:meth:`gufic_bench.trajectories.base.Trajectory.batch_kernel`).
+
+The loop's body is the serial runner's step (:func:`gufic_bench.run.runner._run`) with the F/T
+filter (:func:`gufic_bench.maths.filters.zoh_batch`), the record (written straight into the run's
+:class:`~gufic_bench.run.recorder.Recorder`) and the safe-set check (:func:`gufic_bench.run.runner.
+safe_set`) compiled beside them; the law's state and output rows of each step are kept, and
+the declared channels are derived from them after each call by the controller's own
+:meth:`~gufic_bench.controllers.base.Controller.batch_values`. Every value is computed by the
+same compiled functions as in a step-by-step run or a lockstep batch, so the three agree bit
+for bit (tests/test_fused.py, tests/test_lockstep.py).
+
+The loop is generated text (:data:`_TEMPLATE`) with the three kernels bound as its globals,
+compiled and cached by numba like every law; its name carries a hash of the text and of the
+kernels' modules, so a changed kernel compiles anew. This module imports no engine and no
+controller: it is handed their compiled functions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gufic_bench.maths import jit as _jit
+from gufic_bench.maths.filters import zoh_batch
+from gufic_bench.run.recorder import CHUNK
+from gufic_bench.seam.backend import FusedEngine
+from gufic_bench.seam.runfaults import MAX_JOINT_SPEED, safe_set
+
+#: Whether runs may go fused (``GUFIC_BENCH_FUSED=0`` in the environment: every run steps
+#: through Backend.step, for comparison; bench measures both).
+ENABLED = os.environ.get("GUFIC_BENCH_FUSED", "1") != "0"
+#: Steps per compiled call: between calls the runner reports progress and Python sees signals
+#: (Ctrl-C stops a run within one call, a few ms).
+STEPS_PER_CALL = 500
+
+
+@dataclass(frozen=True)
+class FusedOutcome:
+    """Steps recorded, the safe-set verdict of the last state (0: inside), the joint speed it
+    found and its time, the engine's share of the loop's wall time (s; NaN unless timed), and
+    why the engine failed ("" if it did not)."""
+
+    steps: int
+    verdict: int
+    speed: float
+    t: float
+    engine_s: float
+    failure: str = ""
+
+
+_TEMPLATE = '''
+def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, hist, lo, hi,
+           max_speed, timing, out):
+    t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record = cur
+    rt, rq, rqd, rtau, rp, rR, rpd, rRd, rfm, rw, rpw, rpass, rcontact, rcd, rJ, rM = rec
+    hS, hO = hist
+    ids = np.zeros(1, dtype=np.int64)
+    Rd, pd = np.empty((1, 3, 3)), np.empty((1, 3))
+    Vd, dVd = np.empty((1, 6)), np.empty((1, 6))
+    f_m, fdot, u = np.empty((1, 6)), np.empty((1, 6)), np.empty((1, 6))
+    noisy = noise.shape[0] > 0
+    for k in range(k0, k1):
+        _traj(targs, t, ids, Rd, pd, Vd, dVd)
+        for i in range(6):
+            f_m[0, i] = Y[0, i]
+            fdot[0, i] = YD[0, i]
+            u[0, i] = wrench[0, i] + noise[k - k0, i] if noisy else wrench[0, i]
+        _law(R, p, J, qd, M, bias, Rd, pd, Vd, dVd, f_m, fdot, P, S, O, ids, tau)
+        _zoh(phi, gamma, Y, YD, u, ids)
+        j = k % _CHUNK
+        rt[k] = t[0]
+        rcontact[k] = contact[0]
+        _row(rq, k, q)
+        _row(rqd, k, qd)
+        _row(rtau, k, tau)
+        _row(rp, k, p)
+        _row(rpd, k, pd)
+        _row(rfm, k, f_m)
+        _row(rw, k, u)
+        _row(rpw, k, cw)
+        _row(rpass, k, passive)
+        _row(rcd, k, record)
+        _row(hS, j, S)
+        _row(hO, j, O)
+        _mat(rR, k, R)
+        _mat(rRd, k, Rd)
+        _mat(rJ, j, J)
+        _mat(rM, j, M)
+        _engine(E, tau, cur, timing)
+        verdict, speed = _safe(q[0], qd[0], lo, hi, max_speed)
+        if verdict != 0:
+            out[0], out[1], out[2] = k + 1, verdict, speed
+            return
+    out[0], out[1], out[2] = k1, 0, 0.0
+'''
+
+
+@_jit.jit
+def _row(dst: np.ndarray, k: int, src: np.ndarray) -> None:
+    """dst[k] = src[0] for a vector row (an element loop: a slice assignment compiles numba's
+    shape-checking error path, seconds on a first run)."""
+    for i in range(src.shape[1]):
+        dst[k, i] = src[0, i]
+
+
+@_jit.jit
+def _mat(dst: np.ndarray, k: int, src: np.ndarray) -> None:
+    """dst[k] = src[0] for a matrix row (as :func:`_row`)."""
+    for i in range(src.shape[1]):
+        for j in range(src.shape[2]):
+            dst[k, i, j] = src[0, i, j]
+
+
+def _source_hash(fn) -> str:
+    """The text of the file that defines compiled function ``fn`` (its cached code's source)."""
+    py = getattr(fn, "py_func", fn)
+    try:
+        return hashlib.sha256(Path(inspect.getfile(py)).read_bytes()).hexdigest()
+    except (OSError, TypeError):
+        return f"{py.__module__}.{py.__qualname__}"
+
+
+_LOOPS: dict[tuple, Any] = {}
+
+
+def compiled_loop(engine_kernel, law_kernel, traj_kernel):
+    """The fused loop over these three kernels, compiled (and cached on disk) at first use."""
+    key = (engine_kernel, law_kernel, traj_kernel)
+    if key in _LOOPS:
+        return _LOOPS[key]
+
+    parts = [_TEMPLATE, *(_source_hash(f) for f in (*key, safe_set, zoh_batch, compiled_loop))]
+    parts += [f"{getattr(f, 'py_func', f).__qualname__}" for f in key]
+    tag = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:12]
+    name = f"_fused_{tag}"
+    # laid in this file (numba names a cached function after its file, name and line)
+    code = compile(_TEMPLATE.format(name=name), __file__, "exec")
+    g: dict[str, Any] = {"np": np, "_engine": engine_kernel, "_law": law_kernel,
+                         "_traj": traj_kernel, "_zoh": zoh_batch, "_safe": safe_set, "_row": _row, "_mat": _mat,
+                         "_CHUNK": CHUNK, "__name__": __name__}  # fmt: skip
+    exec(code, g)
+    loop = _LOOPS[key] = _jit.jit(g[name])
+    return loop
+
+
+def qualifies(ctrl) -> bool:
+    """Whether a run of ``ctrl`` can run fused on an engine that offers a kernel: the laws run
+    compiled, the controller has a compiled batch law, its trajectory a compiled kernel, and
+    the law needs no Coriolis terms (which the batched snapshot does not carry)."""
+    return (
+        ENABLED
+        and _jit.COMPILED
+        and type(ctrl).batch_kernel is not None
+        and not ctrl.needs_coriolis
+        and ctrl.trajectory.batch_kernel([ctrl.trajectory]) is not None
+    )
+
+
+def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = False) -> FusedOutcome:
+    """Run world ``w`` (:class:`gufic_bench.run.runner.World`, its controller reset at the snapshot
+    ``reset_state``) to its end or until it leaves the safe set, fused (module docstring)."""
+    ctrl, rec = w.ctrl, w.rec
+    sc = w.spec.scenario
+    n = sc.steps
+    cls = type(ctrl)
+    traj_kernel, targs = ctrl.trajectory.batch_kernel([ctrl.trajectory])
+    loop = compiled_loop(engine.kernel, cls.batch_kernel, traj_kernel)
+    s = reset_state
+    cur = tuple(np.array([x], dtype=bool if name == "in_contact" else float)
+                for name, x in _fields(s))  # fmt: skip
+    P, S, O = (x.reshape(1, -1) for x in ctrl.law_arrays())  # views: the controller's own
+    filt = ctrl.filter
+    phi, gamma = filt.phi.reshape(1, 2, 2), filt.gamma.reshape(1, 2, 1)
+    Y, YD = filt.y.reshape(1, -1).copy(), filt.yd.reshape(1, -1).copy()
+    a = rec.a
+    record = (a["t"], a["q"], a["qd"], a["tau"], a["p"], a["R"], a["pd"], a["Rd"], a["f_m"],
+              a["wrench"], a["port_wrench"], a["passive"], rec.contact, a["contact_data"],
+              rec._J, rec._M)  # fmt: skip
+    m = min(n, CHUNK)
+    hist = (np.empty((m, S.shape[1])), np.empty((m, O.shape[1])))
+    tau = np.zeros((1, len(w.q0)))
+    lo, hi = w.limits
+    timing = np.array([0.0, 1.0 if timed else 0.0])
+    out = np.zeros(3)
+    no_noise = np.zeros((0, 6))
+    k, verdict, speed, failure = 0, 0, 0.0, ""
+    while k < n:
+        if progress is not None:
+            progress(k / n)
+        k1 = min(n, k + STEPS_PER_CALL, (k // CHUNK + 1) * CHUNK)
+        noise = no_noise if w.noise is None else w.noise.normal(0.0, w.noise_std, size=(k1 - k, 6))
+        loop(k, k1, engine.args, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, record,
+             hist, lo, hi, MAX_JOINT_SPEED, timing, out)  # fmt: skip
+        done, verdict, speed = int(out[0]), int(out[1]), float(out[2])
+        _channels(cls, rec, hist, k, done)
+        k = done
+        t = float(cur[0][0])
+        if engine.time() != t:  # MuJoCo resets its data on a bad state, time included
+            failure = f"the engine reset its state (its time {engine.time():.3f} s, the loop's {t:.3f} s)"
+            break
+        if verdict:
+            break
+        if k % CHUNK == 0 and k < n:
+            rec.close_chunk(k)
+    engine.sync(cur)
+    filt.y, filt.yd = Y[0].copy(), YD[0].copy()
+    return FusedOutcome(k, verdict, speed, float(cur[0][0]), timing[0] if timed else math.nan,
+                        failure)  # fmt: skip
+
+
+def _fields(s) -> list[tuple[str, Any]]:
+    """The snapshot's fields in the order of the loop's ``cur`` buffers."""
+    names = ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench", "in_contact",
+             "contact_wrench", "passive_torque", "contact")  # fmt: skip
+    return [(name, getattr(s, name)) for name in names]
+
+
+def _channels(cls, rec, hist, k0: int, k1: int) -> None:
+    """The declared channels of steps k0..k1 from the law's state and output rows kept."""
+    if k1 <= k0:
+        return
+    j0, j1 = k0 % CHUNK, k0 % CHUNK + (k1 - k0)
+    values = cls.batch_values(hist[0][j0:j1], hist[1][j0:j1])
+    for c, v in zip(cls.channels, values, strict=True):
+        rec.channels[c.name][k0:k1] = v

@@ -1,0 +1,388 @@
+"""Runs in lockstep: a group of runs that share one scene stepped as the worlds of one batch
+(:mod:`gufic_bench.seam.batch`), each world with its own controller, start pose and record.
+
+Every world goes through the runner's own preparation and finish
+(:func:`gufic_bench.run.runner.prepare`, :func:`~gufic_bench.run.runner.finish`): the same controller
+calls, the same record, the same checks, so a world of a batch gives the run it would give
+alone (tests/test_lockstep.py). A world that diverges or ends stops stepping; the others go on.
+Each run's wall time is its share of the batch's (the batch's loop over its N worlds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from gufic_bench.maths.filters import zoh_batch
+from gufic_bench.maths.jit import jit, jit_seconds
+from gufic_bench.metrics.base import exc_text
+from gufic_bench.run.recorder import CHUNK, Recorder, stacked_arrays
+from gufic_bench.run.runner import World, diverged, finish, prepare
+from gufic_bench.run.spec import RunResult, RunSpec
+from gufic_bench.seam.backend import load_backend
+from gufic_bench.seam.runfaults import MAX_JOINT_SPEED, finite, safe_set, torque_problem
+from gufic_bench.trajectories.base import Trajectory
+
+#: The record a batch may hold at once (bytes): caps the worlds of long runs (a world keeps
+#: about 0.85 kB per step, gufic_bench.run.recorder).
+MEMORY_BUDGET = 1 << 30
+
+
+def batch_key(spec: RunSpec) -> tuple | None:
+    """What runs must share to be worlds of one batch — the engine, the scene with its dt, the
+    contact model, and the controller (whose law then runs compiled over the batch; presets
+    and gains may differ) — or None when the run cannot be batched: its engine has no lockstep,
+    or its controller needs the Coriolis matrix, which batched snapshots do not carry."""
+    if not load_backend(spec.backend).batched:
+        return None
+    from gufic_bench.controllers import make_controller
+
+    if make_controller(spec.controller, spec.scenario, spec.preset).needs_coriolis:
+        return None
+    sc = spec.scenario
+    return (spec.backend, spec.contact_model, spec.controller, _value(sc.scene), sc.dt)
+
+
+def _value(x):
+    """A comparable value of a scene: dataclasses by their fields, arrays by their numbers
+    (surfaces compare by identity otherwise)."""
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return (type(x).__name__, *(_value(getattr(x, f.name)) for f in dataclasses.fields(x)))
+    if isinstance(x, np.ndarray):
+        return (x.shape, tuple(x.ravel().tolist()))
+    if isinstance(x, list | tuple):
+        return tuple(_value(v) for v in x)
+    if hasattr(x, "items"):
+        return tuple(sorted((k, _value(v)) for k, v in x.items()))
+    return x
+
+
+def groups(specs: Sequence[RunSpec], cap: int) -> list[list[int]]:
+    """Indices of ``specs`` in batches of at most ``cap`` runs with one :func:`batch_key` (and
+    at most :data:`MEMORY_BUDGET` of record); runs that cannot be batched (or cap 1) are
+    batches of one, in their order."""
+    steps = max((s.scenario.steps for s in specs), default=1)
+    cap = max(1, min(cap, MEMORY_BUDGET // (BYTES_PER_STEP * steps)))
+    out: list[list[int]] = []
+    open_: list[tuple[tuple, list[int]]] = []  # (key, its batch being filled); keys compare by ==
+    for i, spec in enumerate(specs):
+        key = batch_key(spec) if cap > 1 else None
+        if key is None:
+            out.append([i])
+            continue
+        at = next((j for j, (k, _) in enumerate(open_) if k == key), None)
+        if at is None or len(open_[at][1]) >= cap:
+            g: list[int] = []
+            out.append(g)
+            if at is None:
+                open_.append((key, g))
+            else:
+                open_[at] = (key, g)
+        else:
+            g = open_[at][1]
+        g.append(i)
+    return out
+
+
+def spread(batches: list[list[int]], jobs: int) -> list[list[int]]:
+    """``batches`` with the largest halved until there are at least ``jobs`` of them (or every
+    one is a single run): on a machine of ``jobs`` cores one batch per core, each with the engine
+    on one thread, steps ~1.8x the worlds per second of one batch on every core (docs/speed.md,
+    "Lockstep")."""
+    out = [list(b) for b in batches]
+    while len(out) < jobs:
+        big = max(range(len(out)), key=lambda i: len(out[i]), default=None)
+        if big is None or len(out[big]) < 2:
+            break
+        b = out.pop(big)
+        out[big:big] = [b[: len(b) // 2], b[len(b) // 2 :]]
+    return out
+
+
+#: Bytes a world's record keeps per step, an upper bound (Recorder.nbytes_per_step < 1000).
+BYTES_PER_STEP = 1000
+
+
+def run_lockstep(
+    specs: Sequence[RunSpec],
+    timeseries_paths: Sequence[Path | None] | None = None,
+    threads: int = 0,
+) -> list[RunResult]:
+    """Run ``specs`` (one :func:`batch_key`) as the worlds of one batch, the engine on
+    ``threads`` threads (0: every CPU)."""
+    first = specs[0]
+    jit0 = jit_seconds()
+    cls = load_backend(first.backend)
+    sc = first.scenario
+    n = len(specs)
+    paths = list(timeseries_paths) if timeseries_paths is not None else [None] * n
+    # The compiled law on this thread, the engine on ``threads`` (docs/speed.md, "Lockstep":
+    # the law on numba's OpenMP threads slowed MuJoCo's pool and made fork() unsafe).
+    with cls.open_worlds(sc.scene, first.contact_model, n, threads) as worlds:
+        probe = cls(sc.scene, first.contact_model)  # IK on the same model, as a serial run does
+        try:
+            ws = [prepare(spec, probe) for spec in specs]
+        finally:
+            probe.close()
+        if compiled_law(ws):  # one record for the batch, each world's rows a Recorder of its own
+            ctrl, nq = ws[0].ctrl, len(ws[0].q0)
+            A = stacked_arrays(n, max(s.scenario.steps for s in specs), nq, ctrl)
+            for i, w in enumerate(ws):
+                w.rec = Recorder(w.spec.scenario.steps, nq, w.spec.scenario.dt, w.ctrl, A, i)
+        else:
+            A = None
+        jit1 = jit_seconds()
+        if A is None:
+            loop_s, steps = _loop(worlds, ws)
+        else:
+            loop_s, steps = _compiled_loop(worlds, ws, A)
+        loop_s -= jit_seconds() - jit1  # the compile is reported beside, not in steps/s
+        versions = worlds.versions()
+        for w in ws:
+            w.engine_log = worlds.engine_log()
+    compile_s = (jit_seconds() - jit0) / n
+    results = [finish(w, m, loop_s / n, versions, path, compile_s)
+               for w, m, path in zip(ws, steps, paths, strict=True)]  # fmt: skip
+    for r in results:  # recorded in the manifest beside the run's configuration
+        r.config["lockstep"] = {"worlds": n, "compiled_batch_law": A is not None,
+                                "loop_s": loop_s}  # fmt: skip
+    return results
+
+
+def compiled_law(ws: list[World]) -> bool:
+    """Whether every world runs the same controller class with a compiled batched law."""
+    cls = type(ws[0].ctrl)
+    return cls.has_batch_law() and all(type(w.ctrl) is cls for w in ws)
+
+
+def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
+    """Step every world until it ends or diverges, calling each world's controller; (the
+    loop's wall time, steps per world)."""
+    n = len(ws)
+    lengths = [w.spec.scenario.steps for w in ws]
+    lo, hi = worlds.joint_limits
+    nq = len(ws[0].q0)
+    taus = np.zeros((n, nq))
+    steps = [0] * n
+    wall0 = time.perf_counter()
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        st = worlds.reset(np.array([w.q0 for w in ws]))
+        states = [st.world(i) for i in range(n)]
+        for w, s in zip(ws, states, strict=True):
+            w.ctrl.reset(s)
+        active = list(range(n))
+        shape = ws[0].q0.shape
+        k = 0
+        while active:
+            stopped = []
+            for i in active:
+                w, s = ws[i], states[i]
+                if w.noise is not None:
+                    s = dataclasses.replace(s, wrench=s.wrench + w.noise.normal(0.0, w.noise_std))
+                why, recorded = _control(w, s, k, shape, taus[i])
+                if recorded:
+                    steps[i] = k + 1
+                if why:
+                    w.status, w.reason = "failed", why
+                    stopped.append(i)
+            if stopped:  # these worlds end here: no engine steps a torque it cannot take
+                for i in stopped:
+                    ws[i].rec.close_chunk(steps[i])
+                active = [i for i in active if i not in stopped]
+                if not active:
+                    break
+            ids = np.array(active)
+            st = worlds.step(taus, ids)
+            broken = worlds.failures()
+            still = []
+            for i in active:
+                s = states[i] = st.world(i)
+                steps[i] = k + 1
+                verdict, speed = safe_set(s.q, s.qd, lo, hi, MAX_JOINT_SPEED)
+                if i in broken:
+                    ws[i].status, ws[i].reason = "failed", f"engine failed at t={s.t:.3f} s: {broken[i]}"
+                elif verdict:
+                    ws[i].status, ws[i].reason = "failed", diverged(verdict, speed, s.t)
+                elif k + 1 < lengths[i]:
+                    still.append(i)
+            for i in set(active) - set(still):
+                ws[i].rec.close_chunk(k + 1)
+            active = still
+            k += 1
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return time.perf_counter() - wall0, steps
+
+
+def _control(w: World, s, k: int, shape: tuple, out: np.ndarray) -> tuple[str, bool]:
+    """World ``w``'s control step ``k`` on snapshot ``s``: its torque into ``out`` and its row
+    recorded, as the serial runner does. (Why the world stops instead: its controller raised or
+    returned a torque no engine may step, or empty; whether step ``k`` was recorded.)"""
+    ctrl = w.ctrl
+    who = f"controller '{w.spec.controller}'"
+    try:
+        tau = ctrl(s)
+    except Exception as exc:
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
+    try:
+        ok = tau.shape == shape and finite(tau)
+    except Exception:
+        ok = False
+    recorded = ok or (isinstance(tau, np.ndarray) and tau.shape == shape)
+    try:
+        if recorded:  # a non-finite torque too: the record shows what the law returned
+            w.rec.record(k, s, tau, ctrl.des, ctrl.f_m, ctrl.values())
+    except Exception as exc:
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
+    if not ok:
+        return torque_problem(tau, shape, s.t, who), recorded
+    out[:] = tau
+    return "", True
+
+
+def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
+    """:func:`_loop` with the law of every world in one compiled call per step
+    (:meth:`~gufic_bench.controllers.base.Controller.batch_law`), the F/T filters in another
+    and the record written for all worlds at once; each world's controller is reset as in a
+    serial run, and g_d(t) is its own trajectory's."""
+    n = len(ws)
+    cls = type(ws[0].ctrl)
+    law, values = cls.batch_law, cls.batch_values
+    channels = ["ch:" + c.name for c in cls.channels]
+    lengths = np.array([w.spec.scenario.steps for w in ws])
+    lo, hi = worlds.joint_limits
+    nq = len(ws[0].q0)
+    taus = np.zeros((n, nq))
+    Rd, pd, Vd, dVd = np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 6)), np.zeros((n, 6))
+    steps = np.zeros(n, dtype=np.int64)
+    wall0 = time.perf_counter()
+    for x in A.values():  # the pages, once, now: faulting them in step by step costs 3-5x more
+        x.fill(0)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        st = worlds.reset(np.array([w.q0 for w in ws]))
+        for i, w in enumerate(ws):
+            w.ctrl.reset(st.world(i))
+        P, S, O = (np.array(x) for x in zip(*(w.ctrl.law_arrays() for w in ws), strict=True))
+        filters = [w.ctrl.filter for w in ws]
+        phi = np.array([f.phi for f in filters])
+        gamma = np.array([f.gamma for f in filters])
+        Y, YD = np.array([f.y for f in filters]), np.array([f.yd for f in filters])
+        trajectories = [w.ctrl.trajectory for w in ws]
+        kinds = {type(x) for x in trajectories}
+        fill = (kinds.pop() if len(kinds) == 1 else Trajectory).batch(trajectories)
+        noisy = [i for i, w in enumerate(ws) if w.noise is not None]
+        active = np.arange(n)
+        k = 0
+        while len(active):
+            rows = slice(None) if len(active) == n else active
+            fill(st.t, active, Rd, pd, Vd, dVd)
+            f_m, fdot = Y.copy(), YD.copy()  # the filter before this step's update
+            wrench = st.wrench
+            if noisy:  # as a serial run: the noisy reading is filtered and recorded
+                wrench = wrench.copy()
+                running = set(active.tolist())
+                for i in noisy:
+                    if i in running:
+                        w = ws[i]
+                        wrench[i] = wrench[i] + w.noise.normal(0.0, w.noise_std)
+            law(st, Rd, pd, Vd, dVd, f_m, fdot, P, S, O, active, taus)
+            bad = nonfinite_rows(taus, active)
+            if bad.any():  # these worlds end here, their torque recorded: no engine steps it
+                _record(A, channels, values(S, O), active[bad], k, st, wrench, taus, Rd, pd, f_m)
+                for i in active[bad].tolist():
+                    w = ws[i]
+                    w.status = "failed"
+                    w.reason = torque_problem(taus[i], taus[i].shape, float(st.t[i]),
+                                              f"controller '{w.spec.controller}'")  # fmt: skip
+                    steps[i] = k + 1
+                    w.rec.close_chunk(k + 1)
+                active = active[~bad]
+                if not len(active):
+                    break
+                rows = active
+            zoh_batch(phi, gamma, Y, YD, wrench, active)
+            _record(A, channels, values(S, O), rows, k, st, wrench, taus, Rd, pd, f_m)
+            if (k + 1) % CHUNK == 0:
+                for i in active.tolist():
+                    ws[i].rec.close_chunk(k + 1)
+            st = worlds.step(taus, active)
+            broken = worlds.failures()
+            verdict, speed = safe_set_batch(st.q, st.qd, lo, hi, MAX_JOINT_SPEED, active)
+            steps[active] = k + 1
+            stop = (verdict != 0) | (lengths[active] <= k + 1)
+            if broken:
+                stop |= np.isin(active, list(broken))
+            if stop.any():
+                for j in np.flatnonzero(stop).tolist():
+                    w = ws[active[j]]
+                    if active[j] in broken:
+                        t = float(st.t[active[j]])
+                        w.status, w.reason = "failed", f"engine failed at t={t:.3f} s: {broken[active[j]]}"
+                    elif verdict[j]:
+                        w.status, w.reason = (
+                            "failed",
+                            diverged(verdict[j], speed[j], float(st.t[active[j]])),
+                        )
+                    w.rec.close_chunk(k + 1)
+                active = active[~stop]
+            k += 1
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return time.perf_counter() - wall0, steps.tolist()
+
+
+def _record(A, channels, values, rows, k, st, wrench, taus, Rd, pd, f_m) -> None:
+    """Step ``k`` of the worlds ``rows`` into the batch's record (the fields of
+    :meth:`gufic_bench.run.recorder.Recorder.record`)."""
+    if isinstance(rows, slice):  # every world: one contiguous copy per field
+        for name, x in (("t", st.t), ("q", st.q), ("qd", st.qd), ("tau", taus), ("p", st.p),
+                        ("R", st.R), ("pd", pd), ("Rd", Rd), ("f_m", f_m), ("wrench", wrench),
+                        ("port_wrench", st.contact_wrench), ("passive", st.passive_torque),
+                        ("contact", st.in_contact), ("contact_data", st.contact)):  # fmt: skip
+            A[name][k] = x
+        j = k % CHUNK
+        A["J"][j] = st.J_b
+        A["M"][j] = st.M
+        for name, x in zip(channels, values, strict=True):
+            A[name][k] = x
+        return
+    for name, x in (("t", st.t), ("q", st.q), ("qd", st.qd), ("tau", taus), ("p", st.p),
+                    ("R", st.R), ("pd", pd), ("Rd", Rd), ("f_m", f_m), ("wrench", wrench),
+                    ("port_wrench", st.contact_wrench), ("passive", st.passive_torque),
+                    ("contact", st.in_contact), ("contact_data", st.contact)):  # fmt: skip
+        A[name][k, rows] = x[rows]
+    j = k % CHUNK
+    A["J"][j, rows] = st.J_b[rows]
+    A["M"][j, rows] = st.M[rows]
+    for name, x in zip(channels, values, strict=True):
+        A[name][k, rows] = x[rows]
+
+
+@jit
+def nonfinite_rows(taus, ids):
+    """For each world in ``ids``, whether its torque row has an entry that is not finite."""
+    out = np.zeros(len(ids), dtype=np.bool_)
+    for j in range(len(ids)):
+        out[j] = not finite(taus[ids[j]])
+    return out
+
+
+@jit
+def safe_set_batch(q, qd, lo, hi, max_speed, ids):
+    """:func:`gufic_bench.seam.runfaults.safe_set` for each world in ``ids``: (verdicts, speeds)."""
+    verdict = np.zeros(len(ids), dtype=np.int64)
+    speed = np.zeros(len(ids))
+    for j in range(len(ids)):
+        verdict[j], speed[j] = safe_set(q[ids[j]], qd[ids[j]], lo, hi, max_speed)
+    return verdict, speed

@@ -1,0 +1,301 @@
+"""Run one (scenario, controller, backend, contact model) combination and log every step.
+
+The runner knows no controller and no engine by name: it builds both from their registries,
+logs what every run has (time, joint state and torque, TCP and desired pose, raw and filtered
+wrench, contact) plus the channels the controller declares, and hands the log to the
+controller's own failure check and storage function and to every registered metric.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gufic_bench.base.errors import BenchError, EngineFailure
+from gufic_bench.config.ik import solve_ik, start_pose
+from gufic_bench.config.scenario import Scenario
+from gufic_bench.controllers import make_controller
+from gufic_bench.controllers.base import plain
+from gufic_bench.maths.jit import jit_seconds
+from gufic_bench.metrics import compute
+from gufic_bench.metrics.base import exc_text
+from gufic_bench.run import fused
+from gufic_bench.run.ensemble import perturb
+from gufic_bench.run.plausibility import suspicion
+from gufic_bench.run.recorder import Recorder, write_timeseries
+from gufic_bench.run.spec import RunResult, RunSpec
+from gufic_bench.seam.backend import load_backend
+from gufic_bench.seam.runfaults import MAX_JOINT_SPEED, finite, safe_set, torque_problem
+
+#: The deepest penetration of a tool geometry into the environment a start pose may have (m):
+#: a start in light contact is allowed, a start inside a surface is refused before anything runs.
+START_PENETRATION_M = 0.001
+#: Steps between calls of a run's progress callback.
+PROGRESS_EVERY = 500
+
+
+def preflight(spec: RunSpec) -> None:
+    """Build the scene, solve the start pose and measure how far the tool is from the
+    environment there, then throw them away: a start pose out of reach or inside a surface (or
+    any scene error) surfaces as a :class:`BenchError` before the first run starts."""
+    sc = spec.scenario
+    backend = load_backend(spec.backend)(sc.scene, spec.contact_model)
+    try:
+        q0 = _start_configuration(sc, backend, spec.member)[0]
+        clearance = backend.start_clearance(q0)
+    finally:
+        backend.close()
+    if clearance is not None and clearance[0] < -START_PENETRATION_M:
+        d, tool, env = clearance
+        raise BenchError(
+            f"{sc.file}: key 'start': expected a start pose with the tool outside the environment "
+            f"(at most {START_PENETRATION_M * 1000:g} mm inside), got {tool} {-d * 1000:.3g} mm "
+            f"inside {env} on {spec.backend}"
+        )
+
+
+def _start_configuration(
+    sc: Scenario, backend, member: int | None = None
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """(q0, IK residual, p0, R0) of the scenario's start pose (of ensemble member ``member``) on
+    this backend."""
+    lo, hi = backend.joint_limits
+    p0, R0 = perturb(*start_pose(sc.task), member)
+    try:
+        q0, ik_res = solve_ik(backend.kinematics, p0, R0, np.array(sc.task.start.q_guess), (lo, hi))
+    except BenchError as exc:
+        raise BenchError(f"{sc.file}: key 'start': {exc}") from exc
+    return q0, ik_res, p0, R0
+
+
+def run(
+    spec: RunSpec,
+    progress: Callable[[float], None] | None = None,
+    timeseries_path: Path | None = None,
+) -> RunResult:
+    """Build the backend, solve the start pose, run the closed loop, compute the metrics.
+
+    A run that diverges (non-finite state, a joint faster than ``MAX_JOINT_SPEED``, a joint at its
+    limit) stops early with ``status="failed"`` and a reason; a run the controller's own check
+    fails (e.g. a tank below its lower bound) fails too. Bad input raises :class:`BenchError`
+    before anything runs. ``progress``, if given, is called with the fraction of simulated time
+    done every ``PROGRESS_EVERY`` steps. With ``timeseries_path`` the run writes its time series
+    there (gufic_bench/run/recorder.py).
+    """
+    backend = load_backend(spec.backend)(spec.scenario.scene, spec.contact_model)
+    try:
+        return _run(spec, backend, progress, timeseries_path)
+    finally:
+        backend.close()
+
+
+@dataclass
+class World:
+    """One run being simulated: its controller, its record and its start (the runner's and the
+    lockstep runner's shared state of a run)."""
+
+    spec: RunSpec
+    ctrl: Any
+    rec: Recorder
+    q0: np.ndarray
+    ik_res: float
+    p0: np.ndarray
+    R0: np.ndarray
+    noise: np.random.Generator | None
+    noise_std: np.ndarray
+    limits: tuple[np.ndarray, np.ndarray]
+    status: str = "ok"
+    reason: str = ""
+    #: What the engine reported during the run (Backend.engine_log).
+    engine_log: list = field(default_factory=list)
+
+
+def prepare(spec: RunSpec, backend) -> World:
+    """The controller, start configuration, sensor noise and empty record of a run on
+    ``backend`` (Coriolis terms switched on if the controller needs them)."""
+    sc = spec.scenario
+    ctrl = make_controller(spec.controller, sc, spec.preset)
+    q0, ik_res, p0, R0 = _start_configuration(sc, backend, spec.member)
+    if ctrl.needs_coriolis:
+        try:
+            backend.enable_coriolis()
+        except NotImplementedError as exc:
+            raise BenchError(f"preset '{ctrl.preset}': {exc}") from exc
+    rec = Recorder(sc.steps, len(q0), sc.dt, ctrl)
+    sn = sc.sensor
+    seed = sn.seed + (spec.member or 0)  # each member its own noise (gufic_bench/run/ensemble.py)
+    noise = np.random.default_rng(seed) if sn.force_std_n > 0 or sn.torque_std_nm > 0 else None
+    noise_std = np.array([sn.force_std_n] * 3 + [sn.torque_std_nm] * 3)
+    return World(spec, ctrl, rec, q0, ik_res, p0, R0, noise, noise_std, backend.joint_limits)
+
+
+def diverged(verdict: int, speed: float, t: float) -> str:
+    """Why a state outside the safe set (:func:`safe_set`'s verdict) stopped the run."""
+    if verdict == 2:
+        return f"diverged at t={t:.3f} s: joint limit reached"
+    if not math.isfinite(speed):
+        return f"diverged at t={t:.3f} s: non-finite state"
+    return f"diverged at t={t:.3f} s: joint speed {speed:.4g} rad/s > {MAX_JOINT_SPEED}"
+
+
+def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
+    jit0 = jit_seconds()
+    w = prepare(spec, backend)
+    ctrl, n, sc_dt = w.ctrl, spec.scenario.steps, spec.scenario.dt
+    record, values = w.rec.record, ctrl.values
+    lo, hi = w.limits
+    noise, noise_std = w.noise, w.noise_std
+    shape = w.q0.shape
+    who = f"controller '{spec.controller}'"
+    m = 0  # steps recorded
+    jit1 = jit_seconds()
+    wall0 = time.perf_counter()
+    # The loop creates no reference cycles: the cyclic collector would only walk the growing
+    # logs (about 1.5% of a PyBullet step, perf), so it is off while the loop runs.
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        s = backend.reset(w.q0)
+        ctrl.reset(s)
+        engine = backend.fused_engine() if fused.qualifies(ctrl) else None
+        if engine is not None:  # the whole loop compiled (gufic_bench/run/fused.py)
+            out = fused.run_fused(w, engine, s, progress)
+            if out.failure:
+                w.status, w.reason = "failed", f"engine failed at t={out.t:.3f} s: {out.failure}"
+            elif out.verdict:
+                w.status, w.reason = "failed", diverged(out.verdict, out.speed, out.t)
+            w.rec.close_chunk(out.steps)
+            loop_s = time.perf_counter() - wall0
+            w.engine_log = backend.engine_log()
+            return finish(w, out.steps, loop_s - (jit_seconds() - jit1), type(backend).versions(),
+                          timeseries_path, jit_seconds() - jit0)  # fmt: skip
+        k = 0
+        for k in range(n):
+            if progress is not None and k % PROGRESS_EVERY == 0:
+                progress(k / n)
+            if noise is not None:
+                s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
+            try:
+                tau = ctrl(s)
+            except Exception as exc:  # the plug-in's failure is this run's, not the suite's
+                w.status, w.reason = "failed", f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+                break
+            try:
+                ok = tau.shape == shape and finite(tau)
+            except Exception:
+                ok = False
+            if not ok:  # never hand an engine a torque it cannot step (MuJoCo would reset)
+                w.status, w.reason = "failed", torque_problem(tau, shape, s.t, who)
+                if isinstance(tau, np.ndarray) and tau.shape == shape:
+                    record(k, s, tau, ctrl.des, ctrl.f_m, values())  # the torque it returned
+                    m = k + 1
+                break
+            try:
+                record(k, s, tau, ctrl.des, ctrl.f_m, values())
+            except Exception as exc:
+                w.status, w.reason = "failed", f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+                break
+            m = k + 1
+            try:
+                s = backend.step(tau)
+            except EngineFailure as exc:
+                w.status, w.reason = "failed", f"engine failed at t={s.t + sc_dt:.3f} s: {exc}"
+                break
+            verdict, speed = safe_set(s.q, s.qd, lo, hi, MAX_JOINT_SPEED)
+            if verdict:
+                w.status, w.reason = "failed", diverged(verdict, speed, s.t)
+                break
+        loop_s = time.perf_counter() - wall0
+        jit_loop = jit_seconds() - jit1
+        w.rec.close_chunk(m)  # the steps recorded: 0..m-1
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    w.engine_log = backend.engine_log()
+    return finish(w, m, loop_s - jit_loop, type(backend).versions(), timeseries_path,
+                  jit_seconds() - jit0)  # fmt: skip
+
+
+def finish(
+    w: World, m: int, loop_s: float, versions: dict, timeseries_path: Path | None,
+    compile_s: float = 0.0,
+) -> RunResult:  # fmt: skip
+    """The result of a run whose ``m`` steps are recorded and whose loop took ``loop_s``
+    seconds (numba's compile time left out, ``compile_s`` beside it): the controller's own
+    failure check, the metrics, the plausibility check, the time series. The run's wall time is
+    the loop's and its log's (the audit computed)."""
+    from gufic_bench.run.identity import identity
+
+    spec, ctrl, sc = w.spec, w.ctrl, w.spec.scenario
+    status, reason = w.status, w.reason
+    contact_name, contact_params = sc.scene.contact_params(spec.backend, spec.contact_model)
+    t0, jit0 = time.perf_counter(), jit_seconds()
+    log = w.rec.log()
+    jit_log = jit_seconds() - jit0
+    wall = loop_s + time.perf_counter() - t0 - jit_log
+    compile_s += jit_log
+    if status == "ok":
+        try:
+            why = ctrl.failure(log)
+        except Exception as exc:
+            why = exc_text(exc, f"controller '{spec.controller}' (its failure check)")
+        if why:
+            status, reason = "failed", why
+    errors: list[str] = []
+    metrics = compute(log, errors)
+    if errors and status != "failed":
+        status, reason = "failed", "; ".join(errors)
+    declared = sc.scene.contact_models(spec.backend).declared(contact_name)
+    if status == "ok":
+        why = suspicion(metrics, ctrl.claims_passivity, declared)
+        if why:
+            status, reason = "suspect", why
+    elif status == "failed":  # a failed run's figures are not results
+        metrics = dict.fromkeys(metrics, math.nan)
+        extra = [x for x in w.engine_log if x not in reason]
+        if extra:
+            reason += f"; {spec.backend} said: " + " | ".join(extra[:3])
+    if timeseries_path is not None:
+        write_timeseries(timeseries_path, log, ctrl)
+    config = {
+        "run_id": spec.run_id,
+        "scenario": sc.name,
+        "scenario_file": sc.file,
+        "scenario_config": plain(dict(sc.raw)),
+        "backend": spec.backend,
+        "contact_model": contact_name,
+        "contact_params": plain(dict(contact_params)),
+        "contact_declared": declared,
+        "preset": ctrl.preset,
+        "controller": plain(ctrl.record()),
+        "channels": ctrl.channel_info(),
+        "start": {"q0": w.q0.tolist(), "ik_residual": w.ik_res, "p0": w.p0.tolist(),
+                  "R0": w.R0.tolist()},
+        "member": spec.member,
+        "identity": identity(spec),
+    }  # fmt: skip
+    if w.engine_log:
+        config["engine_log"] = w.engine_log
+    return RunResult(
+        spec=spec,
+        status=status,
+        reason=reason,
+        metrics=metrics,
+        steps=m,
+        sim_time_s=m * sc.dt,
+        wall_time_s=wall,
+        config=config,
+        contact_model=contact_name,
+        preset=ctrl.preset,
+        engine_versions=versions,
+        timeseries=None if timeseries_path is None else str(timeseries_path),
+        compile_s=compile_s,
+    )

@@ -1,0 +1,85 @@
+"""What one run is and what it gave: :class:`RunSpec` (scenario, controller, engine, contact
+model, preset, ensemble member) and :class:`RunResult` (status, metrics, steps, configuration),
+the records every layer above the runner passes around."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from gufic_bench.config.scenario import Scenario
+from gufic_bench.controllers import is_default_preset
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What to run (``preset`` None: the controller's default preset; ``member`` None: the
+    cell's own start, k: member k of an ensemble, gufic_bench/run/ensemble.py)."""
+
+    scenario: Scenario
+    controller: str
+    backend: str
+    contact_model: str | None = None
+    preset: str | None = None
+    member: int | None = None
+
+    @property
+    def run_id(self) -> str:
+        """A file-name-safe identifier: scenario__controller__backend__contact[__preset][__mK],
+        the preset only when it is not the controller's default (its first)."""
+        spec = self.scenario.scene.contact.get(self.backend)
+        cm = self.contact_model or (spec.default if spec else "default")
+        suffix = "" if is_default_preset(self.controller, self.preset) else f"__{self.preset}"
+        member = "" if self.member is None else f"__m{self.member:03d}"
+        return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}{member}"
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Outcome of one run: status, metrics, the per-step time series and its configuration."""
+
+    spec: RunSpec
+    status: str  # "ok" | "failed" | "suspect" (gufic_bench.run.plausibility)
+    reason: str
+    metrics: dict[str, float]
+    steps: int
+    sim_time_s: float
+    wall_time_s: float
+    config: dict = field(repr=False)
+    contact_model: str = ""
+    #: The preset the controller ran with.
+    preset: str = ""
+    #: Engine and helper-package versions of the backend that produced this run.
+    engine_versions: dict = field(default_factory=dict)
+    #: The time-series file the run wrote (None: not asked for, or the run raised).
+    timeseries: str | None = None
+    #: Seconds numba spent compiling the control laws (or loading them from its cache) during
+    #: the run: not part of ``wall_time_s``.
+    compile_s: float = 0.0
+
+    @property
+    def steps_per_s(self) -> float:
+        return self.steps / self.wall_time_s if self.wall_time_s > 0 else math.nan
+
+    def summary_row(self) -> dict:
+        row = {
+            "scenario": self.spec.scenario.name,
+            "controller": self.spec.controller,
+            "backend": self.spec.backend,
+            "contact_model": self.contact_model,
+            "status": self.status,
+        }
+        row |= self.metrics
+        row |= {
+            "steps": self.steps,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "steps_per_s": self.steps_per_s,
+            "compile_s": self.compile_s,
+            "preset": self.preset,
+            "member": self.spec.member,
+            "dt": self.spec.scenario.dt,
+            "engine_versions": ";".join(f"{k}={v}" for k, v in self.engine_versions.items()),
+            "reason": self.reason,
+        }
+        return row
