@@ -56,7 +56,7 @@ class MovedModule(types.ModuleType):
         return importlib.import_module(new)
 
     def __getattr__(self, name: str):
-        if name.startswith("__") and name.endswith("__") and name not in ("__all__", "__file__"):
+        if name.startswith("__") and name.endswith("__") and name != "__all__":
             raise AttributeError(name)
         return getattr(self._target(), name)
 

@@ -82,9 +82,9 @@ def test_a_fused_run_equals_the_step_by_step_run(monkeypatch, tmp_path, controll
 
 def test_a_run_that_leaves_the_safe_set_stops_where_the_step_by_step_run_stops(monkeypatch):
     """A joint-speed limit the run crosses: the same step, the same reason."""
-    from gufic_bench.run import runner
+    from gufic_bench.seam import runfaults
 
-    monkeypatch.setattr(runner, "MAX_JOINT_SPEED", 0.05)
+    monkeypatch.setattr(runfaults, "MAX_JOINT_SPEED", 0.05)
     spec = RunSpec(dataclasses.replace(load_scenario("plane_circle"), duration=1.0), "gufic",
                    "mujoco")  # fmt: skip
     a = run(spec)

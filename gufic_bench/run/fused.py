@@ -44,8 +44,9 @@ import numpy as np
 from gufic_bench.maths import jit as _jit
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.run.recorder import CHUNK
+from gufic_bench.seam import runfaults
 from gufic_bench.seam.backend import FusedEngine
-from gufic_bench.seam.runfaults import MAX_JOINT_SPEED, safe_set
+from gufic_bench.seam.runfaults import safe_set
 
 #: Whether runs may go fused (``GUFIC_BENCH_FUSED=0`` in the environment: every run steps
 #: through Backend.step, for comparison; bench measures both).
@@ -211,7 +212,7 @@ def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = 
         k1 = min(n, k + STEPS_PER_CALL, (k // CHUNK + 1) * CHUNK)
         noise = no_noise if w.noise is None else w.noise.normal(0.0, w.noise_std, size=(k1 - k, 6))
         loop(k, k1, engine.args, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, record,
-             hist, lo, hi, MAX_JOINT_SPEED, timing, out)  # fmt: skip
+             hist, lo, hi, runfaults.MAX_JOINT_SPEED, timing, out)  # fmt: skip
         done, verdict, speed = int(out[0]), int(out[1]), float(out[2])
         _channels(cls, rec, hist, k, done)
         k = done

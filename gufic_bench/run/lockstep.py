@@ -24,8 +24,9 @@ from gufic_bench.metrics.base import exc_text
 from gufic_bench.run.recorder import CHUNK, Recorder, stacked_arrays
 from gufic_bench.run.runner import World, diverged, finish, prepare
 from gufic_bench.run.spec import RunResult, RunSpec
+from gufic_bench.seam import runfaults
 from gufic_bench.seam.backend import load_backend
-from gufic_bench.seam.runfaults import MAX_JOINT_SPEED, finite, safe_set, torque_problem
+from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
 from gufic_bench.trajectories.base import Trajectory
 
 #: The record a batch may hold at once (bytes): caps the worlds of long runs (a world keeps
@@ -205,7 +206,7 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
             for i in active:
                 s = states[i] = st.world(i)
                 steps[i] = k + 1
-                verdict, speed = safe_set(s.q, s.qd, lo, hi, MAX_JOINT_SPEED)
+                verdict, speed = safe_set(s.q, s.qd, lo, hi, runfaults.MAX_JOINT_SPEED)
                 if i in broken:
                     ws[i].status, ws[i].reason = "failed", f"engine failed at t={s.t:.3f} s: {broken[i]}"
                 elif verdict:
@@ -317,7 +318,7 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
                     ws[i].rec.close_chunk(k + 1)
             st = worlds.step(taus, active)
             broken = worlds.failures()
-            verdict, speed = safe_set_batch(st.q, st.qd, lo, hi, MAX_JOINT_SPEED, active)
+            verdict, speed = safe_set_batch(st.q, st.qd, lo, hi, runfaults.MAX_JOINT_SPEED, active)
             steps[active] = k + 1
             stop = (verdict != 0) | (lengths[active] <= k + 1)
             if broken:

@@ -32,8 +32,9 @@ from gufic_bench.run.ensemble import perturb
 from gufic_bench.run.plausibility import suspicion
 from gufic_bench.run.recorder import Recorder, write_timeseries
 from gufic_bench.run.spec import RunResult, RunSpec
+from gufic_bench.seam import runfaults
 from gufic_bench.seam.backend import load_backend
-from gufic_bench.seam.runfaults import MAX_JOINT_SPEED, finite, safe_set, torque_problem
+from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
 
 #: The deepest penetration of a tool geometry into the environment a start pose may have (m):
 #: a start in light contact is allowed, a start inside a surface is refused before anything runs.
@@ -143,7 +144,7 @@ def diverged(verdict: int, speed: float, t: float) -> str:
         return f"diverged at t={t:.3f} s: joint limit reached"
     if not math.isfinite(speed):
         return f"diverged at t={t:.3f} s: non-finite state"
-    return f"diverged at t={t:.3f} s: joint speed {speed:.4g} rad/s > {MAX_JOINT_SPEED}"
+    return f"diverged at t={t:.3f} s: joint speed {speed:.4g} rad/s > {runfaults.MAX_JOINT_SPEED}"
 
 
 def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
@@ -209,7 +210,7 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
             except EngineFailure as exc:
                 w.status, w.reason = "failed", f"engine failed at t={s.t + sc_dt:.3f} s: {exc}"
                 break
-            verdict, speed = safe_set(s.q, s.qd, lo, hi, MAX_JOINT_SPEED)
+            verdict, speed = safe_set(s.q, s.qd, lo, hi, runfaults.MAX_JOINT_SPEED)
             if verdict:
                 w.status, w.reason = "failed", diverged(verdict, speed, s.t)
                 break

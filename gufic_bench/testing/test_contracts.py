@@ -27,7 +27,7 @@ from gufic_bench.testing.contracts import (
 
 REGISTRIES = [BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES]
 #: Engines the equivalence report builds surfaces in, and their adapter's scene module.
-SURFACE_ENGINES = {"MuJoCo": "mujoco_scene", "PyBullet": "pybullet_backend", "Drake": "drake_scene"}
+SURFACE_ENGINES = {"MuJoCo": "mujoco.scene", "PyBullet": "pybullet.backend", "Drake": "drake.scene"}
 
 
 def _missing_package(engine: str) -> str | None:
