@@ -15,11 +15,11 @@ from gufic_bench.maths import jit
 from gufic_bench.run import fused
 from gufic_bench.run.runner import run
 from gufic_bench.run.spec import RunSpec
+from gufic_bench.seam.batch import BatchState
 
 pytestmark = pytest.mark.skipif(not jit.COMPILED, reason="the fused loop needs compiled laws")
 
-FIELDS = ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench", "in_contact", "contact_wrench",
-          "passive_torque", "contact")  # fmt: skip
+FIELDS = BatchState._fields
 
 
 def test_the_engine_kernel_snapshot_equals_the_adapters_step():
@@ -33,8 +33,8 @@ def test_the_engine_kernel_snapshot_equals_the_adapters_step():
     sa, sb = a.reset(q0), b.reset(q0)
     engine = b.fused_engine()
     assert engine is not None
-    cur = tuple(np.array([getattr(sb, f)], dtype=bool if f == "in_contact" else float)
-                for f in FIELDS)  # fmt: skip
+    cur = BatchState(**{f: np.array([getattr(sb, f)], dtype=bool if f == "in_contact" else float)
+                        for f in FIELDS})  # fmt: skip
     kd = np.array([100.0, 100.0, 100.0, 5.0, 5.0, 5.0])
     timing = np.zeros(2)
     touching = 0

@@ -329,10 +329,12 @@ class DrakeBackend(Backend):
         p, R = X.translation().copy(), X.rotation().matrix().copy()
         record = contact_summary.summarize(*self._points, p, R, J_b @ qd)
         self._last = state = RobotState(
-            ctx.get_time(), q, qd, p, R, J_b, M, bias, self._wrench,
-            bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
-            self._contact_wrench, C, J_dot, self._passive, record,
-        )  # fmt: skip
+            t=ctx.get_time(), q=q, qd=qd, p=p, R=R, J_b=J_b, M=M, bias=bias,
+            wrench=self._wrench,
+            in_contact=bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
+            contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
+            passive_torque=self._passive, contact=record,
+        )
         return state
 
     def enable_coriolis(self) -> None:

@@ -231,10 +231,11 @@ class MujocoBackend(Backend):
         if self._coriolis is not None:
             C, J_dot = self._coriolis.coriolis(q, qd)
         return RobotState(
-            d.time, q, qd, p, R, J_b, M, self._bias.copy(), self._wrench,
-            bool(record[FN] > CONTACT_FORCE_N), self._contact_wrench, C, J_dot,
-            self._neg_damping * qd, record,
-        )  # fmt: skip
+            t=d.time, q=q, qd=qd, p=p, R=R, J_b=J_b, M=M, bias=self._bias.copy(),
+            wrench=self._wrench, in_contact=bool(record[FN] > CONTACT_FORCE_N),
+            contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
+            passive_torque=self._neg_damping * qd, contact=record,
+        )
 
     def enable_coriolis(self) -> None:
         """C(q, q̇) and J̇_b from Pinocchio on the same URDF (MuJoCo offers C q̇ only; the two

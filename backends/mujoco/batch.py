@@ -111,7 +111,7 @@ class MujocoWorlds(Worlds):
         if active is not None and len(active) < self.n:  # rows of worlds that stood still
             prev = self._last
             idle = np.setdiff1d(np.arange(self.n), active)
-            for name in BatchState.__slots__:
+            for name in BatchState._fields:
                 getattr(st, name)[idle] = getattr(prev, name)[idle]
         self._J_prev, self._last = st.J_b, st
         return st

@@ -78,7 +78,9 @@ def engine_step(E, tau, cur, timing):
     (m, d, step1, step2, clock, ts, dt, qfrc_applied, qpos, qvel, cdof, c_root, site_xpos,
      site_xmat, qfrc_bias, M_csr, sensordata, qfrc_constraint, sensors, chain, rowadr, rownnz,
      colind, neg_damping, cs_adr, cs_mu, w0) = E  # fmt: skip
-    t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record = cur
+    t, q, qd, p, R, J, M, bias = cur.t, cur.q, cur.qd, cur.p, cur.R, cur.J_b, cur.M, cur.bias
+    wrench, cw, passive, contact = cur.wrench, cur.contact_wrench, cur.passive_torque, cur.in_contact
+    record = cur.contact
     nv = qd.shape[1]
     for j in range(nv):  # element loops throughout: a slice assignment compiles numba's
         qfrc_applied[j] = tau[0, j]  # shape-checking error path (seconds on a first run)
@@ -167,9 +169,9 @@ def fused_engine(b) -> FusedEngine | None:
 
     def sync(cur) -> None:
         """The adapter's own record of the last solve and state, as its step() leaves them."""
-        b._J_b = cur[5][0].copy()
+        b._J_b = cur.J_b[0].copy()
         b._sensors = E[18].copy()
         b._wrench = b._sensors[b._w_slice]
-        b._contact_wrench = cur[10][0].copy()
+        b._contact_wrench = cur.contact_wrench[0].copy()
 
     return FusedEngine(engine_step, E, sync, lambda: float(d.time))

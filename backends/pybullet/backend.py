@@ -311,10 +311,12 @@ class PybulletBackend(Backend):
         # _q, _qd and _wrench are fresh arrays every step (never written in place): the
         # snapshot may own them without copies.
         return RobotState(
-            self._t, self._q, self._qd, p, R, J_b, M, bias, self._wrench,
-            bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
-            self._contact_wrench, C, J_dot, self._passive, record,
-        )  # fmt: skip
+            t=self._t, q=self._q, qd=self._qd, p=p, R=R, J_b=J_b, M=M, bias=bias,
+            wrench=self._wrench,
+            in_contact=bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
+            contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
+            passive_torque=self._passive, contact=record,
+        )
 
     @classmethod
     def diagnostics(cls, scene: Scene) -> dict:

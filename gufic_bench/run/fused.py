@@ -6,8 +6,8 @@ A run whose three parts each offer a compiled kernel runs its loop compiled, in 
 
 * the **engine** (:meth:`gufic_bench.seam.backend.Backend.fused_engine`): a :class:`FusedEngine`,
   whose ``kernel(args, tau, cur, timing)`` applies ``tau[0]`` for one dt, advances, and writes
-  the snapshot of the new state into the buffers ``cur`` (the fields of
-  :class:`~gufic_bench.seam.batch.BatchState` with a world axis of one, in its order), with exactly
+  the snapshot of the new state into the buffers ``cur`` (a
+  :class:`~gufic_bench.seam.batch.BatchState` with a world axis of one, read by name), with exactly
   the arithmetic of the adapter's own :meth:`~gufic_bench.seam.backend.Backend.step`;
 * the **law** (:attr:`gufic_bench.controllers.base.Controller.batch_kernel` with the
   controller's :meth:`~gufic_bench.controllers.base.Controller.law_arrays`): the compiled step
@@ -16,14 +16,15 @@ A run whose three parts each offer a compiled kernel runs its loop compiled, in 
 
 The loop's body is the serial runner's step (:func:`gufic_bench.run.runner._run`) with the F/T
 filter (:func:`gufic_bench.maths.filters.zoh_batch`), the record (written straight into the run's
-:class:`~gufic_bench.run.recorder.Recorder`) and the safe-set check (:func:`gufic_bench.run.runner.
+:class:`~gufic_bench.run.recorder.Recorder`) and the safe-set check (:func:`gufic_bench.seam.runfaults.
 safe_set`) compiled beside them; the law's state and output rows of each step are kept, and
 the declared channels are derived from them after each call by the controller's own
 :meth:`~gufic_bench.controllers.base.Controller.batch_values`. Every value is computed by the
 same compiled functions as in a step-by-step run or a lockstep batch, so the three agree bit
 for bit (tests/test_fused.py, tests/test_lockstep.py).
 
-The loop is generated text (:data:`_TEMPLATE`) with the three kernels bound as its globals,
+The loop is generated text (:data:`_TEMPLATE`, :func:`loop_text`: the stages reference, sensor,
+law, filter, record, engine step and safe set, in that order) with the three kernels bound as its globals,
 compiled and cached by numba like every law; its name carries a hash of the text and of the
 kernels' modules, so a changed kernel compiles anew. This module imports no engine and no
 controller: it is handed their compiled functions.
@@ -43,9 +44,10 @@ import numpy as np
 
 from gufic_bench.maths import jit as _jit
 from gufic_bench.maths.filters import zoh_batch
-from gufic_bench.run.recorder import CHUNK
+from gufic_bench.run.recorder import CHUNK, FIELD_SHAPES, STEP_RECORD
 from gufic_bench.seam import runfaults
 from gufic_bench.seam.backend import FusedEngine
+from gufic_bench.seam.batch import BatchState
 from gufic_bench.seam.runfaults import safe_set
 
 #: Whether runs may go fused (``GUFIC_BENCH_FUSED=0`` in the environment: every run steps
@@ -70,11 +72,13 @@ class FusedOutcome:
     failure: str = ""
 
 
-_TEMPLATE = '''
+#: The loop's text, one control step in its stages (``{record}``: the record's lines, generated
+#: from :data:`~gufic_bench.run.recorder.STEP_RECORD`). ``cur`` is the engine's snapshot, a
+#: :class:`~gufic_bench.seam.batch.BatchState` of one world; ``rec`` the run's
+#: :class:`~gufic_bench.run.recorder.RecordBuffers`. ``print(fused.loop_text())`` shows it whole.
+_STEP = '''
 def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, hist, lo, hi,
            max_speed, timing, out):
-    t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record = cur
-    rt, rq, rqd, rtau, rp, rR, rpd, rRd, rfm, rw, rpw, rpass, rcontact, rcd, rJ, rM = rec
     hS, hO = hist
     ids = np.zeros(1, dtype=np.int64)
     Rd, pd = np.empty((1, 3, 3)), np.empty((1, 3))
@@ -82,39 +86,58 @@ def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, h
     f_m, fdot, u = np.empty((1, 6)), np.empty((1, 6)), np.empty((1, 6))
     noisy = noise.shape[0] > 0
     for k in range(k0, k1):
-        _traj(targs, t, ids, Rd, pd, Vd, dVd)
+        # reference: g_d(t) and its twist and acceleration
+        _traj(targs, cur.t, ids, Rd, pd, Vd, dVd)
+        # sensor: the law reads the filter's last output; the raw wrench (with the noise of an
+        # ensemble member's sensor) goes into the filter after the law
         for i in range(6):
             f_m[0, i] = Y[0, i]
             fdot[0, i] = YD[0, i]
-            u[0, i] = wrench[0, i] + noise[k - k0, i] if noisy else wrench[0, i]
-        _law(R, p, J, qd, M, bias, Rd, pd, Vd, dVd, f_m, fdot, P, S, O, ids, tau)
+            u[0, i] = cur.wrench[0, i] + noise[k - k0, i] if noisy else cur.wrench[0, i]
+        # law
+        _law(cur.R, cur.p, cur.J_b, cur.qd, cur.M, cur.bias, Rd, pd, Vd, dVd, f_m, fdot, P, S, O,
+             ids, tau)
         _zoh(phi, gamma, Y, YD, u, ids)
+        # record
         j = k % _CHUNK
-        rt[k] = t[0]
-        rcontact[k] = contact[0]
-        _row(rq, k, q)
-        _row(rqd, k, qd)
-        _row(rtau, k, tau)
-        _row(rp, k, p)
-        _row(rpd, k, pd)
-        _row(rfm, k, f_m)
-        _row(rw, k, u)
-        _row(rpw, k, cw)
-        _row(rpass, k, passive)
-        _row(rcd, k, record)
+{record}
         _row(hS, j, S)
         _row(hO, j, O)
-        _mat(rR, k, R)
-        _mat(rRd, k, Rd)
-        _mat(rJ, j, J)
-        _mat(rM, j, M)
+        _mat(rec.J, j, cur.J_b)
+        _mat(rec.M, j, cur.M)
+        # engine step, then the safe set
         _engine(E, tau, cur, timing)
-        verdict, speed = _safe(q[0], qd[0], lo, hi, max_speed)
+        verdict, speed = _safe(cur.q[0], cur.qd[0], lo, hi, max_speed)
         if verdict != 0:
             out[0], out[1], out[2] = k + 1, verdict, speed
             return
     out[0], out[1], out[2] = k1, 0, 0.0
 '''
+
+#: The loop's names of the step values of :data:`~gufic_bench.run.recorder.STEP_RECORD`.
+_STEP_VALUES = {"tau": "tau", "pd": "pd", "Rd": "Rd", "f_m": "f_m", "wrench": "u"}
+
+
+def _record_lines() -> str:
+    """The record stage: one line per field of STEP_RECORD, scalars by element, vectors by row,
+    matrices by matrix."""
+    lines = []
+    for name, (kind, source) in STEP_RECORD.items():
+        src = _STEP_VALUES[source] if kind == "step" else f"cur.{source}"
+        dims = len(FIELD_SHAPES.get(name, ()))
+        if dims == 0:
+            lines.append(f"        rec.{name}[k] = {src}[0]")
+        else:
+            lines.append(f"        {'_row' if dims == 1 else '_mat'}(rec.{name}, k, {src})")
+    return "\n".join(lines)
+
+
+_TEMPLATE = _STEP.replace("{record}", _record_lines())
+
+
+def loop_text(name: str = "fused_loop") -> str:
+    """The fused loop's source, as it is compiled."""
+    return _TEMPLATE.format(name=name)
 
 
 @_jit.jit
@@ -188,16 +211,13 @@ def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = 
     traj_kernel, targs = ctrl.trajectory.batch_kernel([ctrl.trajectory])
     loop = compiled_loop(engine.kernel, cls.batch_kernel, traj_kernel)
     s = reset_state
-    cur = tuple(np.array([x], dtype=bool if name == "in_contact" else float)
-                for name, x in _fields(s))  # fmt: skip
+    cur = BatchState(**{name: np.array([getattr(s, name)], dtype=bool if name == "in_contact" else float)
+                        for name in BatchState._fields})  # fmt: skip
     P, S, O = (x.reshape(1, -1) for x in ctrl.law_arrays())  # views: the controller's own
     filt = ctrl.filter
     phi, gamma = filt.phi.reshape(1, 2, 2), filt.gamma.reshape(1, 2, 1)
     Y, YD = filt.y.reshape(1, -1).copy(), filt.yd.reshape(1, -1).copy()
-    a = rec.a
-    record = (a["t"], a["q"], a["qd"], a["tau"], a["p"], a["R"], a["pd"], a["Rd"], a["f_m"],
-              a["wrench"], a["port_wrench"], a["passive"], rec.contact, a["contact_data"],
-              rec._J, rec._M)  # fmt: skip
+    record = rec.buffers()
     m = min(n, CHUNK)
     hist = (np.empty((m, S.shape[1])), np.empty((m, O.shape[1])))
     tau = np.zeros((1, len(w.q0)))
@@ -216,7 +236,7 @@ def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = 
         done, verdict, speed = int(out[0]), int(out[1]), float(out[2])
         _channels(cls, rec, hist, k, done)
         k = done
-        t = float(cur[0][0])
+        t = float(cur.t[0])
         if engine.time() != t:  # MuJoCo resets its data on a bad state, time included
             failure = f"the engine reset its state (its time {engine.time():.3f} s, the loop's {t:.3f} s)"
             break
@@ -226,15 +246,8 @@ def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = 
             rec.close_chunk(k)
     engine.sync(cur)
     filt.y, filt.yd = Y[0].copy(), YD[0].copy()
-    return FusedOutcome(k, verdict, speed, float(cur[0][0]), timing[0] if timed else math.nan,
+    return FusedOutcome(k, verdict, speed, float(cur.t[0]), timing[0] if timed else math.nan,
                         failure)  # fmt: skip
-
-
-def _fields(s) -> list[tuple[str, Any]]:
-    """The snapshot's fields in the order of the loop's ``cur`` buffers."""
-    names = ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench", "in_contact",
-             "contact_wrench", "passive_torque", "contact")  # fmt: skip
-    return [(name, getattr(s, name)) for name in names]
 
 
 def _channels(cls, rec, hist, k0: int, k1: int) -> None:

@@ -21,7 +21,7 @@ import numpy as np
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.maths.jit import jit, jit_seconds
 from gufic_bench.metrics.base import exc_text
-from gufic_bench.run.recorder import CHUNK, Recorder, stacked_arrays
+from gufic_bench.run.recorder import CHUNK, STEP_RECORD, Recorder, stacked_arrays
 from gufic_bench.run.runner import World, diverged, finish, prepare
 from gufic_bench.run.spec import RunResult, RunSpec
 from gufic_bench.seam import runfaults
@@ -345,25 +345,19 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
 
 def _record(A, channels, values, rows, k, st, wrench, taus, Rd, pd, f_m) -> None:
     """Step ``k`` of the worlds ``rows`` into the batch's record (the fields of
-    :meth:`gufic_bench.run.recorder.Recorder.record`)."""
+    :data:`gufic_bench.run.recorder.STEP_RECORD`, the chunk buffers of J_b and M, the channels)."""
+    step = {"tau": taus, "pd": pd, "Rd": Rd, "f_m": f_m, "wrench": wrench}
+    j = k % CHUNK
     if isinstance(rows, slice):  # every world: one contiguous copy per field
-        for name, x in (("t", st.t), ("q", st.q), ("qd", st.qd), ("tau", taus), ("p", st.p),
-                        ("R", st.R), ("pd", pd), ("Rd", Rd), ("f_m", f_m), ("wrench", wrench),
-                        ("port_wrench", st.contact_wrench), ("passive", st.passive_torque),
-                        ("contact", st.in_contact), ("contact_data", st.contact)):  # fmt: skip
-            A[name][k] = x
-        j = k % CHUNK
+        for name, (kind, source) in STEP_RECORD.items():
+            A[name][k] = step[source] if kind == "step" else getattr(st, source)
         A["J"][j] = st.J_b
         A["M"][j] = st.M
         for name, x in zip(channels, values, strict=True):
             A[name][k] = x
         return
-    for name, x in (("t", st.t), ("q", st.q), ("qd", st.qd), ("tau", taus), ("p", st.p),
-                    ("R", st.R), ("pd", pd), ("Rd", Rd), ("f_m", f_m), ("wrench", wrench),
-                    ("port_wrench", st.contact_wrench), ("passive", st.passive_torque),
-                    ("contact", st.in_contact), ("contact_data", st.contact)):  # fmt: skip
-        A[name][k, rows] = x[rows]
-    j = k % CHUNK
+    for name, (kind, source) in STEP_RECORD.items():
+        A[name][k, rows] = (step[source] if kind == "step" else getattr(st, source))[rows]
     A["J"][j, rows] = st.J_b[rows]
     A["M"][j, rows] = st.M[rows]
     for name, x in zip(channels, values, strict=True):

@@ -13,6 +13,8 @@ from those arrays in row groups of :data:`CHUNK` rows, never as one table in mem
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -26,11 +28,47 @@ from gufic_bench.seam.runlog import RunLog
 #: Steps per chunk (10 s at dt = 1 ms).
 CHUNK = 10_000
 
-_FIELDS = {  # name -> per-step shape (n = joints)
+#: Every field of the record and its per-step shape (n = joints).
+FIELD_SHAPES = {
     "t": (), "q": ("n",), "qd": ("n",), "tau": ("n",), "p": (3,), "R": (3, 3), "pd": (3,),
     "Rd": (3, 3), "f_m": (6,), "wrench": (6,), "port_wrench": (6,), "passive": ("n",), "V": (6,),
     "contact_data": (contact_summary.SIZE,),
 }  # fmt: skip
+
+
+#: What every control step records, for every loop (the serial runner's :meth:`Recorder.record`,
+#: lockstep's batch record, the fused loop's generated text): record field -> its source, a
+#: field of the snapshot the law saw (``"state"``) or a value of the step (``"step"``: the torque,
+#: the desired pose, the filtered and the raw, possibly noisy, wrench).
+STEP_RECORD: dict[str, tuple[str, str]] = {
+    "t": ("state", "t"), "q": ("state", "q"), "qd": ("state", "qd"), "tau": ("step", "tau"),
+    "p": ("state", "p"), "R": ("state", "R"), "pd": ("step", "pd"), "Rd": ("step", "Rd"),
+    "f_m": ("step", "f_m"), "wrench": ("step", "wrench"),
+    "port_wrench": ("state", "contact_wrench"), "passive": ("state", "passive_torque"),
+    "contact": ("state", "in_contact"), "contact_data": ("state", "contact"),
+}  # fmt: skip
+
+
+class RecordBuffers(NamedTuple):
+    """A run's record arrays as compiled code writes them: every field of :data:`STEP_RECORD`
+    (step index first) and the chunk buffers of J_b and M (chunk-step index first)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    p: np.ndarray
+    R: np.ndarray
+    pd: np.ndarray
+    Rd: np.ndarray
+    f_m: np.ndarray
+    wrench: np.ndarray
+    port_wrench: np.ndarray
+    passive: np.ndarray
+    contact: np.ndarray
+    contact_data: np.ndarray
+    J: np.ndarray
+    M: np.ndarray
 
 
 class Recorder:
@@ -44,7 +82,7 @@ class Recorder:
         self.n, self.dt, self.ctrl = n, dt, ctrl
         A = arrays if arrays is not None else stacked_arrays(1, n, nq, ctrl)
         i = world
-        self.a = {k: A[k][:n, i] for k in _FIELDS}
+        self.a = {k: A[k][:n, i] for k in FIELD_SHAPES}
         self.contact = A["contact"][:n, i]
         self.channels = {c.name: A["ch:" + c.name][:n, i] for c in ctrl.channels}
         self.storage: np.ndarray | None = None
@@ -68,6 +106,14 @@ class Recorder:
         self._cd = a["contact_data"]
         self._ch = [self.channels[c.name] for c in ctrl.channels]
         self._J, self._M = A["J"][:, i], A["M"][:, i]
+
+    def buffers(self) -> RecordBuffers:
+        """This run's record arrays by name, for a compiled loop."""
+        a = self.a
+        return RecordBuffers(
+            **{name: a[name] for name in STEP_RECORD if name != "contact"},
+            contact=self.contact, J=self._J, M=self._M,
+        )
 
     def record(self, k: int, s, tau: np.ndarray, des, f_m: np.ndarray, values: tuple) -> None:
         """Store step ``k``: the snapshot ``s`` the controller saw, its torque, the desired pose
@@ -137,7 +183,7 @@ class Recorder:
         return RunLog(
             dt=self.dt, F_d=self.ctrl.F_d, contact=touch if contact is None else contact,
             touch=touch, J=J, M=M, channels={n: x[k0:k1] for n, x in self.channels.items()},
-            **{name: a[name][k0:k1] for name in _FIELDS if name not in ("V", "contact_data")},
+            **{name: a[name][k0:k1] for name in FIELD_SHAPES if name not in ("V", "contact_data")},
             contact_data=a["contact_data"][k0:k1] if self.has_contact_data else None,
             bounds=dict(getattr(self.ctrl, "bounds", {}) or {}),
         )  # fmt: skip
@@ -173,7 +219,7 @@ def stacked_arrays(worlds: int, n: int, nq: int, ctrl) -> dict:
     ...) (one step of every world is contiguous, so a batch writes it in one go): every field,
     the contact flags, ``ctrl``'s channels (``"ch:<name>"``) and the chunk buffers of J_b and
     M (``"J"``, ``"M"``)."""
-    shape = {k: tuple(nq if d == "n" else d for d in v) for k, v in _FIELDS.items()}
+    shape = {k: tuple(nq if d == "n" else d for d in v) for k, v in FIELD_SHAPES.items()}
     A: dict = {k: np.empty((n, worlds, *s)) for k, s in shape.items()}
     A["contact"] = np.empty((n, worlds), dtype=bool)
     for c in ctrl.channels:

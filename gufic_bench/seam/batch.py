@@ -10,17 +10,18 @@ definition, world by world. Backends without it run one world per process, as al
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from gufic_bench.seam.snapshot import RobotState
 
 
-@dataclass(frozen=True, slots=True)
-class BatchState:
+class BatchState(NamedTuple):
     """The snapshots of N worlds: each array has a leading axis of N (fresh arrays every step,
-    owned by the snapshot, so views of a world stay valid)."""
+    owned by the snapshot, so views of a world stay valid). The one layout of a snapshot's
+    arrays: the lockstep adapters return it, and the fused loop's engine kernel writes into one
+    with a world axis of one (a named tuple, so compiled code reads its fields by name)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -38,11 +39,9 @@ class BatchState:
 
     def world(self, i: int) -> RobotState:
         """World ``i``'s snapshot (views of the batch's arrays)."""
-        return RobotState(
-            float(self.t[i]), self.q[i], self.qd[i], self.p[i], self.R[i], self.J_b[i],
-            self.M[i], self.bias[i], self.wrench[i], bool(self.in_contact[i]),
-            self.contact_wrench[i], None, None, self.passive_torque[i], self.contact[i],
-        )  # fmt: skip
+        fields = {name: getattr(self, name)[i] for name in self._fields}
+        fields["t"], fields["in_contact"] = float(fields["t"]), bool(fields["in_contact"])
+        return RobotState(**fields)
 
 
 class Worlds(ABC):
