@@ -24,6 +24,7 @@ import numpy as np
 import tomlkit
 import tomlkit.items
 
+from gufic_bench.attribution import dt_key
 from gufic_bench.contact import ALL, DEFAULT, RENAMED, RENAMED_ENGINE
 from gufic_bench.controllers import is_default_preset
 from gufic_bench.errors import BenchError, ScenarioError
@@ -217,7 +218,8 @@ def new_limits(
     """Limits from summary rows, one entry per run (the members of an ensemble together): a run
     alone gets errors x (1 + margin) and margins x (1 − margin); an ensemble's members get
     mean ± the largest of K_SPREAD standard deviations, the time-step error (``dt_errors``:
-    (scenario, controller, backend, contact model, metric) -> error) and the floor. Rounded
+    (scenario, controller, preset, backend, contact model, metric, time step) -> error, the
+    error of a study at the runs' own time step only) and the floor. Rounded
     outward to 4 significant digits; every run must have status ok. ``scenario_files``: the
     file to name for a scenario that is not built in (scenario name -> path)."""
     files = scenario_files or {}
@@ -245,7 +247,7 @@ def new_limits(
                     bound = mean * (1 + margin) if kind == "max" else mean * (1 - margin)
                 else:
                     at = (row["scenario"], row["controller"], row.get("preset") or "published",
-                          row["backend"], row["contact_model"], k)  # fmt: skip
+                          row["backend"], row["contact_model"], k, dt_key(row.get("dt")))  # fmt: skip
                     err = abs(float((dt_errors or {}).get(at, 0.0)))
                     width = max(K_SPREAD * float(np.std(x, ddof=1)), err,
                                 REL_FLOOR * abs(mean), ABS_FLOOR)  # fmt: skip

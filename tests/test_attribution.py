@@ -99,11 +99,13 @@ def test_each_preset_is_judged_on_its_own_with_its_own_time_step_error():
     """Two laws in one directory (results/paper_law): a suspect run of the printed law takes
     its model out of that law's claims only, and a convergence study of the published law
     widens only the published law's intervals."""
-    pub, pap = _design().assign(preset="published"), _design(1).assign(preset="paper")
+    pub = _design().assign(preset="published", dt=0.001)
+    pap = _design(1).assign(preset="paper", dt=0.001)
     pap.loc[(pap.backend == "e1") & (pap.contact_model == "a") & (pap.member == 0), "status"] = (
         "suspect"
     )
-    dt = {("s", c, "published", "e2", "a", "force_rmse_n"): 0.2 for c in ("gic", "gufic")}
+    # time-step errors are keyed by the time step they were estimated at (here the runs')
+    dt = {("s", c, "published", "e2", "a", "force_rmse_n", 0.001): 0.2 for c in ("gic", "gufic")}
     effects = claims(pd.concat([pub, pap]), {}, {"tank_f": 0.5}, dt)
     by = {(e.where, e.backend, e.contact_model): e for e in effects}
     assert {w for w, _, _ in by} == {"preset=published", "preset=paper"}

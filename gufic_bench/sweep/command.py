@@ -14,6 +14,7 @@ Exit codes: 0 every run is stored (whatever its status); 1 some runs could not b
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -34,6 +35,14 @@ from gufic_bench.sweep.spec import RunTask
 from gufic_bench.sweep.store import lookup, store_record
 from gufic_bench.sweep.table import sweep_frame
 from gufic_bench.sweep.variants import load_sweep
+
+
+def _scenario_configs(scenarios: dict[str, str]) -> dict[str, dict]:
+    """Scenario name -> its document as parsed (the base every variant of the sweep starts from)."""
+    from gufic_bench.controllers.base import plain
+    from gufic_bench.scenario import load_scenario
+
+    return {name: plain(dict(load_scenario(file).raw)) for name, file in scenarios.items()}
 
 
 def _previous_invocations(out: Path) -> list[dict]:
@@ -207,6 +216,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
 
     df = sweep_frame(sweep.axes, sweep.tasks, records)
     atomic_write(out / "sweep.csv", lambda p: df.to_csv(p, index=False))
+    table_sha = hashlib.sha256((out / "sweep.csv").read_bytes()).hexdigest()
     engine_versions: dict[str, str] = {}
     for rec in records.values():
         engine_versions |= rec.get("engine_versions") or {}
@@ -228,6 +238,10 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
         "sweep_text": sweep.text,
         "sweep": json_safe(sweep.data),
         "scenarios": sweep.scenarios,
+        # each scenario's document as the sweep read it: what `attribute` reads the declared
+        # contact criteria and the tank bounds of every variant from (gufic_bench/attribute.py)
+        "scenario_configs": _scenario_configs(sweep.scenarios),
+        "table": {"rows": len(df), "sha256": table_sha},
         "axes": [{"key": a.key, "values": json_safe(list(a.values))} for a in sweep.axes],
         "set": json_safe(sweep.fixed),
         "versions": package_versions(engine_versions | extra_versions),
