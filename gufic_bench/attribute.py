@@ -81,20 +81,20 @@ def _manifest_runs(df: pd.DataFrame, manifest: dict, where: Path) -> list[dict]:
     """The manifest entry of each row of summary.csv (written in the same order)."""
     runs = manifest.get("runs") or []
 
-    def key(sc, c, b, m, member) -> tuple:
+    def key(sc, c, b, m, member, preset) -> tuple:
         member = None if member is None or member != member else int(float(member))
-        return (str(sc), str(c), str(b), str(m), member)
+        return (str(sc), str(c), str(b), str(m), member, str(preset))
 
     by_key = {}
     for r in runs:
         ctrl = r.get("controller")
         name = ctrl.get("controller") if isinstance(ctrl, dict) else ctrl
         by_key.setdefault(key(r.get("scenario"), name, r.get("backend"), r.get("contact_model"),
-                              r.get("member")) + (str(r.get("preset")),), r)  # fmt: skip
+                              r.get("member"), r.get("preset")), r)  # fmt: skip
     out = []
     for i, row in enumerate(df.itertuples()):
         k = key(row.scenario, row.controller, row.backend, row.contact_model,
-                getattr(row, "member", None)) + (str(getattr(row, "preset", None)),)  # fmt: skip
+                getattr(row, "member", None), getattr(row, "preset", None))  # fmt: skip
         run = by_key.get(k) or (runs[i] if i < len(runs) else None)
         if run is None:
             raise BenchError(f"{where}: summary.csv row {i + 2} has no run in manifest.json")
@@ -336,7 +336,7 @@ def main_attribute(argv: list[str]) -> int:
                     help="a convergence study's directory: its time-step errors widen the "
                     "intervals of the runs at its nominal time step (repeatable)")  # fmt: skip
     args = ap.parse_args(argv)
-    df, manifest, axes = load(args.dir)
+    df, _, axes = load(args.dir)
     metrics = chosen_metrics(args.metric, METRICS, df, args.dir / "summary.csv"
                              if (args.dir / "summary.csv").is_file() else args.dir / "sweep.csv")  # fmt: skip
     dt_errors: dict = {}

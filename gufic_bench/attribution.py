@@ -276,7 +276,7 @@ def headline_split(df: pd.DataFrame, metrics=METRICS, declared: Mapping | None =
     """The variance split of the paper's comparison and of the wider ones (module docstring):
     rows of :data:`SPLIT_COLUMNS`, the comparison :data:`HEADLINE` first."""
     parts = []
-    for sc, where, g in _groups(df, axes):
+    for _, where, g in _groups(df, axes):
         reasons = model_reasons(g, declared)
         pair = g[g["controller"].isin(CLAIMED)]
         both = {k for k, x in pair.groupby(["backend", "contact_model"])

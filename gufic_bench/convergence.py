@@ -85,7 +85,7 @@ def estimate(h: np.ndarray, mean: np.ndarray, sem: np.ndarray) -> dict:
         noise1 = 2.0 * math.hypot(s[-2], s[-3])
         noise2 = 2.0 * math.hypot(s[-1], s[-2])
         steps = (float(h[-3]), float(h[-2]), float(h[-1]))
-        halving = all(math.isclose(a / b, 2.0, rel_tol=1e-9) for a, b in zip(steps, steps[1:]))
+        halving = all(math.isclose(steps[k] / steps[k + 1], 2.0, rel_tol=1e-9) for k in (0, 1))
         p = order_of(steps, abs(d1 / d2)) if d2 != 0 and d1 * d2 > 0 else None
         if abs(d2) <= noise2:
             note = "finest steps agree within the ensemble's noise"

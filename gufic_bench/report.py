@@ -315,6 +315,10 @@ def main_plot(argv: list[str]) -> int:
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     if not formats:
         raise BenchError(f"--format: expected a comma list of {', '.join(FORMATS)}")
+    if (args.result_dir / "summary.csv").is_file():  # what check DIR refuses is refused here
+        from gufic_bench.verify import result_directory
+
+        result_directory(args.result_dir)
     figures = plot_results(args.result_dir, formats)
     report = write_report(args.result_dir, figures)
     for path in [*figures, report]:

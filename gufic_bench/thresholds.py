@@ -17,19 +17,14 @@ package names the file to write (``--thresholds MINE.toml``).
 from __future__ import annotations
 
 import argparse
-import hashlib
-import io
 import json
 import os
 import sys
 from pathlib import Path
 
-import pandas as pd
-
 from gufic_bench.backend import installed_backends, load_backend
 from gufic_bench.errors import BenchError, ScenarioError
 from gufic_bench.limits import (
-    KEYS,
     Limits,
     format_verdicts,
     judge,
@@ -41,7 +36,6 @@ from gufic_bench.limits import (
     write_thresholds,
 )
 from gufic_bench.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
-from gufic_bench.registry import one_line
 from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
@@ -169,42 +163,69 @@ def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict
 
 def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
     """The summary rows and recorded versions of an existing result directory, verified
-    against its manifest: a summary.csv cut short, edited or garbled, or a directory an
-    interruption left partial, is refused (exit 2) instead of judged."""
-    summary = result_dir / "summary.csv"
-    if not summary.is_file():
-        raise BenchError(
-            f"{summary}: missing (check DIR wants a result directory with summary.csv)"
-        )
+    against its manifest (gufic_bench/verify.py): a summary.csv cut short, edited or garbled,
+    or a directory an interruption left partial, is refused (exit 2) instead of judged. Each
+    row carries its run's manifest entry as ``_run`` (what its scenario was)."""
+    from gufic_bench.verify import result_directory
 
-    def corrupt(what: str) -> BenchError:
-        return BenchError(f"{result_dir}: corrupt or incomplete result directory: {what}")
-
-    try:
-        manifest = json.loads((result_dir / "manifest.json").read_text())
-    except (OSError, ValueError):
-        raise corrupt("manifest.json is missing or not JSON") from None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("runs"), list):
-        raise corrupt("manifest.json has no list of runs")
-    if manifest.get("partial"):
-        raise corrupt(f"an interrupted command's results ({len(manifest.get('missing') or [])} "
-                      "runs missing); run the same command again to complete them")  # fmt: skip
-    data = summary.read_bytes()
-    recorded = manifest.get("summary")
-    if isinstance(recorded, dict) and recorded.get("sha256") != hashlib.sha256(data).hexdigest():
-        raise corrupt(f"summary.csv is not the file its manifest recorded ({len(data)} bytes, "
-                      "sha256 differs)")  # fmt: skip
-    try:
-        df = pd.read_csv(io.BytesIO(data))
-    except (ValueError, UnicodeDecodeError) as exc:  # EmptyDataError, ParserError are ValueErrors
-        raise corrupt(f"summary.csv is not a table ({one_line(exc)})") from None
-    lacking = [c for c in (*KEYS, "status") if c not in df.columns]
-    if lacking:
-        raise corrupt(f"summary.csv lacks the columns {', '.join(lacking)}")
-    if len(df) != len(manifest["runs"]):
-        raise corrupt(f"summary.csv has {len(df)} rows, its manifest {len(manifest['runs'])} runs")
+    df, manifest = result_directory(result_dir)
+    rows = df.to_dict("records")
+    for row, run in zip(rows, manifest["runs"], strict=True):
+        row["_run"] = run if isinstance(run, dict) else {}
     versions = manifest.get("versions")
-    return df.to_dict("records"), versions if isinstance(versions, dict) else {}
+    return rows, versions if isinstance(versions, dict) else {}
+
+
+def _first_difference(a, b, path: str = "") -> str | None:
+    """The first key path at which two documents differ, with both values, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b), key=str):
+            where = f"{path}.{k}" if path else str(k)
+            if k not in a or k not in b:
+                return f"key '{where}' only in {'the run' if k in a else 'the limits'}' scenario"
+            got = _first_difference(a[k], b[k], where)
+            if got:
+                return got
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            got = _first_difference(x, y, f"{path}[{i}]")
+            if got:
+                return got
+        return None
+    return None if a == b else f"key '{path}' {a!r} against {b!r}"
+
+
+def _content_mismatch(row: dict, lim: Limits, thresholds: Path, cache: dict) -> str | None:
+    """Why a result directory's run is not the run its limits were set on (its scenario's
+    document differs from the limits' scenario), or None. A run recorded without its scenario
+    (an older manifest) is matched by name."""
+    from gufic_bench.controllers.base import plain
+    from gufic_bench.identity import sha
+
+    run = row.get("_run") or {}
+    doc = run.get("scenario_config")
+    if not isinstance(doc, dict):
+        return None
+    where = lim.scenario_file or lim.scenario
+    if where not in cache:
+        source = thresholds.parent / lim.scenario_file if lim.scenario_file else lim.scenario
+        try:
+            cache[where] = plain(dict(load_scenario(source).raw))
+        except ScenarioError:
+            cache[where] = None
+    own = cache[where]
+    if own is None:
+        return f"the limits' scenario {where} cannot be read"
+    if sha(doc) != sha(own):
+        return _first_difference(doc, own) or "its scenario document differs"
+    dt = row.get("dt")
+    try:
+        if dt is not None and dt == dt and abs(float(dt) - float(own.get("dt", dt))) > 1e-15:
+            return f"it ran at dt = {float(dt) * 1e3:g} ms, the limits' scenario at {own['dt'] * 1e3:g} ms"
+    except (TypeError, ValueError):
+        pass
+    return None
 
 
 def main_check(argv: list[str]) -> int:
@@ -319,8 +340,28 @@ def main_check(argv: list[str]) -> int:
     for r in rows:  # the members of an ensemble share their run's id: each is judged
         by_id.setdefault(row_id(r), []).append(r)
     limits = chosen
+    unmatched: list[str] = []
+    if args.result_dir is not None:  # a run meets its limits only if it is the same scenario
+        docs: dict = {}
+        for lim in limits:
+            if lim.run_id not in by_id:
+                continue
+            why = {id(r): _content_mismatch(r, lim, args.thresholds, docs) for r in by_id[lim.run_id]}
+            kept = [r for r in by_id[lim.run_id] if not why[id(r)]]
+            if len(kept) < len(by_id[lim.run_id]):
+                first = next(w for w in why.values() if w)
+                unmatched.append(f"{lim.run_id} ({len(by_id[lim.run_id]) - len(kept)} runs): "
+                                 f"not the scenario its limits were set on ({first})")  # fmt: skip
+            if kept:
+                by_id[lim.run_id] = kept
+            else:
+                del by_id[lim.run_id]
     covered = [l for l in limits if l.run_id in by_id] if args.result_dir is not None else limits
     if not covered:
+        if unmatched:
+            raise BenchError(f"{args.result_dir}: none of its runs is a run {args.thresholds} has "
+                             f"limits for: {unmatched[0]}"
+                             + (f" (and {len(unmatched) - 1} more)" if len(unmatched) > 1 else ""))  # fmt: skip
         raise BenchError(f"{args.result_dir}: none of its runs has limits in {args.thresholds}")
     set_on = meta.get("versions", {})
     moved = {k: (set_on[k], v) for k, v in versions.items() if k in set_on and set_on[k] != v}
@@ -328,6 +369,8 @@ def main_check(argv: list[str]) -> int:
     print(format_verdicts(verdicts))
     for k, (old, new) in moved.items():
         print(f"note: limits were set on {k} {old}; this is {k} {new}", file=sys.stderr)
+    for line in unmatched:
+        print(f"note: not judged: {line}", file=sys.stderr)
     if args.result_dir is not None and len(covered) < len(limits):
         print(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
               f"{args.result_dir}", file=sys.stderr)  # fmt: skip
