@@ -245,7 +245,7 @@ def split_table(split: pd.DataFrame, title: str | None = None) -> str:
     wide = wide.reindex(columns=cols, fill_value=0.0)
     labels = [SHORT.get(c, c) for c in cols]
     widths = [max(len(lab), 7) + 2 for lab in labels]
-    wlen = max([0, *(len(w) + 2 for w in split["where"])])
+    wlen = max([0, *(len(w) + 2 for w in split["where"] if w)])
     head = f"{'scenario':<17}{'at':<{wlen}}{'metric':<32}" if wlen else f"{'scenario':<17}{'metric':<32}"
     head += "".join(f"{lab:>{w}}" for lab, w in zip(labels, widths, strict=True))
     lines = [title, head, "-" * len(head)]
@@ -257,8 +257,8 @@ def split_table(split: pd.DataFrame, title: str | None = None) -> str:
 
 
 def _decimals(share: float) -> int:
-    """One decimal, two where a share is within 0.1 point of 0 or 100% (99.79% is not 99.8%)."""
-    return 2 if (0 < share < 0.001) or (0.999 < share < 1) else 1
+    """One decimal, two where a share is within 1 point of 0 or 100% (99.79% is not 99.8%)."""
+    return 2 if (0 < share < 0.01) or (0.99 < share < 1) else 1
 
 
 def headline_lines(split: pd.DataFrame, v: pd.DataFrame) -> list[str]:
@@ -290,7 +290,7 @@ def headline_lines(split: pd.DataFrame, v: pd.DataFrame) -> list[str]:
 
 
 def _pct(x: float) -> str:
-    return f"{100 * x:.{_decimals(x)}f}%"
+    return f"{100 * x:.2f}%"
 
 
 def verdict_table(v: pd.DataFrame) -> str:

@@ -107,8 +107,26 @@ def phases_markdown(summary: pd.DataFrame) -> str:
     return "\n".join([head, align, *rows])
 
 
+def _split_markdown(split: pd.DataFrame) -> list[str]:
+    """One comparison's shares (%) as a Markdown table, a column per factor."""
+    at = "where" in split and split["where"].fillna("").astype(str).ne("").any()
+    split = split.assign(where=split["where"].fillna("").astype(str) if "where" in split else "")
+    wide = split.pivot_table(index=["scenario", "where", "metric"], columns="factor",
+                             values="share", aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
+    cols = [c for c in wide.columns if c != "members"] + (["members"] if "members" in wide else [])
+    lines = ["| scenario | " + ("at | " if at else "") + "metric | " + " | ".join(cols) + " |",
+             "|:---|" + (":---|" if at else "") + ":---|" + "---:|" * len(cols)]  # fmt: skip
+    for (sc, w, m), r in wide.iterrows():
+        lines.append(f"| {sc} | " + (f"{w} | " if at else "") + f"{m} | "
+                     + " | ".join(f"{100 * r[c]:.2f}" for c in cols) + " |")  # fmt: skip
+    return lines
+
+
 def attribution_markdown(result_dir: Path) -> list[str]:
-    """The variance split and the verdicts `attribute DIR` wrote, if it did."""
+    """The variance splits and the verdicts `attribute DIR` wrote, if it did: the
+    GUFIC-against-GIC split over the valid models first, the wider comparisons apart."""
+    from gufic_bench.attribution import ALL_RUNS, HEADLINE, PAIR_ALL
+
     split_path, verdict_path = result_dir / "attribution.csv", result_dir / "verdicts.csv"
     if not (split_path.is_file() and verdict_path.is_file()):
         return []
@@ -116,31 +134,39 @@ def attribution_markdown(result_dir: Path) -> list[str]:
         split, verdicts = pd.read_csv(split_path), pd.read_csv(verdict_path)
     except pd.errors.EmptyDataError:
         return []
-    wide = split.pivot_table(index=["scenario", "metric"], columns="factor", values="share",
-                             aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
-    cols = list(wide.columns)
-    lines = ["## Attribution", "",
-             "Each metric's variance over the runs that finished ok, split over the factors the "
-             "directory varies (`python -m gufic_bench attribute`, docs/design.md): % of the "
-             "variance each factor explains; `members` is what is left, the ensembles' spread.", "",
-             "| scenario | metric | " + " | ".join(cols) + " |",
-             "|:---|:---|" + "---:|" * len(cols)]  # fmt: skip
-    for (sc, m), r in wide.iterrows():
-        lines.append(f"| {sc} | {m} | " + " | ".join(f"{100 * r[c]:.1f}" for c in cols) + " |")
-    lines += ["", "The paper's claims, per physically valid contact model (every member ok, no "
-              "contact criterion broken or declared): the verdict, and in how many models the "
-              "95% interval of the controller effect holds the claim, fails it, or holds zero.", "",
-              "| scenario | at | claim | verdict | holds / fails / unresolved (of) |",
-              "|:---|:---|:---|:---|---:|"]  # fmt: skip
+    if "comparison" not in split:  # written before the headline split
+        split = split.assign(comparison=ALL_RUNS)
+    lines = ["## Attribution", ""]
+    titles = {
+        HEADLINE: "GUFIC against GIC over the physically valid contact models (the paper's "
+        "comparison): % of each metric's variance each factor explains (`python -m gufic_bench "
+        "attribute`, docs/design.md); `members` is what is left, the ensembles' spread.",
+        PAIR_ALL: "Shown apart: GUFIC against GIC over every contact model, the non-physical "
+        "ones included.",
+        ALL_RUNS: "Shown apart: every run that finished ok (every controller, UFIC included; "
+        "every contact model).",
+    }  # fmt: skip
+    for name, title in titles.items():
+        part = split[split["comparison"] == name]
+        if len(part):
+            lines += [title, "", *_split_markdown(part), ""]
+    lines += ["The paper's claims, per physically valid contact model (every member ok, no "
+              "contact criterion broken or declared): the verdict, in how many models the "
+              "95% interval of the controller effect holds the claim, fails it, or holds zero, "
+              "and the effect's range over the models.", "",
+              "| scenario | at | claim | verdict | holds / fails / unresolved (of) | effect |",
+              "|:---|:---|:---|:---|---:|---:|"]  # fmt: skip
     seen = set()
     for r in verdicts.itertuples():
-        key = (r.scenario, r.where, r.claim)
+        at = "" if not isinstance(r.where, str) else r.where
+        key = (r.scenario, at, r.claim)  # one row per claim (verdicts.csv has one per model)
         if key in seen:
             continue
         seen.add(key)
-        at = "" if not isinstance(r.where, str) else r.where
+        lo, hi = getattr(r, "effect_min", math.nan), getattr(r, "effect_max", math.nan)
+        effect = f"{lo:.3f}–{hi:.3f}" if lo == lo and hi == hi else ""
         lines.append(f"| {r.scenario} | {at} | {r.claim} | {r.verdict} | "
-                     f"{r.holds_in} / {r.fails_in} / {r.unresolved_in} ({r.models}) |")  # fmt: skip
+                     f"{r.holds_in} / {r.fails_in} / {r.unresolved_in} ({r.models}) | {effect} |")  # fmt: skip
     return [*lines, ""]
 
 
