@@ -112,7 +112,9 @@ def _result_context(run: dict) -> tuple[str, dict[str, float]]:
     chans = run.get("channels") or {}
     bounds = {k: float(v["lower"]) for k, v in chans.items()
               if isinstance(v, dict) and "lower" in v}  # fmt: skip
-    if not chans and str(run.get("controller", {}).get("controller", "")) == "gufic":
+    ctrl = run.get("controller")
+    name = ctrl.get("controller") if isinstance(ctrl, dict) else ctrl
+    if not chans and str(name) == "gufic":
         bounds = dict.fromkeys(CHANNELS, TANK_LOWER_J)
     return declared, bounds
 
