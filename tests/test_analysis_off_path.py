@@ -299,3 +299,17 @@ def test_converge_refuses_a_sweep_with_runs_missing(tmp_path, capsys):
     (d / "manifest.json").write_text(json.dumps(m))
     err = _one_line_refusal(capsys, main(["converge", str(d)]))
     assert "3 of the sweep's" in err and not (d / "convergence.csv").exists()
+
+
+def test_a_model_suspect_in_one_scenario_stays_valid_in_another():
+    """results/paper_law: Drake hydroelastic SAP's suspect runs on the sphere took the model
+    out of the plane's claims too (validity was computed over every scenario at once)."""
+    from gufic_bench.attribution import claims, left_out
+
+    a, b = cells(scenario="plane"), cells(scenario="sphere", seed=1)
+    b.loc[(b.backend == "e1") & (b.contact_model == "a") & (b.member == 0), "status"] = "suspect"
+    df = pd.concat([a, b], ignore_index=True)
+    models = {(e.scenario, e.backend, e.contact_model) for e in claims(df, None, {"tank_f": 0.5})}
+    assert ("plane", "e1", "a") in models and ("sphere", "e1", "a") not in models
+    out = left_out(df)
+    assert list(zip(out.scenario, out.backend, out.contact_model, strict=True)) == [("sphere", "e1", "a")]
