@@ -215,8 +215,12 @@ def _content_mismatch(row: dict, lim: Limits, thresholds: Path, cache: dict) -> 
         except ScenarioError:
             cache[where] = None
     own = cache[where]
-    if own is None:
-        return f"the limits' scenario {where} cannot be read"
+    if own is None:  # the limits name a file that is not here: by name, as before, said once
+        if where not in cache.setdefault("_noted", set()):
+            cache["_noted"].add(where)
+            print(f"note: the limits' scenario file {where} cannot be read; runs of scenario "
+                  f"'{lim.scenario}' are matched to them by name only", file=sys.stderr)  # fmt: skip
+        return None
     if sha(doc) != sha(own):
         return _first_difference(doc, own) or "its scenario document differs"
     dt = row.get("dt")

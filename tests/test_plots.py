@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -54,11 +55,14 @@ def small(tmp_path, fresh):
                 run | {"run_id": rid, "backend": backend, "timeseries": f"timeseries/{rid}.parquet"}
             )
     manifest["runs"] = runs
-    (out / "manifest.json").write_text(json.dumps(manifest))
     summary = pd.read_csv(fresh / "summary.csv")
     summary = summary[summary.backend == "mujoco"]
     other = summary.assign(backend="otherengine")
     pd.concat([summary, other]).to_csv(out / "summary.csv", index=False)
+    # the manifest records the summary it goes with (plot refuses one that is not)
+    data = (out / "summary.csv").read_bytes()
+    manifest["summary"] = {"rows": len(runs), "sha256": hashlib.sha256(data).hexdigest()}
+    (out / "manifest.json").write_text(json.dumps(manifest))
     return out
 
 
