@@ -50,7 +50,7 @@ from gufic_bench import contact_summary
 from gufic_bench.backend import Backend, RobotState
 from gufic_bench.errors import BackendUnavailable, EngineFailure
 from gufic_bench.jit import jit
-from gufic_bench.linalg import solve6
+from gufic_bench.linalg import wrench_of_torque
 from gufic_bench.scene import Scene
 from gufic_bench.se3 import cross
 
@@ -433,7 +433,7 @@ def contact_wrench(
     are rigid with the TCP, so τ_c = J_b(q_k)ᵀ W_env with W_env the environment's wrench on the
     tool, and the pads exert −W_env."""
     tau_c = _generalized_contact_force(M, bias, qd0, qd1, tau, passive, inv_dt)
-    return -solve6(J_b.T, tau_c)
+    return -wrench_of_torque(J_b, tau_c)
 
 
 @jit

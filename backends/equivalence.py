@@ -146,11 +146,11 @@ def rollout_rows(sc: Scene, seconds: float = 1.0) -> list[Row]:
     """Check 2: MuJoCo vs PyBullet, same torque law, same start, free space."""
     mb, pb = MujocoBackend(sc), PybulletBackend(sc)
     try:
-        q0 = rollout_q0()
+        q0 = rollout_q0(mb.robot)
         s_mj, s_pb = mb.reset(q0), pb.reset(q0)
         for k in range(round(seconds / sc.dt)):
-            s_mj = mb.step(s_mj.bias + sinusoid(k, sc.dt))
-            s_pb = pb.step(s_pb.bias + sinusoid(k, sc.dt))
+            s_mj = mb.step(s_mj.bias + sinusoid(k, sc.dt, len(q0)))
+            s_pb = pb.step(s_pb.bias + sinusoid(k, sc.dt, len(q0)))
         dp = float(np.linalg.norm(s_mj.p - s_pb.p))
         dr = float(np.linalg.norm(log_so3(s_mj.R.T @ s_pb.R)))
     finally:
@@ -201,11 +201,11 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
     if not rollout:
         return rows
     mb, dk = MujocoBackend(sc), DrakeBackend(sc, "point_sap")
-    q0 = rollout_q0()
+    q0 = rollout_q0(mb.robot)
     s_mj, s_dk = mb.reset(q0), dk.reset(q0)
     for k in range(round(1.0 / sc.dt)):
-        s_mj = mb.step(s_mj.bias + sinusoid(k, sc.dt))
-        s_dk = dk.step(s_dk.bias + sinusoid(k, sc.dt))
+        s_mj = mb.step(s_mj.bias + sinusoid(k, sc.dt, len(q0)))
+        s_dk = dk.step(s_dk.bias + sinusoid(k, sc.dt, len(q0)))
     check = "rollout 1 s MuJoCo vs Drake"
     rows.append(
         Row(check, "TCP position gap (m)", float(np.linalg.norm(s_mj.p - s_dk.p)), TOL_ROLLOUT)

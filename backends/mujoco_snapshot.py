@@ -15,7 +15,7 @@ import numpy as np
 
 from gufic_bench.contact_summary import POINTS, summarize
 from gufic_bench.jit import jit
-from gufic_bench.linalg import lu, lu_solve
+from gufic_bench.linalg import lu, lu_solve, matvec
 
 
 @jit
@@ -63,9 +63,20 @@ def full_inertia(
 def contact_wrench_from_constraint(J_b: np.ndarray, qfrc_constraint: np.ndarray) -> np.ndarray:
     """The wrench the tool exerts on the environment, at the TCP, from the constraint's joint
     force of a solve at the state where the TCP Jacobian was ``J_b``: τ_c = J_bᵀ W_env-on-tool,
-    so W = −J_b⁻ᵀ τ_c (every contact is on the tool, rigidly attached to the TCP's body)."""
-    F, order = lu(J_b.T.copy())
-    return -lu_solve(F, order, qfrc_constraint)
+    so W = −J_b⁻ᵀ τ_c (every contact is on the tool, rigidly attached to the TCP's body); with
+    more joints than twist coordinates the least-squares W = −(J_b J_bᵀ)⁻¹J_b τ_c, exact for
+    such a τ_c."""
+    if J_b.shape[0] == J_b.shape[1]:
+        F, order = lu(J_b.T.copy())
+        return -lu_solve(F, order, qfrc_constraint)
+    m, n = J_b.shape
+    G = np.zeros((m, m))  # J_b J_bᵀ
+    for i in range(m):
+        for k in range(m):
+            for j in range(n):
+                G[i, k] += J_b[i, j] * J_b[k, j]
+    F, order = lu(G)
+    return -lu_solve(F, order, matvec(J_b, qfrc_constraint))
 
 
 def contact_sensors(m) -> tuple[np.ndarray, np.ndarray]:

@@ -19,22 +19,51 @@ from gufic_bench.scene import Scene
 
 #: Tool pointing down (the paper's R_d0).
 R_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-#: The IK seed of the Indy7 scenarios (robots/indy7): the arm folded over the table.
+#: The IK seed of the Indy7 scenarios (robots/indy7): the arm folded over the table. The seed of
+#: a robot description without ``q_reference`` of the Indy7's joint count.
 Q_GUESS = (0.0, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 1.5707963267948966)
+#: The Indy7's start of the free rollouts (a pose away from singularities and limits).
+INDY7_ROLLOUT_Q0 = (0.1, 0.3, -1.8, 0.2, -1.2, 0.5)
+#: The offset (rad, every joint) of a rollout start from a robot's ``q_reference``.
+ROLLOUT_OFFSET = 0.1
 
 
-def rollout_q0() -> np.ndarray:
-    return np.array([0.1, 0.3, -1.8, 0.2, -1.2, 0.5])
+def reference_configuration(robot=None) -> np.ndarray:
+    """The IK seed of the diagnostics for a robot description (backends/robot_model.py): its
+    ``q_reference``, or the Indy7's :data:`Q_GUESS` for a description without one (refused for
+    another number of joints, naming the key)."""
+    if robot is not None and robot.q_reference is not None:
+        return np.array(robot.q_reference)
+    if robot is not None and robot.nq != len(Q_GUESS):
+        raise ValueError(
+            f"{robot.file}: key 'q_reference': a reference configuration of {robot.nq} joints is "
+            "needed for the diagnostics (the built-in seed is the Indy7's)"
+        )
+    return np.array(Q_GUESS)
 
 
-def sinusoid(k: int, dt: float) -> np.ndarray:
-    """The small fixed excitation of the rollouts (N·m)."""
+def rollout_q0(robot=None) -> np.ndarray:
+    """The start of the free rollouts: the Indy7's for a description without ``q_reference``,
+    else ``q_reference`` moved by :data:`ROLLOUT_OFFSET` on every joint."""
+    if robot is not None and robot.q_reference is not None:
+        return np.array(robot.q_reference) + ROLLOUT_OFFSET
+    reference_configuration(robot)  # refuses a robot of another joint count
+    return np.array(INDY7_ROLLOUT_Q0)
+
+
+def sinusoid(k: int, dt: float, nq: int | None = None) -> np.ndarray:
+    """The small fixed excitation of the rollouts (N·m): 2 sin(2π t j / 3) on joint j = 1..nq
+    (default: the Indy7's joint count)."""
     t = k * dt
-    return 2.0 * np.sin(2.0 * np.pi * t * np.arange(1, 7) / 3.0)
+    n = len(INDY7_ROLLOUT_Q0) if nq is None else nq
+    return 2.0 * np.sin(2.0 * np.pi * t * np.arange(1, n + 1) / 3.0)
 
 
-def press_start(backend, scene: Scene, gap: float, q_guess=Q_GUESS) -> np.ndarray:
-    """Joint position with the tool down above the first surface's top, pads ``gap`` above it."""
+def press_start(backend, scene: Scene, gap: float, q_guess=None) -> np.ndarray:
+    """Joint position with the tool down above the first surface's top, pads ``gap`` above it
+    (IK from ``q_guess``, default the backend's robot's :func:`reference_configuration`)."""
+    if q_guess is None:
+        q_guess = reference_configuration(getattr(backend, "robot", None))
     s = scene.surfaces[0]
     top = s.closest_point(np.asarray(s.center) + np.array([0.0, 0.0, 1.0]))
     p = np.array([top[0], top[1], top[2] + 0.0035 + gap])  # pads stick out 3.5 mm
@@ -57,7 +86,7 @@ def armature_residual(
     try:
         plant = pb._plant  # the armature plant the backend emulates (A_eff)
         kd = np.array([100.0, 100.0, 100.0, 5.0, 5.0, 5.0])
-        s = pb.reset(press_start(pb, sc, 0.002) if press else rollout_q0())
+        s = pb.reset(press_start(pb, sc, 0.002) if press else rollout_q0(pb.robot))
         n = round(seconds / sc.dt)
         err, ref_n, contact_n = np.zeros(n), np.zeros(n), np.zeros(n)
         for k in range(n):
@@ -65,7 +94,7 @@ def armature_residual(
                 w = np.array([0.0, 0.0, force, 0.0, 0.0, 0.0]) - kd * (s.J_b @ s.qd)
                 tau = s.bias + s.J_b.T @ w
             else:
-                tau = s.bias + sinusoid(k, sc.dt)
+                tau = s.bias + sinusoid(k, sc.dt, len(s.qd))
             q, qd, M_pb, h = s.q, s.qd, s.M - np.diag(pb.A), s.bias
             s = pb.step(tau)
             acc = (s.qd - qd) / sc.dt

@@ -67,7 +67,7 @@ from gufic_bench.backends.robot_model import RobotDescription, load_robot
 
 from gufic_bench import contact_summary
 from gufic_bench.backend import Backend, RobotState
-from gufic_bench.linalg import solve6
+from gufic_bench.linalg import wrench_of_torque
 from gufic_bench.scene import Scene
 
 # ---------------------------------------------------------------------------------------------
@@ -271,7 +271,7 @@ class PybulletBackend(Backend):
         tau_c = tau_rigid - tau_pb
         if max(map(abs, tau_c.tolist())) > CONTACT_TORQUE_FLOOR:
             # τ_c = J_bᵀ W_env: W_env the wrench the environment exerts on the tool.
-            self._contact_wrench = -solve6(self._J_b.T, tau_c)
+            self._contact_wrench = -wrench_of_torque(self._J_b, tau_c)
             self._wrench = load + self._contact_wrench
         else:
             tau_c = self._zero

@@ -28,6 +28,9 @@ class RobotDescription:
     * ``sensor_body`` — the F/T sensor measures the wrench between this body's parent and its
       subtree, reported at the TCP in the TCP frame.
     * ``tool_collision_links`` — links whose collision geometry is the tool (the fingertip pads).
+    * ``q_reference`` — optional: a configuration (rad, q order) with the tool down over the
+      workspace, the IK seed of the engine diagnostics (backends/pybullet_armature.py); without
+      it they use the Indy7's.
     """
 
     name: str
@@ -39,6 +42,7 @@ class RobotDescription:
     tcp_link: str
     sensor_body: str
     tool_collision_links: tuple[str, ...]
+    q_reference: tuple[float, ...] | None = None
 
     @property
     def nq(self) -> int:
@@ -102,6 +106,7 @@ def load_robot(robot_dir: str | Path) -> RobotDescription:
         tcp_link=_string(r, "tcp_link"),
         sensor_body=_string(r, "sensor_body"),
         tool_collision_links=_names(r, "tool_collision_links"),
+        q_reference=r.vector("q_reference", len(joints)) if r.has("q_reference") else None,
     )
     r.done()
     _check_names(file, urdf, robot)

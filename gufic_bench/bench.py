@@ -47,6 +47,7 @@ from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec, run
 from gufic_bench.scenario import Scenario, load_scenario
 from gufic_bench.schema import words
+from gufic_bench.task import joint_guess
 
 #: Steps of the timed loop for the per-step split (the full run is the scenario's length).
 SPLIT_STEPS = 5000
@@ -91,9 +92,8 @@ def split_timing(
             pass
         ctrl = make_controller(controller, scenario)
         p0, R0 = start_pose(scenario.task)
-        q0, _ = solve_ik(
-            backend.kinematics, p0, R0, np.array(scenario.task.start.q_guess), backend.joint_limits
-        )
+        q_guess = joint_guess(scenario.task.start, len(backend.joint_limits[0]), scenario.file)
+        q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
         s = backend.reset(q0)
         ctrl.reset(s)
         clock = time.perf_counter
@@ -155,9 +155,8 @@ def bare_engine_us(
     backend = load_backend(backend_name)(scenario.scene, contact_model)
     try:
         p0, R0 = start_pose(scenario.task)
-        q0, _ = solve_ik(
-            backend.kinematics, p0, R0, np.array(scenario.task.start.q_guess), backend.joint_limits
-        )
+        q_guess = joint_guess(scenario.task.start, len(backend.joint_limits[0]), scenario.file)
+        q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
         backend.reset(q0)
         try:
             return 1e6 * backend.bare_step_seconds(steps) / steps

@@ -64,7 +64,18 @@ from gufic_bench.controllers.base import Channel, Controller
 from gufic_bench.fields import velocity_field
 from gufic_bench.filters import zoh, zoh_step
 from gufic_bench.jit import COMPILED, jit
-from gufic_bench.linalg import dot, lu, lu_solve, matvec, solve6, tmatvec
+from gufic_bench.linalg import (
+    dot,
+    lu,
+    lu_solve,
+    matvec,
+    null_space_torque,
+    solve6,
+    task_factor,
+    task_solve,
+    task_torque,
+    tmatvec,
+)
 from gufic_bench.schema import REQUIRED, Reader
 from gufic_bench.se3 import (
     Ad_inv_relative,
@@ -102,7 +113,11 @@ __all__ = [
     "matvec",
     "mul",
     "mvec",
+    "null_space_torque",
     "solve6",
+    "task_factor",
+    "task_solve",
+    "task_torque",
     "tmatvec",
     "tmul",
     "tvec",

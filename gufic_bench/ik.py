@@ -65,7 +65,8 @@ def solve_ik(
         res = float(np.linalg.norm(e))
         if res < tol:
             break
-        step = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), e)
+        JJt = J @ J.T  # twist x twist, for any number of joints
+        step = J.T @ np.linalg.solve(JJt + lam2 * np.eye(JJt.shape[0]), e)
         n = float(np.linalg.norm(step))
         if n > 0.5:  # keep far-away starts from jumping across branches
             step *= 0.5 / n

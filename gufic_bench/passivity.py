@@ -21,6 +21,11 @@ lower the gap. The *booked balance* closes the account:
 
     created(t) = gap(t) − ∫q̇ᵀτ_passive dt + ∫D_law dt
 
+For a redundant arm (more joints than twist coordinates) the recorder adds the self-motion's
+kinetic energy ½(Nq̇)ᵀM(Nq̇) to the storage and books the power the law's null-space damping
+takes out, d_null|Nq̇|², with D_law (:func:`null_space_energy`, :func:`null_space_dissipation`;
+docs/passivity.md); a 6-joint arm has neither.
+
 with τ_passive the engine's passive joint torque (``RobotState.passive_torque``) and D_law the
 power the law's own energy account sends out of its storage (``Controller.booked_power``: the
 damping GIC does not refund, a full tank's overflow, GUFIC's dissipation cap). For the exact law
@@ -112,10 +117,49 @@ def _largest_rise(x: np.ndarray) -> float:
 
 
 def kinetic_error_energy(J: np.ndarray, M: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """½ eᵀM̃e per step for stacks J, M (n, 6, 6) and e (n, 6): with x = J⁻¹e, eᵀM̃e = xᵀMx
-    (square J_b)."""
-    x = np.linalg.solve(J, e[..., None])[..., 0]
-    return 0.5 * np.einsum("ni,nij,nj->n", x, M, x)
+    """½ eᵀM̃e per step for stacks J (n, 6, nq), M (n, nq, nq) and e (n, 6), M̃ = (J_b M⁻¹ J_bᵀ)⁻¹
+    (paper eq. 1): for a square J_b, with x = J⁻¹e, eᵀM̃e = xᵀMx; otherwise eᵀ(J_b M⁻¹ J_bᵀ)⁻¹e."""
+    if J.shape[-1] == J.shape[-2]:
+        x = np.linalg.solve(J, e[..., None])[..., 0]
+        return 0.5 * np.einsum("ni,nij,nj->n", x, M, x)
+    A = J @ np.linalg.solve(M, np.swapaxes(J, -1, -2))  # J_b M⁻¹ J_bᵀ
+    return 0.5 * np.einsum("ni,ni->n", e, np.linalg.solve(A, e[..., None])[..., 0])
+
+
+def generalized_inverse(J: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """J̄ = M⁻¹J_bᵀ(J_b M⁻¹ J_bᵀ)⁻¹ per step (n, nq, 6), the dynamically consistent generalized
+    inverse (Khatib 1987; J_b⁻¹ for a square J_b), vectorised as
+    :func:`gufic_bench.linalg.task_factor` computes it in the loop."""
+    X = np.linalg.solve(M, np.swapaxes(J, -1, -2))  # M⁻¹J_bᵀ
+    return X @ np.linalg.inv(J @ X)
+
+
+def twist_joint_velocity(J: np.ndarray, M: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """The joint velocity that moves twist V per step: J_b⁻¹V for a square J_b, J̄V otherwise."""
+    if J.shape[-1] == J.shape[-2]:
+        return np.linalg.solve(J, V[..., None])[..., 0]
+    return np.einsum("nij,nj->ni", generalized_inverse(J, M), V)
+
+
+def null_space_velocity(J: np.ndarray, M: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """N q̇ = q̇ − J̄ J_b q̇ per step: the self-motion of a redundant arm (zero for a square J_b)."""
+    return qd - np.einsum("nij,nj->ni", generalized_inverse(J, M), np.einsum("nij,nj->ni", J, qd))
+
+
+def null_space_energy(J: np.ndarray, M: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """½ (Nq̇)ᵀM(Nq̇) per step: the kinetic energy of a redundant arm's self-motion, which no
+    task-space storage holds (½q̇ᵀMq̇ = ½VᵀM̃V + ½(Nq̇)ᵀM(Nq̇), the two parts M-orthogonal)."""
+    u = null_space_velocity(J, M, qd)
+    return 0.5 * np.einsum("ni,nij,nj->n", u, M, u)
+
+
+def null_space_dissipation(
+    J: np.ndarray, M: np.ndarray, qd: np.ndarray, d_null: float
+) -> np.ndarray:
+    """−q̇ᵀτ_null = d_null |Nq̇|² ≥ 0 per step (W): the power the law's null-space damping
+    τ_null = −Nᵀ D_null N q̇ (gufic_bench.linalg.null_space_torque) takes out."""
+    u = null_space_velocity(J, M, qd)
+    return d_null * np.einsum("ni,ni->n", u, u)
 
 
 def elastic_potential(
@@ -186,13 +230,14 @@ def reference_power(log, metered: np.ndarray | None) -> dict[str, np.ndarray]:
 
     * ``reference_environment`` = V_refᵀ(w − w_metered): w the wrench the tool exerts (the port's),
       w_metered the one the law meters (GUFIC: its filtered reading f_m; None: none, as GIC);
-    * ``reference_engine`` = −(J_b⁻¹V_ref)ᵀτ_passive: the engine's passive torque (damping).
+    * ``reference_engine`` = −(J_b⁻¹V_ref)ᵀτ_passive: the engine's passive torque (damping);
+      J̄V_ref for a redundant arm (:func:`twist_joint_velocity`).
 
-    ``log`` is a chunk's log with J (gufic_bench/recorder.py)."""
+    ``log`` is a chunk's log with J and M (gufic_bench/recorder.py)."""
     V_ref = log.channels["V_ref"]
     w = log.port_wrench if metered is None else log.port_wrench - metered
     out = {"reference_environment": np.einsum("ni,ni->n", V_ref, w)}
-    qd_ref = np.linalg.solve(log.J, V_ref[..., None])[..., 0]
+    qd_ref = twist_joint_velocity(log.J, log.M, V_ref)
     out["reference_engine"] = -np.einsum("ni,ni->n", qd_ref, log.passive)
     return out
 

@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 from gufic_bench import contact_summary
 from gufic_bench.atomic import atomic_write
 from gufic_bench.metrics.tracking import rotation_error
-from gufic_bench.passivity import audit
+from gufic_bench.passivity import audit, null_space_dissipation, null_space_energy
 from gufic_bench.runlog import RunLog
 
 #: Steps per chunk (10 s at dt = 1 ms).
@@ -120,8 +120,15 @@ class Recorder:
         if S is not None:
             if self.storage is None:
                 self.storage = np.empty(self.n)
+            redundant = J.shape[-1] != J.shape[-2]
+            if redundant:  # the self-motion's energy and its damping (gufic_bench.passivity)
+                S = S + null_space_energy(J, M, chunk.qd)
             self.storage[k0:k1] = S
             D = self.ctrl.booked_power(chunk)
+            if redundant:
+                d_null = float(getattr(self.ctrl, "null_damping", 0.0))
+                D_null = null_space_dissipation(J, M, chunk.qd, d_null)
+                D = D_null if D is None else D + D_null
             if D is not None:
                 if self.booked is None:
                     self.booked = np.empty(self.n)

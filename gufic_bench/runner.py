@@ -33,6 +33,7 @@ from gufic_bench.plausibility import suspicion
 from gufic_bench.recorder import Recorder, write_timeseries
 from gufic_bench.runfaults import finite, torque_problem
 from gufic_bench.scenario import Scenario
+from gufic_bench.task import joint_guess
 
 #: A joint faster than this (rad/s) counts as a runaway: the run is stopped as diverged.
 MAX_JOINT_SPEED = 20.0
@@ -144,8 +145,9 @@ def _start_configuration(
     this backend."""
     lo, hi = backend.joint_limits
     p0, R0 = perturb(*start_pose(sc.task), member)
+    q_guess = joint_guess(sc.task.start, len(lo), sc.file)
     try:
-        q0, ik_res = solve_ik(backend.kinematics, p0, R0, np.array(sc.task.start.q_guess), (lo, hi))
+        q0, ik_res = solve_ik(backend.kinematics, p0, R0, q_guess, (lo, hi))
     except BenchError as exc:
         raise BenchError(f"{sc.file}: key 'start': {exc}") from exc
     return q0, ik_res, p0, R0

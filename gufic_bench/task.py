@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from gufic_bench.errors import ScenarioError
 from gufic_bench.filters import FilterSpec
 from gufic_bench.schema import Reader
@@ -42,11 +44,19 @@ class Task:
     filter: FilterSpec
 
 
-def read_start(r: Reader, njoints: int = 6) -> Start:
+#: The most joints a scenario's ``q_guess`` may list (any serial arm; the robot checks its count).
+MAX_JOINTS = 64
+
+
+def read_start(r: Reader, njoints: int | None = None) -> Start:
+    """The ``[start]`` table; ``q_guess`` of ``njoints`` numbers, or, without ``njoints``, of any
+    length (the robot's joint count is checked where the robot is known: :func:`joint_guess`)."""
+    sizes = range(1, MAX_JOINTS + 1) if njoints is None else njoints
+    what = None if njoints is not None else "a list of numbers, one per joint of the robot"
     s = Start(
         offset=r.vector("offset", 3),  # type: ignore[arg-type]
         rotation_zyx_deg=r.vector("rotation_zyx_deg", 3),  # type: ignore[arg-type]
-        q_guess=r.vector("q_guess", njoints),
+        q_guess=r.vector("q_guess", sizes, what=what),
         perturb_position_m=r.number("perturb_position_m", 0.0, nonneg=True, hi=0.1),
         perturb_rotation_deg=r.number("perturb_rotation_deg", 0.0, nonneg=True, hi=30.0),
         seed=r.integer("seed", 0, nonneg=True),
@@ -55,6 +65,19 @@ def read_start(r: Reader, njoints: int = 6) -> Start:
         raise ScenarioError(r.file, r.key("rotation_zyx_deg"), "angles within ±180 degrees")
     r.done()
     return s
+
+
+def joint_guess(start: Start, nq: int, file: str) -> np.ndarray:
+    """The IK seed ``q_guess`` of a start for a robot of ``nq`` joints; a refusal naming the
+    scenario ``file`` and the key when its length is another."""
+    if len(start.q_guess) != nq:
+        raise ScenarioError(
+            file,
+            "start.q_guess",
+            f"a list of {nq} numbers, one per joint of the scenario's robot",
+            f"{len(start.q_guess)} numbers",
+        )
+    return np.array(start.q_guess)
 
 
 def read_task(top: Reader, dt: float) -> Task:

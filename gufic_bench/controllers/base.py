@@ -22,6 +22,7 @@ import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from operator import attrgetter
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -30,7 +31,7 @@ import numpy as np
 
 from gufic_bench.backend import RobotState
 from gufic_bench.filters import FilterSpec, WrenchFilter
-from gufic_bench.linalg import solve6
+from gufic_bench.linalg import NULL_DAMPING, task_factor, task_torque
 from gufic_bench.schema import Reader, words
 from gufic_bench.task import Task
 from gufic_bench.trajectories import DesiredState
@@ -39,17 +40,37 @@ if TYPE_CHECKING:
     from gufic_bench.runlog import RunLog
 
 
-def joint_torque(J: np.ndarray, M: np.ndarray, a: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """τ = J_bᵀ(M̃ a + F) with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper eq. 1).
+def joint_torque(
+    J: np.ndarray,
+    M: np.ndarray,
+    a: np.ndarray,
+    F: np.ndarray,
+    qd: np.ndarray | None = None,
+    d_null: float = NULL_DAMPING,
+) -> np.ndarray:
+    """τ = J_bᵀ(M̃ a + F) + τ_null with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper
+    eq. 1): :func:`gufic_bench.linalg.task_torque`, the map every built-in law uses.
 
-    For a square J_b (6 joints) J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one 6x6 solve and
-    no inverse (:func:`~gufic_bench.linalg.solve6`). For redundant arms the general form uses
-    two solves.
+    For a square J_b J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one LU solve and no inverse.
+    For a redundant arm τ_null = −Nᵀ D_null N q̇ damps the self-motion in the dynamically
+    consistent null space (N = I − J̄ J_b, J̄ = M⁻¹J_bᵀM̃; docs/passivity.md); without ``qd``
+    there is none.
     """
-    if J.shape[0] == J.shape[1]:
-        return M.dot(solve6(J, a)) + J.T.dot(F)
-    X = np.linalg.solve(M, J.T)  # M⁻¹J_bᵀ
-    return J.T @ (np.linalg.solve(J @ X, a) + F)
+    J, M = np.ascontiguousarray(J, dtype=float), np.ascontiguousarray(M, dtype=float)
+    qd = np.zeros(J.shape[1]) if qd is None else np.asarray(qd, dtype=float)
+    Fa, order, Jbar, Lam = task_factor(J, M)
+    return task_torque(J, M, Fa, order, Jbar, Lam, np.asarray(a, dtype=float),
+                       np.asarray(F, dtype=float), qd, float(d_null))  # fmt: skip
+
+
+@lru_cache(maxsize=16)
+def zero_coriolis(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Zero stand-ins (C, J̇_b) for a law that does not read the Coriolis terms, sized from J_b's
+    ``shape`` (twist rows, joints): C is (n, n), J̇_b (6, n). Shared: never written."""
+    nq = shape[1]
+    C, J_dot = np.zeros((nq, nq)), np.zeros(shape)
+    C.flags.writeable = J_dot.flags.writeable = False
+    return C, J_dot
 
 
 @dataclass(frozen=True)
@@ -101,12 +122,17 @@ class Controller(ABC):
     #: (g → g_l g and g_d → g_l g_d for every g_l ∈ SE(3)); tests/test_left_invariance.py holds
     #: every registered controller that claims it to it.
     left_invariant: ClassVar[bool] = False
+    #: D_null (N·m·s/rad): the damping of a redundant arm's self-motion in the dynamically
+    #: consistent null space (gufic_bench.linalg.task_torque; booked by the passivity audit). A
+    #: configuration with a field ``null_damping`` sets it per run; no effect on a 6-joint arm.
+    null_damping: float = NULL_DAMPING
 
     def __init__(self, task: Task, config: Any, dt: float, preset: str | None = None) -> None:
         preset = preset or self.presets[0]
         if preset not in self.presets:
             raise ValueError(f"controller '{self.name}' has no preset '{preset}'")
         self.task, self.config, self.dt, self.preset = task, config, dt, preset
+        self.null_damping = float(getattr(config, "null_damping", type(self).null_damping))
         self.trajectory = task.trajectory
         self.F_d = np.array(task.desired_wrench, dtype=float)
         self.filter = WrenchFilter(self.preset_filters.get(preset, task.filter), dt)

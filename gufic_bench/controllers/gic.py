@@ -14,11 +14,11 @@ from types import MappingProxyType
 import numpy as np
 
 from gufic_bench.backend import RobotState
-from gufic_bench.controllers.base import Channel, Controller
+from gufic_bench.controllers.base import Channel, Controller, zero_coriolis
 from gufic_bench.fields import velocity_field
 from gufic_bench.filters import PAPER_FILTER
 from gufic_bench.jit import jit
-from gufic_bench.linalg import lu, lu_solve, matvec, tmatvec
+from gufic_bench.linalg import matvec, task_factor, task_solve, task_torque
 from gufic_bench.passivity import impedance_storage, reference_power
 from gufic_bench.schema import Reader
 from gufic_bench.se3 import f_G
@@ -59,11 +59,13 @@ class GIC(Controller):
         self.K_d = np.array(config.K_d)
         self.V_ref = np.zeros(6)
         self.needs_coriolis = self.preset == "paper"
-        self.params = np.array([*config.K_p, *config.K_R, *config.K_d, float(self.needs_coriolis)])
+        self.params = np.array(
+            [*config.K_p, *config.K_R, *config.K_d, float(self.needs_coriolis), self.null_damping]
+        )
 
     def control(self, s: RobotState) -> np.ndarray:
         des = self.des
-        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else (_ZERO66, _ZERO66)
+        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else zero_coriolis(s.J_b.shape)
         V_ref = np.empty(6)
         tau = step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, C, J_dot, des.R, des.p, des.V, des.dV,
                    self.params, V_ref)  # fmt: skip
@@ -97,9 +99,6 @@ class GIC(Controller):
         )
 
 
-_ZERO66 = np.zeros((6, 6))
-
-
 @jit
 def step(
     R: np.ndarray,
@@ -118,30 +117,32 @@ def step(
     V_ref: np.ndarray,
 ) -> np.ndarray:
     """One step of eq. 2, compiled: F = −K_d e_V − f_G(g, g_d), τ = J_bᵀ(M̃ V̇_d* + F) + the bias
-    term (P = (K_p, K_R, K_d, exact)); V_d* goes to ``V_ref``."""
+    term (P = (K_p, K_R, K_d, exact, D_null)); V_d* goes to ``V_ref``."""
     V = matvec(J, qd)
-    LU, order = lu(J)  # J_b, factorised once for every solve of the step
+    LU, order, Jbar, Lam = task_factor(J, M)  # J_b, factorised once for every solve of the step
     Vs, dVs, _ = velocity_field(R, p, V, R_d, p_d, V_db, dV_db, 0.0)
     V_ref[:] = Vs
     F = -P[6:12] * (V - Vs) - f_G(R, p, R_d, p_d, P[0:3], P[3:6])
+    # (a redundant arm: J̄ for J⁻¹, plus the null-space damping P[13], linalg.task_torque)
     if P[12] > 0.5:  # eq. 2 exactly: M J⁻¹(V̇_d* − J̇ J⁻¹V_d*) − C J⁻¹e_V + bias
-        a = dVs - matvec(J_dot, lu_solve(LU, order, Vs))
+        a = dVs - matvec(J_dot, task_solve(LU, order, Jbar, Vs))
         return (
-            matvec(M, lu_solve(LU, order, a))
-            + tmatvec(J, F)
+            task_torque(J, M, LU, order, Jbar, Lam, a, F, qd, P[13])
             + bias
-            - matvec(C, lu_solve(LU, order, V - Vs))
+            - matvec(C, task_solve(LU, order, Jbar, V - Vs))
         )
-    return matvec(M, lu_solve(LU, order, dVs)) + tmatvec(J, F) + bias
+    return task_torque(J, M, LU, order, Jbar, Lam, dVs, F, qd, P[13]) + bias
 
 
 @jit
 def batch_step(R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
     """:func:`step` for each world i in ``ids``, every argument stacked over the worlds
     (gufic_bench.controllers.base.Controller.batch_kernel); V_d* goes to ``O[i]``."""
-    zero = np.zeros((6, 6))  # no Coriolis matrix in a batch: presets that need it run alone
+    # no Coriolis matrix in a batch: presets that need it run alone
+    nq = J.shape[2]
+    zero_C, zero_Jdot = np.zeros((nq, nq)), np.zeros((J.shape[1], nq))
     for i in ids:
-        tau[i] = step(R[i], p[i], J[i], qd[i], M[i], bias[i], zero, zero, R_d[i], p_d[i], V_d[i],
+        tau[i] = step(R[i], p[i], J[i], qd[i], M[i], bias[i], zero_C, zero_Jdot, R_d[i], p_d[i], V_d[i],
                       dV_d[i], P[i], O[i])  # fmt: skip
 
 

@@ -24,9 +24,11 @@ from gufic_bench.controllers.base import (
     Controller,
     read_options,
     setpoint_tank_channels,
+    zero_coriolis,
 )
 from gufic_bench.controllers.gufic_options import CHOICES, PRESETS, GUFICOptions
 from gufic_bench.filters import PAPER_FILTER
+from gufic_bench.linalg import NULL_DAMPING
 from gufic_bench.passivity import impedance_storage, reference_power
 from gufic_bench.schema import Reader
 from gufic_bench.tanks import TankSpec, read_tank, tank_failure
@@ -101,7 +103,7 @@ class GUFIC(Controller):
         self.needs_coriolis = o.torque_bias == "exact_coriolis"
         self.bounds = {"tank_f": (g.force_tank.lower, g.force_tank.upper),
                        "tank_i": (g.impedance_tank.lower, g.impedance_tank.upper)}  # fmt: skip
-        self.params = law_parameters(g, o, self.F_d, dt)
+        self.params = law_parameters(g, o, self.F_d, dt, self.null_damping)
         self.state = np.zeros(law.N_STATE)
         self.out = np.zeros(law.N_OUT)
         # the channels: views of the state and the output (gufic_bench.controllers.*_law)
@@ -134,7 +136,7 @@ class GUFIC(Controller):
         """One compiled step of the law; the channels are views of the law's state and output
         arrays, so they hold this step's values until the next step (the recorder copies them)."""
         des = self.des
-        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else (_ZERO66, _ZERO66)
+        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else zero_coriolis(s.J_b.shape)
         tau = law.step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, C, J_dot, des.R, des.p, des.V, des.dV,
                        self.f_m, self.fdot, self.params, self.state, self.out)  # fmt: skip
         x_f, x_i = self.state[law.S_XF], self.state[law.S_XI]
@@ -185,12 +187,11 @@ class GUFIC(Controller):
         }
 
 
-_ZERO66 = np.zeros((6, 6))
-
-
-def law_parameters(g: GUFICConfig, o: GUFICOptions, F_d: np.ndarray, dt: float) -> np.ndarray:
-    """The step's parameter array (gufic_bench.controllers.gufic_law, ``P_*``) from the gains and
-    the options."""
+def law_parameters(
+    g: GUFICConfig, o: GUFICOptions, F_d: np.ndarray, dt: float, d_null: float = NULL_DAMPING
+) -> np.ndarray:
+    """The step's parameter array (gufic_bench.controllers.gufic_law, ``P_*``) from the gains,
+    the options and the null-space damping ``d_null`` of a redundant arm."""
     P = np.zeros(law.N_PARAMS)
     P[law.P_KP : law.P_KP + 3] = g.K_p
     P[law.P_KR : law.P_KR + 3] = g.K_R
@@ -210,4 +211,5 @@ def law_parameters(g: GUFICConfig, o: GUFICOptions, F_d: np.ndarray, dt: float) 
     P[law.P_SCALE_RATE] = o.scale_rate
     P[law.P_TRANSPORT] = o.transport_desired_wrench
     P[law.P_BY_ENERGY] = o.tank_integration == "energy"
+    P[law.P_DNULL] = d_null
     return P

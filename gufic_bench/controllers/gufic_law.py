@@ -28,7 +28,7 @@ import numpy as np
 from gufic_bench.controllers.force_loop import direction_shaping, force_pid
 from gufic_bench.fields import transported_wrench, velocity_field
 from gufic_bench.jit import jit
-from gufic_bench.linalg import dot, lu, lu_solve, matvec, tmatvec
+from gufic_bench.linalg import dot, matvec, task_factor, task_solve, task_torque
 from gufic_bench.se3 import Ad_inv_relative, exp_se3, f_G, mul, mvec
 from gufic_bench.tanks import alpha_slope, force_port, impedance_port, step_state
 
@@ -39,7 +39,8 @@ P_TF, P_TI = 16, 19  # (lower, margin, upper) of the force and the impedance tan
 P_DT, P_FD = 22, 23  # dt, F_d (6)
 P_GATE, P_CLAMP, P_SHAPE_P, P_SHAPE_R, P_CAP, P_CAP_REPL = 29, 30, 31, 32, 33, 34
 P_ON_MEAS, P_SHAPING, P_EXACT, P_SCALE_RATE, P_TRANSPORT, P_BY_ENERGY = 35, 36, 37, 38, 39, 40
-N_PARAMS = 41
+P_DNULL = 41  # D_null, the null-space damping of a redundant arm (gufic_bench.linalg.task_torque)
+N_PARAMS = 42
 # state: tank states x_f, x_i, the PID integral (6), the set-point p (3) and R (9, row-major)
 S_XF, S_XI, S_INT, S_PSET, S_RSET, N_STATE = 0, 1, 2, 8, 11, 20
 # outputs: V_d' (6), the law's booked dissipation D_law
@@ -69,7 +70,7 @@ def step(
     """τ for one snapshot (module docstring, steps 1-8); updates the state ``S`` in place."""
     dt = P[P_DT]
     V = matvec(J, qd)
-    LU, order = lu(J)  # J_b, factorised once for every solve of the step
+    LU, order, Jbar, Lam = task_factor(J, M)  # J_b, factorised once for every solve of the step
     p_set = S[S_PSET : S_PSET + 3].copy()
     R_set = S[S_RSET : S_RSET + 9].copy().reshape(3, 3)
 
@@ -117,16 +118,17 @@ def step(
 
     # 6. torque: τ = J_bᵀ(M̃ a + F_f' − K_d e_V' − f_G(g, g_d')) + bias, M̃a = J_b⁻ᵀ M J_b⁻¹ a
     F = Ff - KeV - f_G(R, p, R_set, p_set, P[P_KP : P_KP + 3], P[P_KR : P_KR + 3])
+    # (a redundant arm: J̄ for J⁻¹, plus the null-space damping, gufic_bench.linalg.task_torque)
+    d_null = P[P_DNULL]
     if P[P_EXACT] > 0.5:  # eq. 18 exactly: M J⁻¹(V̇_d' − J̇ J⁻¹V_d') − C J⁻¹e_V' + bias
-        a = dVd1 - matvec(J_dot, lu_solve(LU, order, Vd1))
+        a = dVd1 - matvec(J_dot, task_solve(LU, order, Jbar, Vd1))
         tau = (
-            matvec(M, lu_solve(LU, order, a))
-            + tmatvec(J, F)
+            task_torque(J, M, LU, order, Jbar, Lam, a, F, qd, d_null)
             + bias
-            - matvec(C, lu_solve(LU, order, eV))
+            - matvec(C, task_solve(LU, order, Jbar, eV))
         )
     else:
-        tau = matvec(M, lu_solve(LU, order, dVd1)) + tmatvec(J, F) + bias
+        tau = task_torque(J, M, LU, order, Jbar, Lam, dVd1, F, qd, d_null) + bias
 
     # 7. integrate the set-point g_d' ← g_d' exp(dt (Ad_{g_ed'⁻¹} V_d')^)
     dR, dp = exp_se3(dt * Ad_inv_relative(R, p, R_set, p_set, Vd1))
@@ -145,7 +147,9 @@ def step(
 def batch_step(R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
     """:func:`step` for each world i in ``ids``, every argument stacked over the worlds
     (gufic_bench.controllers.base.Controller.batch_kernel)."""
-    zero = np.zeros((6, 6))  # no Coriolis matrix in a batch: presets that need it run alone
+    # no Coriolis matrix in a batch: presets that need it run alone
+    nq = J.shape[2]
+    zero_C, zero_Jdot = np.zeros((nq, nq)), np.zeros((J.shape[1], nq))
     for i in ids:
-        tau[i] = step(R[i], p[i], J[i], qd[i], M[i], bias[i], zero, zero, R_d[i], p_d[i], V_d[i],
+        tau[i] = step(R[i], p[i], J[i], qd[i], M[i], bias[i], zero_C, zero_Jdot, R_d[i], p_d[i], V_d[i],
                       dV_d[i], f_m[i], fdot[i], P[i], S[i], O[i])  # fmt: skip

@@ -166,6 +166,7 @@ class UFIC(Controller):
         P[law.P_ON_MEAS], P[law.P_SHAPING] = o.p_on_measurement, o.direction_shaping
         P[law.P_BY_ENERGY] = o.tank_integration == "energy"
         P[law.P_DESIRED_FRAME] = o.stiffness_frame == "desired"
+        P[law.P_DNULL] = self.null_damping
         self.state = np.zeros(law.N_STATE)
         self.out = np.zeros(law.N_OUT)
         # the channels: views of the state and the output (gufic_bench.controllers.*_law)

@@ -12,7 +12,7 @@ import numpy as np
 
 from gufic_bench.controllers.force_loop import direction_shaping, force_pid
 from gufic_bench.jit import jit
-from gufic_bench.linalg import dot, lu, lu_solve, matvec, tmatvec
+from gufic_bench.linalg import dot, matvec, task_factor, task_torque
 from gufic_bench.se3 import cross, exp_so3, log_so3, mul, mvec, tvec
 from gufic_bench.tanks import force_port, impedance_port, step_state
 
@@ -22,7 +22,8 @@ P_TF, P_TI = 15, 18  # (lower, margin, upper)
 P_DT, P_FD = 21, 22  # dt, F_d (6)
 P_GATE, P_CLAMP, P_SHAPE_P, P_SHAPE_R, P_CAP, P_CAP_REPL = 28, 29, 30, 31, 32, 33
 P_ON_MEAS, P_SHAPING, P_BY_ENERGY, P_DESIRED_FRAME = 34, 35, 36, 37
-N_PARAMS = 38
+P_DNULL = 38  # D_null, the null-space damping of a redundant arm (gufic_bench.linalg.task_torque)
+N_PARAMS = 39
 S_XF, S_XI, S_INT, S_PSET, S_RSET, N_STATE = 0, 1, 2, 8, 11, 20
 O_VREF, O_DLAW, N_OUT = 0, 6, 7
 
@@ -65,7 +66,7 @@ def step(
     """τ for one snapshot (steps 1-7 of gufic_bench.controllers.ufic); updates ``S`` in place."""
     dt = P[P_DT]
     V = matvec(J, qd)
-    LU, order = lu(J)  # J_b, factorised once for every solve of the step
+    LU, order, Jbar, Lam = task_factor(J, M)  # J_b, factorised once for every solve of the step
     p_set = S[S_PSET : S_PSET + 3].copy()
     R_set = S[S_RSET : S_RSET + 9].copy().reshape(3, 3)
 
@@ -121,7 +122,8 @@ def step(
 
     # 5. Cartesian impedance and the force command, to joint torques
     F = Ff + _body(R, -Ke - De)
-    tau = matvec(M, lu_solve(LU, order, _body(R, xdd1))) + tmatvec(J, F) + bias
+    # τ = J_bᵀ(M̃ ẍ_d'^b + F) + bias (+ the null-space damping of a redundant arm)
+    tau = task_torque(J, M, LU, order, Jbar, Lam, _body(R, xdd1), F, qd, P[P_DNULL]) + bias
 
     # 6. integrate the modified trajectory x_d'
     S[S_PSET : S_PSET + 3] = p_set + dt * xd1[:3]

@@ -32,6 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from gufic_bench.errors import ScenarioError
+from gufic_bench.linalg import TWIST
 from gufic_bench.paths import SCENARIO_DIR
 from gufic_bench.registry import BACKENDS, METRICS, SURFACES, TRAJECTORIES
 from gufic_bench.runlog import RunLog
@@ -44,40 +45,51 @@ from gufic_bench.trajectories import DesiredState
 # --- controllers --------------------------------------------------------------------------------
 
 
-def snapshots(sc: Scenario, n: int, seed: int) -> Iterator[RobotState]:
+def robot_joints(sc: Scenario) -> int:
+    """The number of joints of the scenario's robot (its robot.toml)."""
+    from gufic_bench.backends.robot_model import load_robot
+
+    return load_robot(sc.scene.robot_dir).nq
+
+
+def snapshots(sc: Scenario, n: int, seed: int, nq: int | None = None) -> Iterator[RobotState]:
     """Synthetic snapshots near the scenario's desired trajectory, with contact-like wrenches
-    (and a Coriolis matrix and J̇_b, for laws that read them)."""
+    (and a Coriolis matrix and J̇_b, for laws that read them), for an arm of ``nq`` joints
+    (default: the scenario's robot's): J_b (6, nq) near [I 0], M (nq, nq) positive definite."""
+    nq = robot_joints(sc) if nq is None else nq
     rng = np.random.default_rng(seed)
     for k in range(n):
         t = k * sc.dt * 50
         des = sc.task.trajectory(t)
         R = des.R @ exp_so3(rng.normal(0, 0.05, 3))
         p = des.p + rng.normal(0, 0.02, 3)
-        J = np.eye(6) + 0.3 * rng.normal(size=(6, 6))
-        A = rng.normal(size=(6, 6))
-        M = A @ A.T + 6 * np.eye(6)
-        wrench = np.array([0, 0, 10, 0, 0, 0]) + rng.normal(0, 3, 6)
-        yield RobotState(t, rng.normal(size=6), rng.normal(0, 0.2, 6), p, R, J, M,
-                         rng.normal(size=6), wrench, True, None, rng.normal(size=(6, 6)),
-                         0.3 * rng.normal(size=(6, 6)))  # fmt: skip
+        J = np.eye(TWIST, nq) + 0.3 * rng.normal(size=(TWIST, nq))
+        A = rng.normal(size=(nq, nq))
+        M = A @ A.T + nq * np.eye(nq)
+        wrench = np.array([0, 0, 10, 0, 0, 0]) + rng.normal(0, 3, TWIST)
+        yield RobotState(t, rng.normal(size=nq), rng.normal(0, 0.2, nq), p, R, J, M,
+                         rng.normal(size=nq), wrench, True, None, rng.normal(size=(nq, nq)),
+                         0.3 * rng.normal(size=(TWIST, nq)))  # fmt: skip
 
 
-def check_controller(name: str, scenario: str = "plane_circle") -> None:
-    """The controller contract (module docstring) on ``scenario``'s task."""
+def check_controller(name: str, scenario: str = "plane_circle", nq: int | None = None) -> None:
+    """The controller contract (module docstring) on ``scenario``'s task, on synthetic
+    snapshots of an arm of ``nq`` joints (default: the scenario's robot's)."""
     from gufic_bench.controllers import controller_class, make_controller
 
     sc = load_scenario(scenario)
+    nq = robot_joints(sc) if nq is None else nq
     cls = controller_class(name)
     assert cls.name == name, f"class {cls.__name__}.name is {cls.name!r}, registered as {name!r}"
     assert cls.presets, f"controller '{name}' has no preset"
     for preset in cls.presets:
         ctrl = make_controller(name, sc, preset)
         assert ctrl.preset == preset
-        states = list(snapshots(sc, 40, seed=11))
+        states = list(snapshots(sc, 40, seed=11, nq=nq))
         ctrl.reset(states[0])
         for s in states:
             tau = ctrl(s)
-            assert np.shape(tau) == (6,), (name, preset, np.shape(tau))
+            assert np.shape(tau) == (nq,), (name, preset, np.shape(tau))
             assert np.all(np.isfinite(tau)), (name, preset, "a non-finite torque")
             values = ctrl.values()
             assert len(values) == len(cls.channels), (name, "values() and channels differ")
@@ -212,19 +224,22 @@ def check_surface_on_engine(kind: str, engine: str, n: int = 60, seed: int = 0) 
 # --- metrics ------------------------------------------------------------------------------------
 
 
-def synthetic_log(n: int = 3000, dt: float = 1e-3) -> RunLog:
-    """A synthetic run: approach, contact from 0.6 s to 2.0 s, then contact lost for good."""
+def synthetic_log(n: int = 3000, dt: float = 1e-3, nq: int = TWIST) -> RunLog:
+    """A synthetic run of an arm of ``nq`` joints (J_b = [I 0], M = I; by default as many joints
+    as twist coordinates, a square J_b): approach, contact from 0.6 s to 2.0 s, then contact
+    lost for good."""
     t = np.arange(n) * dt
     contact = (t >= 0.6) & (t < 2.0)
     p = np.zeros((n, 3))
     p[:, 2] = np.where(t < 2.0, 0.0, -0.02 * (1 - np.exp(-(t - 2.0) / 0.1)))
     R = np.tile(np.eye(3), (n, 1, 1))
-    f = np.zeros((n, 6))
+    f = np.zeros((n, TWIST))
     f[contact, 2] = 10.0
     return RunLog(
-        dt=dt, F_d=np.array([0, 0, 10.0, 0, 0, 0]), t=t, q=np.zeros((n, 6)), qd=np.zeros((n, 6)),
-        tau=np.zeros((n, 6)), p=p, R=R, pd=np.zeros((n, 3)), Rd=R, f_m=f, wrench=f,
-        contact=contact, port_wrench=f, J=np.tile(np.eye(6), (n, 1, 1)), M=np.tile(np.eye(6), (n, 1, 1)),
+        dt=dt, F_d=np.array([0, 0, 10.0, 0, 0, 0]), t=t, q=np.zeros((n, nq)), qd=np.zeros((n, nq)),
+        tau=np.zeros((n, nq)), p=p, R=R, pd=np.zeros((n, 3)), Rd=R, f_m=f, wrench=f,
+        contact=contact, port_wrench=f, J=np.tile(np.eye(TWIST, nq), (n, 1, 1)),
+        M=np.tile(np.eye(nq), (n, 1, 1)),
     )  # fmt: skip
 
 
