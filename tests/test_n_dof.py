@@ -309,6 +309,19 @@ def test_seven_joint_closed_loop_on_mujoco(tmp_path, controller):
     assert np.isfinite(res.metrics["created_w"])
 
 
+@pytest.mark.parametrize("backend", ["pybullet", "drake"])
+def test_seven_joint_closed_loop_on_pybullet_and_drake(tmp_path, backend):
+    """The same arm on the other engines: their contact wrench is the least-squares one of a
+    6 x 7 J_b, and a 0.2 s GUFIC run ends ok."""
+    pytest.importorskip("pinocchio" if backend == "pybullet" else "pydrake")
+    from gufic_bench.runner import RunSpec, run
+
+    sc = load_scenario(str(seven_joint_scenario(tmp_path, duration=0.2)))
+    res = run(RunSpec(scenario=sc, controller="gufic", backend=backend))
+    assert res.status == "ok", res.reason
+    assert len(res.config["start"]["q0"]) == 7
+
+
 def test_default_null_damping():
     """Every built-in law packs the stated default D_null."""
     sc = load_scenario("plane_circle")
