@@ -71,7 +71,8 @@ def _now(clock: int, ts: np.ndarray) -> float:
 @jit
 def engine_step(E, tau, cur, timing):
     """Apply ``tau[0]``, mj_step2 at x_k, read the constraint stage (F/T wrench and contact
-    sensors, the contact wrench through J_b(q_k)), mj_step1 at x_{k+1}, and write the snapshot
+    sensors, the contact wrench through J_b(q_k): mujoco_snapshot.contact_wrench_from_constraint,
+    least squares for more joints than six), mj_step1 at x_{k+1}, and write the snapshot
     of x_{k+1} into ``cur`` (gufic_bench.fused); ``timing[0]`` adds the engine's wall time when
     ``timing[1]`` is set."""
     (m, d, step1, step2, clock, ts, dt, qfrc_applied, qpos, qvel, cdof, c_root, site_xpos,

@@ -346,3 +346,25 @@ def test_seven_joint_lockstep_equals_serial(tmp_path):
         for k, v in a.metrics.items():
             u = b.metrics[k]
             assert (np.isnan(v) and np.isnan(u)) or u == v, (a.spec.run_id, k, v, u)
+
+
+def test_seven_joint_fused_run_equals_the_step_by_step_run(monkeypatch, tmp_path):
+    """0.6 s of GUFIC on the 7-joint arm (the impact at 0.49 s included): the fused loop's
+    metrics (its least-squares contact wrench in the audit among them) equal the serial run's."""
+    pytest.importorskip("mujoco")
+    from gufic_bench import fused
+    from gufic_bench.runner import RunSpec, run
+
+    sc = load_scenario(str(seven_joint_scenario(tmp_path, duration=0.6)))
+    spec = RunSpec(scenario=sc, controller="gufic", backend="mujoco")
+    calls = []
+    real = fused.run_fused
+    monkeypatch.setattr(fused, "run_fused", lambda *a, **k: calls.append(1) or real(*a, **k))
+    a = run(spec)
+    assert calls, "the run did not take the fused loop"
+    monkeypatch.setattr(fused, "qualifies", lambda ctrl: False)
+    b = run(spec)
+    assert a.metrics["impact_impulse_ns"] > 0.0  # the impact happened
+    for k, v in a.metrics.items():
+        u = b.metrics[k]
+        assert (np.isnan(v) and np.isnan(u)) or u == v, (k, v, u)
