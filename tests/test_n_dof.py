@@ -323,7 +323,11 @@ def test_seven_joint_closed_loop_on_pybullet_and_drake(tmp_path, backend):
 
 
 def test_default_null_damping():
-    """Every built-in law packs the stated default D_null."""
+    """Every built-in law packs the stated default D_null; a law of the base class applies, and
+    so the audit books, none unless it says so."""
+    from gufic_bench.controllers import Controller
+
+    assert Controller.null_damping == 0.0
     sc = load_scenario("plane_circle")
     assert make_controller("gic", sc).params[13] == NULL_DAMPING
     from gufic_bench.controllers import gufic_law, ufic_law

@@ -31,7 +31,7 @@ import numpy as np
 
 from gufic_bench.backend import RobotState
 from gufic_bench.filters import FilterSpec, WrenchFilter
-from gufic_bench.linalg import NULL_DAMPING, task_factor, task_torque
+from gufic_bench.linalg import task_factor, task_torque
 from gufic_bench.schema import Reader, words
 from gufic_bench.task import Task
 from gufic_bench.trajectories import DesiredState
@@ -46,7 +46,7 @@ def joint_torque(
     a: np.ndarray,
     F: np.ndarray,
     qd: np.ndarray | None = None,
-    d_null: float = NULL_DAMPING,
+    d_null: float = 0.0,
 ) -> np.ndarray:
     """τ = J_bᵀ(M̃ a + F) + τ_null with M̃ = (J_b M⁻¹ J_bᵀ)⁻¹, the task-space inertia (paper
     eq. 1): :func:`gufic_bench.linalg.task_torque`, the map every built-in law uses.
@@ -54,7 +54,8 @@ def joint_torque(
     For a square J_b J_bᵀM̃ = M J_b⁻¹, so τ = M J_b⁻¹ a + J_bᵀF: one LU solve and no inverse.
     For a redundant arm τ_null = −Nᵀ D_null N q̇ damps the self-motion in the dynamically
     consistent null space (N = I − J̄ J_b, J̄ = M⁻¹J_bᵀM̃; docs/passivity.md); without ``qd``
-    there is none.
+    there is none. Pass ``d_null=self.null_damping`` from a controller, so that the audit books
+    what the law applies (:attr:`Controller.null_damping`).
     """
     J, M = np.ascontiguousarray(J, dtype=float), np.ascontiguousarray(M, dtype=float)
     qd = np.zeros(J.shape[1]) if qd is None else np.asarray(qd, dtype=float)
@@ -122,10 +123,12 @@ class Controller(ABC):
     #: (g → g_l g and g_d → g_l g_d for every g_l ∈ SE(3)); tests/test_left_invariance.py holds
     #: every registered controller that claims it to it.
     left_invariant: ClassVar[bool] = False
-    #: D_null (N·m·s/rad): the damping of a redundant arm's self-motion in the dynamically
-    #: consistent null space (gufic_bench.linalg.task_torque; booked by the passivity audit). A
-    #: configuration with a field ``null_damping`` sets it per run; no effect on a 6-joint arm.
-    null_damping: float = NULL_DAMPING
+    #: D_null (N·m·s/rad): the damping a law applies to a redundant arm's self-motion in the
+    #: dynamically consistent null space (gufic_bench.linalg.task_torque), and what the passivity
+    #: audit books for it: 0 for a law that applies none; the built-in laws apply
+    #: gufic_bench.linalg.NULL_DAMPING. A configuration with a field ``null_damping`` sets it per
+    #: run; no effect on a 6-joint arm.
+    null_damping: float = 0.0
 
     def __init__(self, task: Task, config: Any, dt: float, preset: str | None = None) -> None:
         preset = preset or self.presets[0]

@@ -18,7 +18,7 @@ from gufic_bench.controllers.base import Channel, Controller, zero_coriolis
 from gufic_bench.fields import velocity_field
 from gufic_bench.filters import PAPER_FILTER
 from gufic_bench.jit import jit
-from gufic_bench.linalg import matvec, task_factor, task_solve, task_torque
+from gufic_bench.linalg import NULL_DAMPING, matvec, task_factor, task_solve, task_torque
 from gufic_bench.passivity import impedance_storage, reference_power
 from gufic_bench.schema import Reader
 from gufic_bench.se3 import f_G
@@ -41,6 +41,7 @@ class GIC(Controller):
     name = "gic"
     presets = ("published", "paper")
     claims_passivity = True
+    null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.linalg.task_torque)
     left_invariant = True
     channels = (Channel("V_ref", (6,), "m/s, rad/s", "V_d*, the twist the damping acts on"),)
     preset_filters = MappingProxyType({"paper": PAPER_FILTER})

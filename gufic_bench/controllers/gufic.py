@@ -58,6 +58,7 @@ class GUFIC(Controller):
     name = "gufic"
     presets = tuple(PRESETS)
     claims_passivity = True
+    null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.linalg.task_torque)
     left_invariant = True
     channels = (
         Channel(

@@ -46,6 +46,7 @@ from gufic_bench.controllers.base import (
     setpoint_tank_channels,
 )
 from gufic_bench.filters import PAPER_FILTER
+from gufic_bench.linalg import NULL_DAMPING
 from gufic_bench.passivity import kinetic_error_energy, reference_power
 from gufic_bench.schema import Reader
 from gufic_bench.se3 import log_so3_rows
@@ -105,6 +106,7 @@ class UFIC(Controller):
     name = "ufic"
     presets = tuple(PRESETS)
     claims_passivity = True
+    null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.linalg.task_torque)
     channels = (
         Channel(
             "p_set",
