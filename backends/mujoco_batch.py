@@ -134,6 +134,7 @@ def snapshot(
     J_prev,
 ):  # fmt: skip
     """Every world's snapshot fields from the batch's arrays (fresh arrays); the contact wrench
+    (mujoco_snapshot.contact_wrench_from_constraint: least squares for more joints than six)
     through ``J_prev``, the body Jacobians of the states the constraint forces were solved at
     (at the reset, where there is no previous step, through this state's); the contact record
     from the contact sensors at ``cs_adr`` as the serial adapter reads it."""
