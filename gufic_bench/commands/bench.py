@@ -41,6 +41,7 @@ from gufic_bench.base.schema import words
 from gufic_bench.commands.compile_time import SHORT_RUN_S, measure_compile_time
 from gufic_bench.config.ik import solve_ik, start_pose
 from gufic_bench.config.scenario import Scenario, load_scenario
+from gufic_bench.config.task import joint_guess
 from gufic_bench.controllers import make_controller
 from gufic_bench.maths import jit
 from gufic_bench.run.runner import run
@@ -92,9 +93,8 @@ def split_timing(
             pass
         ctrl = make_controller(controller, scenario)
         p0, R0 = start_pose(scenario.task)
-        q0, _ = solve_ik(
-            backend.kinematics, p0, R0, np.array(scenario.task.start.q_guess), backend.joint_limits
-        )
+        q_guess = joint_guess(scenario.task.start, len(backend.joint_limits[0]), scenario.file)
+        q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
         s = backend.reset(q0)
         ctrl.reset(s)
         clock = time.perf_counter
@@ -156,9 +156,8 @@ def bare_engine_us(
     backend = load_backend(backend_name)(scenario.scene, contact_model)
     try:
         p0, R0 = start_pose(scenario.task)
-        q0, _ = solve_ik(
-            backend.kinematics, p0, R0, np.array(scenario.task.start.q_guess), backend.joint_limits
-        )
+        q_guess = joint_guess(scenario.task.start, len(backend.joint_limits[0]), scenario.file)
+        q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
         backend.reset(q0)
         try:
             return 1e6 * backend.bare_step_seconds(steps) / steps

@@ -65,7 +65,18 @@ from gufic_bench.controllers.base import Channel, Controller
 from gufic_bench.maths.fields import velocity_field
 from gufic_bench.maths.filters import zoh, zoh_step
 from gufic_bench.maths.jit import COMPILED, jit
-from gufic_bench.maths.linalg import dot, lu, lu_solve, matvec, solve6, tmatvec
+from gufic_bench.maths.linalg import (
+    dot,
+    lu,
+    lu_solve,
+    matvec,
+    null_space_torque,
+    solve6,
+    task_factor,
+    task_solve,
+    task_torque,
+    tmatvec,
+)
 from gufic_bench.maths.se3 import (
     Ad_inv_relative,
     cross,
@@ -102,7 +113,11 @@ __all__ = [
     "matvec",
     "mul",
     "mvec",
+    "null_space_torque",
     "solve6",
+    "task_factor",
+    "task_solve",
+    "task_torque",
     "tmatvec",
     "tmul",
     "tvec",

@@ -47,6 +47,7 @@ from gufic_bench.controllers.base import (
     setpoint_tank_channels,
 )
 from gufic_bench.maths.filters import PAPER_FILTER
+from gufic_bench.maths.linalg import NULL_DAMPING
 from gufic_bench.maths.passivity import kinetic_error_energy, reference_power
 from gufic_bench.maths.se3 import log_so3_rows
 from gufic_bench.maths.tanks import TankSpec, read_tank, tank_failure
@@ -105,6 +106,7 @@ class UFIC(Controller):
     name = "ufic"
     presets = tuple(PRESETS)
     claims_passivity = True
+    null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.maths.linalg.task_torque)
     channels = (
         Channel(
             "p_set",
@@ -166,6 +168,7 @@ class UFIC(Controller):
         P[law.P_ON_MEAS], P[law.P_SHAPING] = o.p_on_measurement, o.direction_shaping
         P[law.P_BY_ENERGY] = o.tank_integration == "energy"
         P[law.P_DESIRED_FRAME] = o.stiffness_frame == "desired"
+        P[law.P_DNULL] = self.null_damping
         self.state = np.zeros(law.N_STATE)
         self.out = np.zeros(law.N_OUT)
         # the channels: views of the state and the output (gufic_bench.controllers.*_law)
