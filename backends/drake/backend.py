@@ -331,7 +331,7 @@ class DrakeBackend(Backend):
         self._last = state = RobotState(
             t=ctx.get_time(), q=q, qd=qd, p=p, R=R, J_b=J_b, M=M, bias=bias,
             wrench=self._wrench,
-            in_contact=bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
+            in_contact=bool(contact_summary.in_contact(record)),
             contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
             passive_torque=self._passive, contact=record,
         )

@@ -40,7 +40,7 @@ from gufic_bench.base.errors import BackendUnavailable, EngineFailure
 from gufic_bench.config.scene import Scene
 from gufic_bench.maths.se3 import cross
 from gufic_bench.seam.backend import Backend, RobotState
-from gufic_bench.seam.contact_summary import CONTACT_FORCE_N, FN
+from gufic_bench.seam.contact_summary import in_contact
 
 from ..robot_model import RobotDescription, load_robot
 from . import scene
@@ -232,7 +232,7 @@ class MujocoBackend(Backend):
             C, J_dot = self._coriolis.coriolis(q, qd)
         return RobotState(
             t=d.time, q=q, qd=qd, p=p, R=R, J_b=J_b, M=M, bias=self._bias.copy(),
-            wrench=self._wrench, in_contact=bool(record[FN] > CONTACT_FORCE_N),
+            wrench=self._wrench, in_contact=bool(in_contact(record)),
             contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
             passive_torque=self._neg_damping * qd, contact=record,
         )

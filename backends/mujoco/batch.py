@@ -19,7 +19,7 @@ import numpy as np
 
 from gufic_bench.maths.jit import jit
 from gufic_bench.seam.batch import BatchState, Worlds
-from gufic_bench.seam.contact_summary import CONTACT_FORCE_N, FN, SIZE
+from gufic_bench.seam.contact_summary import SIZE, in_contact
 
 from . import scene
 from .engine_log import RESET_WARNING, WARNINGS, take_warnings
@@ -163,5 +163,5 @@ def snapshot(
             cw[i] = contact_wrench_from_constraint(Jc, qfrc_constraint[i])
         record[i] = contact_record(sensordata[i], cs_adr, cs_mu, SLOTS, SLOT, p[i], R[i], J[i],
                                    qd[i])  # fmt: skip
-        contact[i] = record[i, FN] > CONTACT_FORCE_N
+        contact[i] = in_contact(record[i])
     return t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record

@@ -29,7 +29,7 @@ from numba.extending import intrinsic
 
 from gufic_bench.maths.jit import jit
 from gufic_bench.seam.backend import FusedEngine
-from gufic_bench.seam.contact_summary import CONTACT_FORCE_N, FN
+from gufic_bench.seam.contact_summary import in_contact
 
 from . import scene
 from .snapshot import (
@@ -126,7 +126,7 @@ def engine_step(E, tau, cur, timing):
     rec = contact_record(sensors, cs_adr, cs_mu, SLOTS, SLOT, p[0], Rk, Jk, qd[0])
     for i in range(rec.shape[0]):
         record[0, i] = rec[i]
-    contact[0] = rec[FN] > CONTACT_FORCE_N
+    contact[0] = in_contact(rec)
 
 
 def _library_functions() -> tuple[int, int, int] | None:

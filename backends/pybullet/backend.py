@@ -313,7 +313,7 @@ class PybulletBackend(Backend):
         return RobotState(
             t=self._t, q=self._q, qd=self._qd, p=p, R=R, J_b=J_b, M=M, bias=bias,
             wrench=self._wrench,
-            in_contact=bool(record[contact_summary.FN] > contact_summary.CONTACT_FORCE_N),
+            in_contact=bool(contact_summary.in_contact(record)),
             contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
             passive_torque=self._passive, contact=record,
         )

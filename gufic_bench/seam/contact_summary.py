@@ -107,10 +107,12 @@ def summarize(
     return out
 
 
-def touching(records: np.ndarray) -> np.ndarray:
-    """Per step of a run's records (steps x :data:`SIZE`): the normal force exceeds
-    :data:`CONTACT_FORCE_N`."""
-    return records[:, FN] > CONTACT_FORCE_N
+@jit
+def in_contact(record: np.ndarray) -> bool:
+    """Whether the step of contact record ``record`` (:data:`SIZE` values) is *touching*: its
+    contact-only normal force exceeds :data:`CONTACT_FORCE_N` — the snapshot's ``in_contact`` in
+    every engine, computed here only."""
+    return record[FN] > CONTACT_FORCE_N
 
 
 def contact_flag(touch: np.ndarray, dt: float) -> np.ndarray:
