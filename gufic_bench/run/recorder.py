@@ -13,7 +13,7 @@ from those arrays in row groups of :data:`CHUNK` rows, never as one table in mem
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections import namedtuple
 
 import numpy as np
 import pyarrow as pa
@@ -49,26 +49,9 @@ STEP_RECORD: dict[str, tuple[str, str]] = {
 }  # fmt: skip
 
 
-class RecordBuffers(NamedTuple):
-    """A run's record arrays as compiled code writes them: every field of :data:`STEP_RECORD`
-    (step index first) and the chunk buffers of J_b and M (chunk-step index first)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    tau: np.ndarray
-    p: np.ndarray
-    R: np.ndarray
-    pd: np.ndarray
-    Rd: np.ndarray
-    f_m: np.ndarray
-    wrench: np.ndarray
-    port_wrench: np.ndarray
-    passive: np.ndarray
-    contact: np.ndarray
-    contact_data: np.ndarray
-    J: np.ndarray
-    M: np.ndarray
+#: A run's record arrays as compiled code writes them, by name: every field of
+#: :data:`STEP_RECORD` (step index first) and the chunk buffers of J_b and M (chunk-step first).
+RecordBuffers = namedtuple("RecordBuffers", (*STEP_RECORD, "J", "M"))
 
 
 class Recorder:

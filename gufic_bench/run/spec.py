@@ -14,7 +14,12 @@ from gufic_bench.controllers import is_default_preset
 @dataclass(frozen=True)
 class RunSpec:
     """What to run (``preset`` None: the controller's default preset; ``member`` None: the
-    cell's own start, k: member k of an ensemble, gufic_bench/run/ensemble.py)."""
+    cell's own start, k: member k of an ensemble, gufic_bench/run/ensemble.py).
+
+    ``contact_model`` None is resolved here, once, to the scenario's default model of the engine
+    (it stays None only for an engine the scenario has no contact table for, which then picks its
+    own): every later step — the engine, the run id, the identity, lockstep's batches — reads the
+    name."""
 
     scenario: Scenario
     controller: str
@@ -23,12 +28,17 @@ class RunSpec:
     preset: str | None = None
     member: int | None = None
 
+    def __post_init__(self) -> None:
+        if self.contact_model is None:
+            table = self.scenario.scene.contact.get(self.backend)
+            if table is not None:
+                object.__setattr__(self, "contact_model", table.default)
+
     @property
     def run_id(self) -> str:
         """A file-name-safe identifier: scenario__controller__backend__contact[__preset][__mK],
         the preset only when it is not the controller's default (its first)."""
-        spec = self.scenario.scene.contact.get(self.backend)
-        cm = self.contact_model or (spec.default if spec else "default")
+        cm = self.contact_model or "default"
         suffix = "" if is_default_preset(self.controller, self.preset) else f"__{self.preset}"
         member = "" if self.member is None else f"__m{self.member:03d}"
         return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}{member}"
