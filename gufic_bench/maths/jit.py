@@ -5,17 +5,23 @@ One source: the law a reader checks against the paper is the code that runs, com
 ``NUMBA_DISABLE_JIT=1`` runs every such function as plain Python (numba's own switch; the tests
 run both ways). Without numba the package works uncompiled and says so once, on stderr.
 
-The cache lives in numba's default place (``__pycache__`` beside the module, or
-``NUMBA_CACHE_DIR``), so a second run, and every run forked by ``--jobs`` or sent to a Dask
-worker, loads the compiled law instead of compiling it again (docs/speed.md).
+The cache lives in ``gufic_bench/__pycache__/numba-<hash>/`` (or ``NUMBA_CACHE_DIR`` when it
+is set), so a second run, and every run forked by ``--jobs`` or sent to a Dask worker, loads the
+compiled law instead of compiling it again (docs/speed.md). ``<hash>`` is that of every source
+file of the package and its adapters that compiles code: numba checks only the file that defines
+a cached function, so a changed function it calls (in another file) would otherwise be run from
+the old compiled code.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
 import os
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -27,6 +33,30 @@ except ModuleNotFoundError:  # the package works without it, uncompiled
 
 #: Whether the laws run compiled (numba importable and not disabled).
 COMPILED = _numba is not None and os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")
+
+
+def _compiled_sources() -> list[Path]:
+    """The source files of gufic_bench and of its adapters (gufic_bench.backends) that compile
+    code with :func:`jit`."""
+    roots = [Path(__file__).resolve().parents[1]]
+    spec = importlib.util.find_spec("gufic_bench.backends")
+    roots += [Path(p) for p in (spec.submodule_search_locations or [])] if spec else []
+    files = sorted({f for r in roots for f in r.rglob("*.py")})
+    return [f for f in files if b"jit" in f.read_bytes()]
+
+
+def cache_dir() -> Path:
+    """Where this version of the compiled code is cached: a folder named after the hash of
+    :func:`_compiled_sources` in the package's ``__pycache__``."""
+    h = hashlib.sha256()
+    for f in _compiled_sources():
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return Path(__file__).resolve().parents[1] / "__pycache__" / f"numba-{h.hexdigest()[:16]}"
+
+
+if COMPILED and not os.environ.get("NUMBA_CACHE_DIR"):
+    _numba.config.CACHE_DIR = str(cache_dir())
 _warned = False
 #: What the first compile of a command says (once: the flag lives in memory shared with the
 #: processes the command forks, so its workers do not say it again).
