@@ -250,6 +250,10 @@ def _drake_version() -> dict[str, str]:
     return DrakeBackend.versions()
 
 
+#: The most random joint states ``--n`` takes (default 200).
+MAX_STATES = 100_000
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run every check, print the table; 0 when all tolerances hold, 1 otherwise."""
     ap = argparse.ArgumentParser(
@@ -262,6 +266,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--scenario", default="plane_circle", help="scenario name or path")
     ap.add_argument("--quick", action="store_true", help="rigid-body terms only (no rollouts)")
     args = ap.parse_args(argv)
+    from gufic_bench.errors import BenchError
+
+    if not 1 <= args.n <= MAX_STATES:  # 0 states compare nothing, and would say "ok"
+        raise BenchError(
+            f"--n {args.n}: expected a number of joint states from 1 to {MAX_STATES:,}"
+        )
+    if args.seed < 0:
+        raise BenchError(f"--seed {args.seed}: expected a non-negative integer")
     sc = load_scenario(args.scenario).scene
     from gufic_bench.backends.drake_backend import DrakeBackend
 

@@ -14,6 +14,7 @@ import pandas as pd
 from gufic_bench.atomic import atomic_write
 from gufic_bench.attribution import METRICS, claims, variance_split, verdicts
 from gufic_bench.errors import BenchError
+from gufic_bench.readers import RUN_KEYS, numeric, read_csv
 
 #: Default lower bound of a tank (J) when a directory's manifest names none.
 TANK_LOWER_J = 0.5
@@ -30,13 +31,34 @@ def load(result_dir: Path) -> tuple[pd.DataFrame, dict, list[str]]:
         manifest = json.loads((result_dir / "manifest.json").read_text())
     except (OSError, ValueError) as exc:
         raise BenchError(f"{result_dir / 'manifest.json'}: expected the directory's manifest ({exc})") from exc
-    df = pd.read_csv(summary)
-    axes = [a["key"] for a in manifest.get("axes", []) if a["key"] != "dt" and not a["key"].endswith("seed")]
+    if not isinstance(manifest, dict):
+        raise BenchError(f"{result_dir / 'manifest.json'}: expected the directory's manifest (a JSON object)")
+    listed = manifest.get("axes", [])
+    if not (isinstance(listed, list) and all(isinstance(a, dict) and isinstance(a.get("key"), str)
+                                             for a in listed)):  # fmt: skip
+        raise BenchError(f"{result_dir / 'manifest.json'}: key 'axes': expected a list of axes with a 'key'")
+    df = read_csv(summary, RUN_KEYS, f"the runs of a {'sweep' if summary.name == 'sweep.csv' else 'result'} directory")
+    axes = [a["key"] for a in listed if a["key"] != "dt" and not a["key"].endswith("seed")]
     if "dt" not in df:
         dt_axis = [a for a in manifest.get("axes", []) if a["key"] == "dt"]
         if not dt_axis:
             df["dt"] = math.nan
     return df, manifest, [a for a in axes if a in df]
+
+
+def _check_metrics(names: list[str] | None) -> None:
+    """``--metric`` names a metric column (bad input otherwise, before anything is read)."""
+    from gufic_bench.sweep.columns import METRIC_COLUMNS
+
+    known = METRIC_COLUMNS()
+    for m in names or []:
+        if m not in known:
+            raise BenchError(f"--metric {m}: not a metric; expected one of {', '.join(known)}")
+
+
+def _table(result_dir: Path) -> Path:
+    return next((result_dir / f for f in ("summary.csv", "sweep.csv")
+                 if (result_dir / f).is_file()), result_dir / "summary.csv")  # fmt: skip
 
 
 def declared_models(manifest: dict) -> dict[tuple[str, str], dict]:
@@ -118,7 +140,9 @@ def main_attribute(argv: list[str]) -> int:
                     help="a convergence study's directory: its time-step errors widen the "
                     "intervals (repeatable)")  # fmt: skip
     args = ap.parse_args(argv)
+    _check_metrics(args.metric)
     df, manifest, axes = load(args.dir)
+    numeric(_table(args.dir), df, [m for m in (args.metric or METRICS) if m in df])
     split = variance_split(df, tuple(args.metric or METRICS), axes)
     dt_errors: dict = {}
     for d in args.convergence or []:

@@ -2,14 +2,14 @@
 ``... sweep FILE`` runs a parameter sweep (gufic_bench/sweep/).
 
 Exit codes: 0 all good; 1 a run failed (diverged, tank violated, a regression limit breached);
-2 bad input (usage, scenario, unknown or missing engine, existing results without --force) or
-an interrupted command.
+2 bad input (usage, scenario, unknown or missing engine, existing results without --force), an
+interrupted command (Ctrl-C, SIGTERM, a broken pipe) or a full disk. A report cut by a reader
+that went away keeps a 1 and turns a 0 into a 2 (gufic_bench/streams.py).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -172,6 +172,21 @@ def build_specs(args: argparse.Namespace) -> list:
         for b in backends
         for model in models[sc.file][b]
     ]
+    from gufic_bench.sweep.spec import MAX_RUNS
+
+    n = getattr(args, "ensemble", 1)
+    if n < 1:
+        raise BenchError("--ensemble: expected a positive integer")
+    if len(specs) * n > MAX_RUNS:  # refused at once, as a sweep of that size is
+        raise BenchError(
+            f"--ensemble {n}: {len(specs):,} cells x {n:,} members is {len(specs) * n:,} runs; "
+            f"expected at most {MAX_RUNS:,} runs in one command (fewer members, or split the "
+            "cells over several commands)"
+        )
+    if len(specs) * n > 500:  # each run is checked and hashed first: say why nothing runs yet
+        from gufic_bench.notes import note
+
+        note(f"validating {len(specs) * n:,} runs before the first starts")
     from gufic_bench.runner import preflight
 
     for sp in specs:
@@ -196,9 +211,6 @@ def build_specs(args: argparse.Namespace) -> list:
             except Exception as exc:  # the engine refuses to build the scene
                 raise BenchError(f"{sp.scenario.file}: the {sp.backend} engine cannot build this "
                                  f"scene: {type(exc).__name__}: {one_line(exc)}") from exc  # fmt: skip
-    n = getattr(args, "ensemble", 1)
-    if n < 1:
-        raise BenchError("--ensemble: expected a positive integer")
     if n > 1:  # members of a cell next to each other: lockstep batches them
         from dataclasses import replace
 
@@ -211,6 +223,8 @@ def main_run(argv: list[str]) -> int:
     from gufic_bench.ensemble import is_ensemble
     from gufic_bench.outdir import ResultDir
     from gufic_bench.results import run_record, summary_frame
+    from gufic_bench.streams import out as out_
+    from gufic_bench.streams import say
     from gufic_bench.suite import Progress, interruptible, run_all
     from gufic_bench.table import cell_means, ensemble_table, paper_comparison, summary_table
 
@@ -248,15 +262,17 @@ def main_run(argv: list[str]) -> int:
         _keep_partial(rd, specs, records, argv, args, why)
     df = summary_frame([records[sp.run_id]["summary"] for sp in specs])
     ensemble = is_ensemble(df)
-    print(ensemble_table(df) if ensemble else summary_table(df))
+    # Every result is in place: a reader that goes away now cuts the report, not the results
+    # (gufic_bench/streams.py: out() and say() drop what cannot be written).
+    out_(ensemble_table(df) if ensemble else summary_table(df))
     cmp = paper_comparison(cell_means(df) if ensemble else df)
     if cmp:
-        print()
-        print(cmp)
-    print()
-    print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
-    print(f"results: {out}/ (summary.csv, {'ensemble.csv, ' if ensemble else ''}"
-          "manifest.json, timeseries/)")  # fmt: skip
+        out_()
+        out_(cmp)
+    out_()
+    out_("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
+    out_(f"results: {out}/ (summary.csv, {'ensemble.csv, ' if ensemble else ''}"
+         "manifest.json, timeseries/)")  # fmt: skip
     from gufic_bench.jit import compiled_now
 
     if compiled_now():  # said when it began; now how long it took, once
@@ -266,25 +282,32 @@ def main_run(argv: list[str]) -> int:
         note(f"compiling the control laws took {spent:.1f} s of the runs' time (summed over "
              "the workers; column compile_s); the next command loads them from numba's cache")  # fmt: skip
     if args.plot:
-        print(f"figures: {out}/figures/, report: {out / 'report.md'}")
+        out_(f"figures: {out}/figures/, report: {out / 'report.md'}")
     bad = [r for r in df.to_dict("records") if r["status"] != "ok"]
     for r in bad:
-        print(f"{r['status']}: {_run_id(r)}: {r['reason']}", file=sys.stderr)
+        say(f"{r['status']}: {_run_id(r)}: {r['reason']}")
     return 1 if bad else 0
+
+
+#: Why a command stopped whose output's reader went away (``... | head``).
+BROKEN_PIPE = "interrupted by a broken pipe (the output's reader went away)"
 
 
 def _stopped(exc: BaseException) -> str | None:
     """Why the command stopped, when what it finished must be kept: an interruption or a full
     disk; None for anything else."""
-    from gufic_bench.errors import StorageFull, is_storage_full
+    from gufic_bench import streams
+    from gufic_bench.errors import StorageFull, is_storage_full, storage_full
     from gufic_bench.suite import interrupted
 
+    if isinstance(exc, streams.OutputClosed | BrokenPipeError):
+        return BROKEN_PIPE
     if isinstance(exc, KeyboardInterrupt) or interrupted():
         return "interrupted"
     if isinstance(exc, StorageFull):
-        return f"the disk is full ({exc})"
+        return str(exc)
     if is_storage_full(exc):
-        return f"the disk is full (no room to write {exc.filename}: {exc.strerror})"
+        return str(storage_full(exc))
     return None
 
 
@@ -311,6 +334,7 @@ def _keep_partial(rd, specs: list, records: dict, argv: list[str], args, why: st
 
         shutil.rmtree(rd.work / "figures", ignore_errors=True)
         (rd.work / "report.md").unlink(missing_ok=True)
+        rd.drop_temporaries()  # a worker stopped mid-write leaves one: room for the summary
         _write(rd, specs, records, argv, missing)
         out = rd.commit()
     except OSError as exc:
@@ -359,51 +383,69 @@ def _engine_commands() -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from gufic_bench import streams
+
+    streams.ensure_standard()  # 2>&- or >&-: the null device, never a crash
+    streams.reset()
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if argv and argv[0] == "bench":
-            from gufic_bench.bench import main_bench
-
-            return main_bench(argv[1:])
-        if argv and argv[0] in (commands := _engine_commands()):
-            try:
-                command = commands[argv[0]].load()
-            except ModuleNotFoundError as exc:
-                raise BenchError(
-                    f"'{argv[0]}' needs the Python package '{exc.name}', which is not installed: "
-                    "pip install 'gufic_bench[pybullet]'"
-                ) from exc
-            return command(argv[1:])
-        if argv and argv[0] == "plot":
-            from gufic_bench.report import main_plot
-
-            return main_plot(argv[1:])
-        if argv and argv[0] == "check":
-            from gufic_bench.thresholds import main_check
-
-            return main_check(argv[1:])
-        if argv and argv[0] == "converge":
-            from gufic_bench.convergence import main_converge
-
-            return main_converge(argv[1:])
-        if argv and argv[0] == "attribute":
-            from gufic_bench.attribute import main_attribute
-
-            return main_attribute(argv[1:])
-        if argv and argv[0] == "sweep":
-            from gufic_bench.sweep import main_sweep
-
-            return main_sweep(argv[1:])
-        return main_run(argv)
+        code = _dispatch(argv)
     except BenchError as exc:
-        print(f"gufic_bench: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except BrokenPipeError:  # e.g. piped into `head`: stop quietly, as Unix tools do
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
+        streams.say(f"gufic_bench: error: {exc}")
+        code = exc.exit_code
+    except streams.OutputClosed:  # a progress line's reader went away before any run was kept
+        streams.say(f"gufic_bench: error: {BROKEN_PIPE}")
+        code = 2
     except KeyboardInterrupt:
         # Results are written only once every run is done, each file under a temporary name
         # and then renamed: an interruption leaves no half-written result file.
-        print("gufic_bench: error: interrupted", file=sys.stderr)
-        return 2
+        streams.say("gufic_bench: error: interrupted")
+        code = 2
+    except BrokenPipeError:  # a report line of a subcommand that does not guard its writes
+        streams.lost(sys.stdout)
+        code = 0
+    if streams.cut():  # what the command had to say was cut: never "all good"
+        if code == 0:
+            streams.say(f"gufic_bench: error: {BROKEN_PIPE}: the report was cut short; nothing "
+                        "the command wrote is lost")  # fmt: skip
+        streams.lost(sys.stdout)
+        streams.lost(sys.stderr)
+        return code or 2
+    return code
+
+
+def _dispatch(argv: list[str]) -> int:
+    if argv and argv[0] == "bench":
+        from gufic_bench.bench import main_bench
+
+        return main_bench(argv[1:])
+    if argv and argv[0] in (commands := _engine_commands()):
+        try:
+            command = commands[argv[0]].load()
+        except ModuleNotFoundError as exc:
+            raise BenchError(
+                f"'{argv[0]}' needs the Python package '{exc.name}', which is not installed: "
+                "pip install 'gufic_bench[pybullet]'"
+            ) from exc
+        return command(argv[1:])
+    if argv and argv[0] == "plot":
+        from gufic_bench.report import main_plot
+
+        return main_plot(argv[1:])
+    if argv and argv[0] == "check":
+        from gufic_bench.thresholds import main_check
+
+        return main_check(argv[1:])
+    if argv and argv[0] == "converge":
+        from gufic_bench.convergence import main_converge
+
+        return main_converge(argv[1:])
+    if argv and argv[0] == "attribute":
+        from gufic_bench.attribute import main_attribute
+
+        return main_attribute(argv[1:])
+    if argv and argv[0] == "sweep":
+        from gufic_bench.sweep import main_sweep
+
+        return main_sweep(argv[1:])
+    return main_run(argv)

@@ -29,6 +29,7 @@ import pandas as pd
 
 from gufic_bench.atomic import atomic_write
 from gufic_bench.errors import BenchError
+from gufic_bench.readers import numeric, read_csv
 
 #: A nominal value farther than this (relative) from the converged estimate is not converged.
 TOLERANCE = 0.05
@@ -102,7 +103,8 @@ def time_step_errors(result_dir: Path) -> dict:
     path = Path(result_dir) / "convergence.csv"
     if not path.is_file():
         raise BenchError(f"{path}: expected a convergence study (python -m gufic_bench converge DIR)")
-    c = pd.read_csv(path)
+    c = read_csv(path, (*CELL, "metric", "error"), "a convergence study (python -m gufic_bench converge DIR)")
+    numeric(path, c, ["error"])
     return {(r.scenario, r.controller, r.preset, r.backend, r.contact_model, r.metric):
             float(r.error) for r in c.itertuples()}  # fmt: skip
 
@@ -116,10 +118,14 @@ def main_converge(argv: list[str]) -> int:
     ap.add_argument("dir", type=Path, help="the sweep's directory (its sweep.csv)")
     ap.add_argument("--metric", action="append", help=f"metrics (default: {', '.join(METRICS)})")
     args = ap.parse_args(argv)
+    from gufic_bench.attribute import _check_metrics
+
+    _check_metrics(args.metric)
     table = args.dir / "sweep.csv"
     if not table.is_file():
         raise BenchError(f"{table}: expected a sweep directory with a sweep.csv")
-    df = pd.read_csv(table)
+    df = read_csv(table, ("dt", "status"), "the runs of a sweep over dt")
+    numeric(table, df, ["dt", *(m for m in (args.metric or METRICS) if m in df)])
     if "dt" not in df or df["dt"].nunique() < 2:
         raise BenchError(f"{table}: expected runs at two or more time steps (an axis 'dt')")
     res = study(df, tuple(args.metric or METRICS))

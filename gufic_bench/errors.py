@@ -45,7 +45,15 @@ class EngineFailure(Exception):
 
 class StorageFull(BenchError):
     """The disk (or a file-size limit, or a quota) refused a write of the result directory:
-    the command stops and keeps what was finished."""
+    the command stops and keeps what was finished. Its message says which of the three
+    (:func:`storage_full`); it crosses process boundaries whole."""
+
+    def __init__(self, message: str, code: int = errno.ENOSPC) -> None:
+        super().__init__(message, code)
+        self.errno = code
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 #: errno values that mean "no room to write": ENOSPC, EFBIG (file-size limit), EDQUOT.
@@ -55,3 +63,20 @@ FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
 def is_storage_full(exc: BaseException) -> bool:
     """Whether ``exc`` is an OSError that means the storage has no room (FULL_ERRNOS)."""
     return isinstance(exc, OSError) and exc.errno in FULL_ERRNOS
+
+
+#: What each of FULL_ERRNOS means, as a message says it.
+FULL_WHAT = {
+    errno.ENOSPC: "the disk is full",
+    errno.EFBIG: "a file reached the file-size limit (ulimit -f)",
+    errno.EDQUOT: "the disk quota is exceeded",
+}
+
+
+def storage_full(exc: OSError, where: str = "the result directory") -> StorageFull:
+    """The :class:`StorageFull` of an OSError of FULL_ERRNOS: what ran out, and which file
+    could not be written (``where`` when the error names none, as pyarrow's do not)."""
+    code = exc.errno if exc.errno in FULL_WHAT else errno.ENOSPC
+    name = exc.filename or where
+    detail = exc.strerror or str(exc)
+    return StorageFull(f"{FULL_WHAT[code]} (no room to write {name}: {detail})", code)

@@ -70,7 +70,9 @@ class _JitClock:
             def on_start(self, ev) -> None:
                 if not clock.said.value:
                     clock.said.value = 1
-                    print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+                    from gufic_bench.streams import say
+
+                    say(COMPILE_NOTICE)  # inside numba's compile: never raises
 
             def on_end(self, ev) -> None:
                 pass

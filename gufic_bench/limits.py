@@ -3,8 +3,9 @@
 ``results/thresholds.toml`` holds, per scenario x controller x backend x contact model, an upper
 limit for each metric registered with ``limit = "max"`` (errors) and a lower limit for each with
 ``limit = "min"`` (margins such as tank minima), with the engine versions the limits were set
-on. A limit file may cover any subset of the metrics; one that names a metric nobody registers
-is refused, naming the file and the key. A ``[[run]]`` may name its scenario's file
+on. A limit file may cover any subset of the metrics; one that names a metric nobody registers,
+a controller, engine or preset that does not exist, or one run twice is refused, naming the file
+and the key. A ``[[run]]`` may name its scenario's file
 (``scenario_file``, relative to the thresholds file) for a scenario that is not built in, and
 may carry no limits at all (``check --update`` fills them in).
 
@@ -82,6 +83,7 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
         raise top.fail("run", "one or more [[run]] tables", None)
     top.done()
     out = []
+    seen: dict[str, int] = {}
     allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
     for i, raw in enumerate(runs):
         r = Reader(file, raw, f"run[{i}]")
@@ -92,10 +94,34 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
         upper = _limits(r.table("max", {}), allowed_max)
         lower = _limits(r.table("min", {}), allowed_min)
         r.done()
+        _check_names(r, ident[1], ident[2], preset)
         if is_default_preset(ident[1], preset):
             preset = None
-        out.append(Limits(*ident, upper, lower, preset, scenario_file))
+        lim = Limits(*ident, upper, lower, preset, scenario_file)
+        first = seen.get(lim.run_id)
+        if first is not None:  # the second would silently win, or a rewrite keep the first
+            raise ScenarioError(file, f"run[{i}]", f"one [[run]] per run (run[{first}] is "
+                                f"{lim.run_id} already)", lim.run_id)  # fmt: skip
+        seen[lim.run_id] = i
+        out.append(lim)
     return meta, out
+
+
+def _check_names(r: Reader, controller: str, backend: str, preset: str | None) -> None:
+    """A run's controller and engine are registered and its preset is one of the
+    controller's: anything else is a mistake in the file (exit 2), not a breach."""
+    from gufic_bench.registry import BACKENDS, CONTROLLERS
+
+    if controller not in CONTROLLERS:
+        raise r.fail("controller", f"a registered controller ({words(CONTROLLERS.names())})",
+                     controller)  # fmt: skip
+    if backend not in BACKENDS:
+        raise r.fail("backend", f"a registered engine ({words(BACKENDS.names())})", backend)
+    if preset is not None:
+        presets = CONTROLLERS.load(controller).presets
+        if preset not in presets:
+            raise r.fail("preset", f"a preset of controller '{controller}' ({words(presets)})",
+                         preset)  # fmt: skip
 
 
 def _meta(r: Reader) -> dict:
@@ -326,6 +352,8 @@ def write_thresholds(
     file is rewritten in place with tomlkit, so its comments (the header, a note above or beside
     a run) stay; ``[meta]`` gets the margin, the time and the versions the limits were set on
     (``plugins``: third-party plug-in distribution -> version). Written atomically."""
+    if not limits:  # load_thresholds refuses a file without a [[run]]: never write one
+        raise BenchError(f"{path}: no run to write limits for; the file is left as it was")
     doc = tomlkit.parse(path.read_text(encoding="utf-8")) if path.is_file() else None
     if doc is None:
         doc = tomlkit.document()
@@ -358,6 +386,7 @@ def write_thresholds(
         del doc["run"]
     doc["run"] = runs
     text = tomlkit.dumps(doc)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
-    tmp.replace(path)
+    from gufic_bench.atomic import atomic_write
+
+    atomic_write(path, lambda p: p.write_text(text if text.endswith("\n") else text + "\n",
+                                              encoding="utf-8"))  # fmt: skip

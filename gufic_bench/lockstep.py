@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gufic_bench.backend import load_backend
+from gufic_bench.errors import is_storage_full
 from gufic_bench.filters import zoh_batch
 from gufic_bench.jit import jit, jit_seconds
 from gufic_bench.metrics.base import exc_text
@@ -154,12 +155,29 @@ def run_lockstep(
         for w in ws:
             w.engine_log = worlds.engine_log()
     compile_s = (jit_seconds() - jit0) / n
-    results = [finish(w, m, loop_s / n, versions, path, compile_s)
-               for w, m, path in zip(ws, steps, paths, strict=True)]  # fmt: skip
-    for r in results:  # recorded in the manifest beside the run's configuration
+    results: list[RunResult] = []
+    for w, m, path in zip(ws, steps, paths, strict=True):  # each world's time series in turn
+        try:
+            r = finish(w, m, loop_s / n, versions, path, compile_s)
+        except OSError as exc:
+            if is_storage_full(exc):  # the worlds written so far are whole: keep them
+                raise PartlyWritten(results, exc, path) from None
+            raise
+        # recorded in the manifest beside the run's configuration
         r.config["lockstep"] = {"worlds": n, "compiled_batch_law": A is not None,
                                 "loop_s": loop_s}  # fmt: skip
+        results.append(r)
     return results
+
+
+class PartlyWritten(Exception):
+    """The storage ran out while a batch wrote its worlds' time series: ``results`` are the
+    worlds written before (each whole), ``error`` the OSError of the first that did not fit
+    (``path``: its file)."""
+
+    def __init__(self, results: list, error: OSError, path: Path | None = None) -> None:
+        super().__init__(str(error))
+        self.results, self.error, self.path = results, error, path
 
 
 def compiled_law(ws: list[World]) -> bool:

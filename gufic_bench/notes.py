@@ -4,8 +4,6 @@ name, an engine skipped, a metric unavailable), so that it is never silent."""
 
 from __future__ import annotations
 
-import sys
-
 _said: set[str] = set()
 
 
@@ -14,4 +12,6 @@ def note(text: str) -> None:
     if text in _said:
         return
     _said.add(text)
-    print(f"gufic_bench: note: {text}", file=sys.stderr, flush=True)
+    from gufic_bench.streams import say
+
+    say(f"gufic_bench: note: {text}")  # never raises: a notice lost is not a run lost

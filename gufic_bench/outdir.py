@@ -13,8 +13,9 @@ command killed outright (SIGKILL, a crash) leaves its sibling behind: the next c
 directory adopts the finished runs it asks for and removes it. Without ``--out`` the directory
 is ``runs/<time>``, created exclusively.
 
-Refused before the first run, exit 2, one line each: a directory that cannot be written, a path
-that is a file, the working directory or one above it, a mount point (results are moved into
+An ``--out`` that is a symbolic link is resolved first (the results go where it points; a link
+to nothing is refused). Refused before the first run, exit 2, one line each: a directory that
+cannot be written, a path that is a file, the working directory or one above it, a mount point (results are moved into
 place by rename), a directory another command is writing (gufic_bench/outlock.py), a directory
 holding finished results (without ``--force``), and a directory that is not empty and is not a
 result directory (never replaced, even with ``--force``).
@@ -75,6 +76,20 @@ def default_out(root: Path = Path("runs")) -> Path:
         except OSError as exc:
             raise BenchError(f"{out}: cannot create a result directory: {exc}") from exc
     raise BenchError(f"{root}: a thousand result directories named {stamp}: choose --out")
+
+
+def resolve_link(out: Path, option: str = "--out") -> Path:
+    """``out``, or the directory it links to when it is a symbolic link: results are moved
+    into place by rename, which would replace the link itself, so a link is resolved before
+    anything runs (one to nothing is refused)."""
+    out = Path(out)
+    if not out.is_symlink():
+        return out
+    target = Path(os.path.realpath(out))
+    if not target.exists():
+        raise BenchError(f"{option} {out}: a symbolic link to {target}, which does not exist; "
+                         "create the directory it names, or choose another")  # fmt: skip
+    return target
 
 
 def check_target(out: Path, option: str = "--out") -> None:
@@ -177,7 +192,8 @@ class ResultDir:
         and a notice says which and why. Then create the work directory. Raises
         :class:`BenchError` (exit 2)."""
         if out is not None:
-            check_target(Path(out))
+            out = resolve_link(Path(out))
+            check_target(out)
         final = default_out() if out is None else Path(out)
         held = [n for n in MARKERS if (final / n).exists()]
         if final.is_dir() and any(final.iterdir()) and not held:
@@ -288,6 +304,17 @@ class ResultDir:
             note(f"--out {self.final}: kept {adopted} finished runs of {orphan.name}, left by a "
                  "command that ended without finishing")  # fmt: skip
         shutil.rmtree(orphan, ignore_errors=True)
+
+    def drop_temporaries(self) -> None:
+        """Remove the half-written files of the work directory (``.<name>.tmp-<pid>``, left by
+        a worker stopped in the middle of a write): never results, and on a full disk the room
+        the summary needs."""
+        for d in (self.work, self.timeseries, self.work / JOURNAL):
+            for p in d.glob(".*.tmp-*") if d.is_dir() else []:
+                try:
+                    p.unlink()
+                except OSError:
+                    pass
 
     def journaled(self) -> dict[str, dict]:
         """Every finished run in the work directory (resumed, adopted, or run now)."""

@@ -27,12 +27,12 @@ matplotlib.use("Agg")  # before pyplot: no display needed, whatever MPLBACKEND s
 
 import matplotlib.pyplot as plt
 import pandas as pd
-import pyarrow.parquet as pq
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
 from gufic_bench.controllers import is_default_preset
 from gufic_bench.errors import BenchError
+from gufic_bench.readers import parquet_columns, read_parquet
 
 #: Figure kinds, in report order: file stem suffix -> caption.
 KINDS: dict[str, str] = {
@@ -70,7 +70,7 @@ class Run:
         if self.path is None:
             raise BenchError(f"run {self.entry.get('run_id')}: no time-series file")
         return (
-            pd.read_parquet(self.path, columns=list(names))
+            read_parquet(self.path, columns=list(names))
             .iloc[:: self.step]
             .reset_index(drop=True)
         )
@@ -123,9 +123,17 @@ def load_manifest(result_dir: Path) -> dict:
         manifest = json.loads((result_dir / "manifest.json").read_text())
     except json.JSONDecodeError as exc:
         raise BenchError(f"{result_dir / 'manifest.json'}: not valid JSON: {exc}") from exc
-    runs = manifest.get("runs")
+    runs = manifest.get("runs") if isinstance(manifest, dict) else None
     if not isinstance(runs, list) or not runs:
         raise BenchError(f"{result_dir / 'manifest.json'}: key 'runs': expected a non-empty list")
+    for i, run in enumerate(runs):
+        if not (isinstance(run, dict) and all(isinstance(run.get(k), str) for k in
+                                              ("scenario", "backend", "contact_model"))
+                and isinstance(run.get("controller"), dict)
+                and isinstance(run["controller"].get("controller"), str)
+                and isinstance(run.get("timeseries", ""), str | None)):  # fmt: skip
+            raise BenchError(f"{result_dir / 'manifest.json'}: key 'runs[{i}]': expected a run's "
+                             "record (scenario, controller, backend, contact_model, timeseries)")  # fmt: skip
     for run in runs:
         if run.get("timeseries") is None and run.get("status") == "failed":
             continue  # a run that raised before it had a record: nothing to draw
@@ -147,10 +155,14 @@ def load_runs(result_dir: Path, manifest: dict, step: int = DOWNSAMPLE) -> list[
         tanks = [n for n, c in entry.get("channels", {}).items() if c.get("kind") == "tank"]
         channel_columns = [col for c in entry.get("channels", {}).values()
                            if c.get("kind") != "tank" for col in c.get("columns", [])]  # fmt: skip
-        names = pq.read_schema(path).names
+        names = parquet_columns(path)  # a file cut short or not parquet: one line naming it
+        lacking = [c for c in COLUMNS if c not in names]
+        if lacking:
+            raise BenchError(f"{path}: expected a run's time series with the columns "
+                             f"{', '.join(lacking)}")  # fmt: skip
         wanted = dict.fromkeys([*OPTIONAL_COLUMNS, *tanks, *channel_columns])
         optional = [c for c in wanted if c in names and c not in COLUMNS]
-        df = pd.read_parquet(path, columns=COLUMNS + optional)
+        df = read_parquet(path, columns=COLUMNS + optional)
         if "passivity_gap_j" in df:  # energy created since the last minimum, at full rate
             gap = df["passivity_gap_j"]
             df["energy_created_j"] = gap - gap.cummin()

@@ -112,10 +112,16 @@ def attribution_markdown(result_dir: Path) -> list[str]:
     split_path, verdict_path = result_dir / "attribution.csv", result_dir / "verdicts.csv"
     if not (split_path.is_file() and verdict_path.is_file()):
         return []
-    try:
-        split, verdicts = pd.read_csv(split_path), pd.read_csv(verdict_path)
-    except pd.errors.EmptyDataError:
+    if not (split_path.stat().st_size and verdict_path.stat().st_size):
         return []
+    from gufic_bench.readers import numeric, read_csv
+
+    split = read_csv(split_path, ("scenario", "metric", "factor", "share"),
+                     "the variance split of attribute DIR")  # fmt: skip
+    numeric(split_path, split, ["share"])
+    verdicts = read_csv(verdict_path, ("scenario", "where", "claim", "verdict", "holds_in",
+                                       "fails_in", "unresolved_in", "models"),
+                        "the verdicts of attribute DIR")  # fmt: skip
     wide = split.pivot_table(index=["scenario", "metric"], columns="factor", values="share",
                              aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
     cols = list(wide.columns)
@@ -252,11 +258,22 @@ def _header(manifest: dict) -> list[str]:
     ]
 
 
+def _summary(result_dir: Path) -> pd.DataFrame:
+    """The result directory's summary.csv, or one line naming what is wrong with it."""
+    from gufic_bench.metrics import all_metrics
+    from gufic_bench.readers import RUN_KEYS, numeric, read_csv
+
+    path = Path(result_dir) / "summary.csv"
+    df = read_csv(path, RUN_KEYS, "the runs of a result directory")
+    numeric(path, df, [m.name for m in all_metrics()])
+    return df
+
+
 def write_report(result_dir: Path, figures: list[Path]) -> Path:
     """Write ``result_dir/report.md``: header, summary table, then each scenario's figures."""
     result_dir = Path(result_dir)
     manifest = load_manifest(result_dir)
-    summary = pd.read_csv(result_dir / "summary.csv")
+    summary = _summary(result_dir)
     lines = [*_header(manifest)]
     if is_ensemble(summary):
         lines += ["## Ensemble", "", ensemble_markdown(summary), ""]
@@ -315,6 +332,8 @@ def main_plot(argv: list[str]) -> int:
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     if not formats:
         raise BenchError(f"--format: expected a comma list of {', '.join(FORMATS)}")
+    load_manifest(args.result_dir)  # the directory, its manifest and every file it names
+    _summary(args.result_dir)  # before any figure is drawn
     figures = plot_results(args.result_dir, formats)
     report = write_report(args.result_dir, figures)
     for path in [*figures, report]:

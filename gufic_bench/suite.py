@@ -4,9 +4,10 @@ Runs share nothing, so ``jobs > 1`` sends them to worker processes (fork) and co
 results in the order of the specs: the metrics are identical to a serial run
 (tests/test_suite.py). Each finished run is handed to ``on_result`` as it arrives, so that an
 interruption keeps what finished: Ctrl-C (or SIGTERM, which :func:`interruptible` turns into the
-same) terminates the workers at once and re-raises KeyboardInterrupt to the caller. Progress goes
-to stderr: a line per finished run, and on a terminal also the running run's percentage of
-simulated time (serial runs).
+same) terminates the workers at once and re-raises KeyboardInterrupt to the caller, and so does a
+progress line whose reader went away (a broken pipe: gufic_bench/streams.py). Progress goes to
+stderr, a terminal or not: a line per finished run, and on a terminal also the running run's
+percentage of simulated time (serial runs).
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TextIO
 
-from gufic_bench.errors import StorageFull, is_storage_full
+from gufic_bench.errors import is_storage_full, storage_full
 from gufic_bench.runner import RunResult, RunSpec, run
+from gufic_bench.streams import progress as progress_line
 
 #: Runs of one engine model stepped in lockstep at most, by default (``--batch``).
 DEFAULT_BATCH = 64
@@ -36,13 +38,14 @@ class Progress:
 
     def __init__(self, total: int, enabled: bool, stream: TextIO | None = None) -> None:
         stream = sys.stderr if stream is None else stream  # the stderr of now, not of the import
-        self.total, self.enabled, self.stream = total, enabled, stream
-        self.live = enabled and stream.isatty()
+        self.total, self.enabled, self.stream = total, enabled and stream is not None, stream
+        self.live = self.enabled and _isatty(stream)
         self.done = 0
 
     def _write(self, text: str, end: str = "\n") -> None:
+        """A progress line; a reader gone away interrupts the command (gufic_bench/streams.py)."""
         if self.enabled:
-            print(text, end=end, file=self.stream, flush=True)
+            progress_line(text, self.stream, end)
 
     def running(self, index: int, spec: RunSpec, fraction: float) -> None:
         """A serial run is ``fraction`` of the way through its simulated time."""
@@ -59,6 +62,13 @@ class Progress:
             self._write(f"{cr}[{index}/{self.total}] {result.spec.run_id} {what}")
         else:
             self._write(f"[{self.done}/{self.total} done] {result.spec.run_id} {what}")
+
+
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, OSError, ValueError):  # closed, or not a file
+        return False
 
 
 def default_jobs() -> int:
@@ -177,19 +187,19 @@ def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> Run
     )  # fmt: skip
 
 
-def guarded(spec: RunSpec, call: Callable[[], RunResult]) -> RunResult:
+def guarded(spec: RunSpec, call: Callable[[], RunResult], where: Path | None = None) -> RunResult:
     """``call()``, a run of ``spec``; an exception it raises is that run's failed result (the
     suite goes on), except an interruption and a full disk, which stop the command: a full
-    disk becomes :class:`~gufic_bench.errors.StorageFull` (it crosses process boundaries)."""
+    disk becomes :class:`~gufic_bench.errors.StorageFull` (it crosses process boundaries; a
+    batch whose storage ran out keeps the worlds it wrote first, journaled)."""
     t0 = time.perf_counter()
     try:
         return call()
     except Exception as exc:
         if interrupted():
             raise KeyboardInterrupt from None
-        if is_storage_full(exc):
-            raise StorageFull(f"no room to write {exc.filename or 'the result directory'}: "
-                              f"{exc.strerror}") from None  # fmt: skip
+        if is_storage_full(exc):  # ``where``: the file the run writes (pyarrow names none)
+            raise storage_full(exc, str(where or "the result directory")) from None
         return error_result(spec, exc, time.perf_counter() - t0)
 
 
@@ -205,13 +215,14 @@ def _journal(directory: Path | None, r: RunResult) -> None:
         journal(directory.parent, run_record(r, ts))
     except OSError as exc:
         if is_storage_full(exc):
-            raise StorageFull(f"no room to write {exc.filename}: {exc.strerror}") from None
+            raise storage_full(exc) from None
         raise
 
 
 def _execute(job: tuple[int, RunSpec, Path | None]) -> tuple[int, RunResult]:
     i, spec, directory = job
-    r = guarded(spec, lambda: run(spec, timeseries_path=_timeseries(directory, spec)))
+    path = _timeseries(directory, spec)
+    r = guarded(spec, lambda: run(spec, timeseries_path=path), path)
     _journal(directory, r)
     return i, r
 
@@ -224,16 +235,20 @@ def _execute_batch(
     idx, specs, directory, threads = job
     if len(specs) == 1:
         return [_execute((idx[0], specs[0], directory))]
-    from gufic_bench.lockstep import run_lockstep
+    from gufic_bench.lockstep import PartlyWritten, run_lockstep
 
     paths = [_timeseries(directory, s) for s in specs]
     try:
         results = run_lockstep(specs, paths, threads)
+    except PartlyWritten as exc:  # the storage ran out: the worlds written are kept
+        for r in exc.results:
+            _journal(directory, r)
+        raise storage_full(exc.error, str(exc.path or "the result directory")) from None
     except Exception as exc:
         if interrupted():
             raise KeyboardInterrupt from None
         if is_storage_full(exc):
-            raise StorageFull(f"no room to write {exc.filename}: {exc.strerror}") from None
+            raise storage_full(exc) from None
         return [_execute((i, s, directory)) for i, s in zip(idx, specs, strict=True)]
     for r in results:
         _journal(directory, r)
@@ -276,7 +291,7 @@ def run_all(
             )
             path = _timeseries(timeseries_dir, spec)
             r = guarded(spec, lambda spec=spec, cb=cb, path=path: run(spec, progress=cb,
-                                                                   timeseries_path=path))  # fmt: skip
+                                                                   timeseries_path=path), path)  # fmt: skip
             _journal(timeseries_dir, r)
             done(i, r, True)
         return [r for r in out if r is not None]

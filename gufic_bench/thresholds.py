@@ -21,7 +21,6 @@ import hashlib
 import io
 import json
 import os
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -45,6 +44,8 @@ from gufic_bench.registry import one_line
 from gufic_bench.results import package_versions
 from gufic_bench.runner import RunSpec
 from gufic_bench.scenario import PAPER_SUITE, load_scenario
+from gufic_bench.streams import out as out_
+from gufic_bench.streams import say
 from gufic_bench.suite import Progress, default_jobs, run_all
 
 DEFAULT_PATH = THRESHOLDS
@@ -246,6 +247,13 @@ def main_check(argv: list[str]) -> int:
             "check --update: the package's own limits are not rewritten in an installed package; "
             "name your own file: --thresholds MINE.toml (created if missing)"
         )
+    dt_errors: dict = {}
+    if args.update:  # what --update writes and reads is checked before any run
+        _check_writable(args.thresholds)
+        for d in args.convergence or []:
+            from gufic_bench.convergence import time_step_errors
+
+            dt_errors |= time_step_errors(d)
     controllers, scenarios = _names(args.controller), _names(args.scenario)
     names = _scenario_names(scenarios)
 
@@ -281,7 +289,7 @@ def main_check(argv: list[str]) -> int:
         if args.skip_failed:
             for r in rows:
                 if r["status"] != "ok":
-                    print(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
+                    out_(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
                     skipped.add(row_id(r))
             rows = [r for r in rows if r["status"] == "ok"]
         files = _scenario_files(args.result_dir, args.thresholds) if args.result_dir else {}
@@ -293,27 +301,27 @@ def main_check(argv: list[str]) -> int:
                     files[sp.scenario.name] = os.path.relpath(
                         f.resolve(), args.thresholds.resolve().parent
                     )
-        dt_errors: dict = {}
-        for d in args.convergence or []:
-            from gufic_bench.convergence import time_step_errors
-
-            dt_errors |= time_step_errors(d)
         fresh = new_limits(rows, args.margin, files, dt_errors)
         for lim in fresh:
             dropped = [k for k in (*limited_metrics("max"), *limited_metrics("min"))
                        if k not in lim.upper and k not in lim.lower]  # fmt: skip
             if dropped:
-                print(f"no limit: {lim.run_id}: {', '.join(dropped)} (no value in "
-                      f"{args.result_dir or 'the fresh run'}: NaN or missing)")  # fmt: skip
+                out_(f"no limit: {lim.run_id}: {', '.join(dropped)} (no value in "
+                     f"{args.result_dir or 'the fresh run'}: NaN or missing)")  # fmt: skip
         # DIR's runs replace or join the file's; fresh runs replace theirs, and a fresh run left
         # without limits by --skip-failed leaves the file
         if args.result_dir is None:
             limits = [l for l in limits if l.run_id not in skipped]
         out = merge(limits, fresh)
+        if not out:
+            raise BenchError(
+                f"check --update: --skip-failed left out every run ({len(skipped)} failed or "
+                f"suspect), so {args.thresholds} would hold no [[run]]; nothing written"
+            )
         plugins = _plugin_versions(args.result_dir, specs)
         write_thresholds(args.thresholds, out, args.margin, package_versions(versions), plugins)
-        print(f"{'wrote' if exists else 'created'} {args.thresholds} ({len(fresh)} runs from "
-              f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
+        out_(f"{'wrote' if exists else 'created'} {args.thresholds} ({len(fresh)} runs from "
+             f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
         return 0
     by_id: dict[str, list] = {}
     for r in rows:  # the members of an ensemble share their run's id: each is judged
@@ -325,16 +333,30 @@ def main_check(argv: list[str]) -> int:
     set_on = meta.get("versions", {})
     moved = {k: (set_on[k], v) for k, v in versions.items() if k in set_on and set_on[k] != v}
     verdicts = judge(covered, by_id)
-    print(format_verdicts(verdicts))
+    # the verdict stands whatever becomes of the output: a reader that goes away (check | head)
+    # cuts the lines, never the exit code (gufic_bench/streams.py)
+    out_(format_verdicts(verdicts))
     for k, (old, new) in moved.items():
-        print(f"note: limits were set on {k} {old}; this is {k} {new}", file=sys.stderr)
+        say(f"note: limits were set on {k} {old}; this is {k} {new}")
     if args.result_dir is not None and len(covered) < len(limits):
-        print(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
-              f"{args.result_dir}", file=sys.stderr)  # fmt: skip
+        say(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
+            f"{args.result_dir}")  # fmt: skip
     breaches = [v for v in verdicts if not v.ok]
     for v in breaches:
         what = v.metric if v.kind in ("status", "missing") else (
             f"{v.metric} = {v.value:.6g}, limit {v.kind} {v.limit:.6g}")  # fmt: skip
-        print(f"breach: {v.run_id}: {what}", file=sys.stderr)
-    print(f"{len(verdicts) - len(breaches)}/{len(verdicts)} within limits ({args.thresholds})")
+        say(f"breach: {v.run_id}: {what}")
+    out_(f"{len(verdicts) - len(breaches)}/{len(verdicts)} within limits ({args.thresholds})")
     return 1 if breaches else 0
+
+
+def _check_writable(path: Path) -> None:
+    """``check --update`` can write ``path``, or one line says why, before any run."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise BenchError(f"--thresholds {path}: a directory; name a thresholds file (.toml)")
+    if not folder.is_dir():
+        raise BenchError(f"--thresholds {path}: its folder {folder} does not exist; create it "
+                         "or name a file in an existing folder")  # fmt: skip
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise BenchError(f"--thresholds {path}: cannot be written (permission denied)")

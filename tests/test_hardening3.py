@@ -136,7 +136,7 @@ def test_a_sweep_reruns_stored_runs_when_a_plugins_code_changes(tmp_path, monkey
                   "500.0, 500.0, 500.0]\n\n[controllers.gic]"))  # fmt: skip
     sweep = tmp_path / "s.toml"
     sweep.write_text(f'name = "s"\nscenario = "{sc}"\ncontrollers = ["mygic"]\n'
-                     '[[axis]]\nkey = "dt"\nvalues = [0.001, 0.002]\n')  # fmt: skip
+                     '[[axis]]\nkey = "dt"\nvalues = [0.001, 0.0005]\n')  # fmt: skip
     args = ["sweep", str(sweep), "--out", str(tmp_path / "o"), "--jobs", "1"]
     assert main(args) == 0
     assert main(args) == 0
@@ -267,7 +267,8 @@ def test_a_file_size_limit_keeps_the_finished_runs_marked_partial(tmp_path):
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, preexec_fn=small_files)
     err = [l for l in res.stderr.splitlines() if l.strip()]
     assert res.returncode == 2 and len(err) == 1 and "Traceback" not in res.stderr, res.stderr
-    assert "the disk is full" in err[0] and "File too large" in err[0] and "1 of 2 runs" in err[0]
+    assert "a file reached the file-size limit" in err[0] and "File too large" in err[0]  # EFBIG
+    assert "the disk is full" not in err[0] and "1 of 2 runs" in err[0]
     m = manifest(out)
     assert m["partial"] and m["missing"] == ["long__gic__mujoco__published"]
     assert (out / "timeseries" / "short__gic__mujoco__published.parquet").is_file()
@@ -304,7 +305,7 @@ def test_a_full_disk_during_a_sweep_keeps_every_stored_run(tmp_path, monkeypatch
 
     sweep = tmp_path / "s.toml"
     sweep.write_text(f'name = "s"\nscenario = "{scenario(tmp_path, duration=0.05)}"\n'
-                     'controllers = ["gic"]\n[[axis]]\nkey = "dt"\nvalues = [0.001, 0.002]\n')  # fmt: skip
+                     'controllers = ["gic"]\n[[axis]]\nkey = "dt"\nvalues = [0.001, 0.0005]\n')  # fmt: skip
     real, calls = command.store_record, []
 
     def store(runs_dir, rec):

@@ -166,7 +166,7 @@ def test_failed_run_is_a_row_not_an_error(sweep_dir, tmp_path):
         'metrics = ["force_rmse_n"]\n[[axis]]\nkey = "dt"\nvalues = [0.001, 0.002]\n'
     )
     out = tmp_path / "dt"
-    assert main_sweep([str(sweep_dir / "dt.toml"), "--out", str(out), "--quiet"]) == 0
+    assert main_sweep([str(sweep_dir / "dt.toml"), "--out", str(out), "--quiet"]) == 1  # as the main command
     df = _csv(out).set_index("dt")
     assert df.loc["0.001", "status"] == "ok"
     assert df.loc["0.002", "status"] == "failed"  # published gains at 2 ms diverge on MuJoCo

@@ -7,8 +7,10 @@ written. A failed run (diverged, tank violated) is a result: a row with status `
 reason, marked in the figures. Runs go to a local fork process pool (``--jobs``) or, with
 ``--scheduler ADDRESS``, to an existing Dask distributed cluster (imported only then).
 
-Exit codes: 0 every run is stored (whatever its status); 1 some runs could not be executed
-(a worker was lost; start the same command again to finish them); 2 bad input or interrupted.
+Exit codes: 0 every run is stored and ok; 1 a run failed or is suspect (it is a row all the
+same), or some runs could not be executed (a worker was lost; start the same command again to
+finish them); 2 bad input, interrupted (Ctrl-C, SIGTERM, a broken pipe: every finished run
+stays stored and the manifest says ``"partial": true``) or a full disk.
 """
 
 from __future__ import annotations
@@ -23,11 +25,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from gufic_bench.atomic import atomic_write
-from gufic_bench.errors import BenchError, is_storage_full
+from gufic_bench.errors import BenchError, is_storage_full, storage_full
 from gufic_bench.machine import cpu_identity
 from gufic_bench.notes import note
 from gufic_bench.provenance import entries_used, plugins_used
 from gufic_bench.results import git_commit, json_safe, package_versions
+from gufic_bench.streams import OutputClosed, say
+from gufic_bench.streams import out as out_
 from gufic_bench.suite import DEFAULT_BATCH, interruptible
 from gufic_bench.sweep import runs
 from gufic_bench.sweep.spec import RunTask
@@ -77,20 +81,25 @@ def sweep_parser() -> argparse.ArgumentParser:
 def main_sweep(argv: list[str]) -> int:
     """``sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--quiet]``; returns the exit
     code (bad input: one line on stderr and 2)."""
+    from gufic_bench.streams import say
+
     try:
         return _main(argv)
     except BenchError as exc:
-        print(f"gufic_bench: error: {exc}", file=sys.stderr)
+        say(f"gufic_bench: error: {exc}")
         return exc.exit_code
 
 
-#: What makes a directory a sweep's result directory.
-SWEEP_MARKERS = ("sweep.csv", "runs", "manifest.json")
+#: What a sweep writes into its directory.
+SWEEP_MARKERS = ("sweep.csv", "runs", "manifest.json", "figures")
 
 
-def check_out(out: Path) -> None:
-    """Refuse a sweep ``--out`` that is a file, or a non-empty directory that is not a sweep's
-    (a sweep writes into its directory, so it must never be another's)."""
+def check_out(out: Path, sweep=None) -> None:
+    """Refuse a sweep ``--out`` that is a file, a non-empty directory that is not a sweep's (a
+    sweep writes into its directory, so it must never be another's), or the directory of
+    another sweep (``sweep``: the one about to run; a directory holds one sweep file's runs,
+    figures and manifest: the same ``name`` in a file of the same name, which may be edited
+    between invocations, moved or in another clone)."""
     if out.exists() and not out.is_dir():
         raise BenchError(f"--out {out}: exists and is not a directory")
     if not out.is_dir() or not any(out.iterdir()):
@@ -104,12 +113,27 @@ def check_out(out: Path) -> None:
         if not (isinstance(data, dict) and "sweep_file" in data):
             raise BenchError(f"--out {out}: holds a manifest.json that is not a sweep's; choose "
                              "another directory (a sweep never writes into other results)")  # fmt: skip
-    elif not any((out / m).exists() for m in SWEEP_MARKERS):
+        if sweep is not None:
+            theirs = data.get("sweep") if isinstance(data.get("sweep"), dict) else {}
+            name, file = str(theirs.get("name", "?")), str(data.get("sweep_file"))
+            if name != sweep.name or Path(file).name != Path(sweep.file).name:
+                raise BenchError(
+                    f"--out {out}: holds the results of sweep '{name}' ({file}), not of sweep "
+                    f"'{sweep.name}' ({sweep.file}): a directory holds one sweep's runs, figures "
+                    "and manifest; choose another --out"
+                )
+        return
+    entries = {p.name for p in out.iterdir()}
+    runs = out / "runs"
+    stored = runs.is_dir() and all(p.suffix == ".json" or p.name.startswith(".")
+                                   for p in runs.iterdir())  # fmt: skip
+    if not (entries <= set(SWEEP_MARKERS) and stored):
         raise BenchError(f"--out {out}: not empty and not a sweep's result directory (no "
-                         "sweep.csv, runs/, manifest.json); choose an empty or a new directory")  # fmt: skip
+                         "manifest.json of a sweep); choose an empty or a new directory")  # fmt: skip
 
 
 def _main(argv: list[str]) -> int:
+    from gufic_bench.outdir import resolve_link
     from gufic_bench.outlock import lock_new
 
     args = sweep_parser().parse_args(argv)
@@ -120,8 +144,8 @@ def _main(argv: list[str]) -> int:
     sweep = load_sweep(args.file)
     if args.scheduler:  # before anything is written or said
         runs.dask_distributed()
-    out = args.out or Path("runs") / "sweeps" / sweep.name
-    check_out(out)
+    out = resolve_link(args.out or Path("runs") / "sweeps" / sweep.name)
+    check_out(out, sweep)
     lock = lock_new(out, "the sweep's results")
     try:
         return _sweep(args, argv, sweep, out)
@@ -129,9 +153,8 @@ def _main(argv: list[str]) -> int:
         if not is_storage_full(exc):
             raise
         raise BenchError(
-            f"the disk is full (no room to write {exc.filename}: {exc.strerror}); every run "
-            f"finished so far is stored in {out / 'runs'}/: free some space and run the same "
-            "command again to finish the others"
+            f"{storage_full(exc, str(out))}; every run finished so far is stored in "
+            f"{out / 'runs'}/: free some space and run the same command again to finish the others"
         ) from None
     finally:
         lock.release()
@@ -151,6 +174,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     except OSError as exc:
         raise BenchError(f"--out {out}: cannot write the sweep's results there: {exc}") from exc
 
+    _mark_partial(out, argv, sweep)  # until the last run is stored and the manifest rewritten
     records: dict[str, dict] = {}
     todo: list[RunTask] = []
     stale: list[str] = []
@@ -196,12 +220,11 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
         if not (isinstance(exc, KeyboardInterrupt) or interrupted()):
             raise
         done = len(records) - cached
-        print(
-            f"gufic_bench: error: interrupted; {len(records)} of {len(sweep.tasks)} runs are "
-            f"stored in {runs_dir}/ ({done} from this invocation): run the same command again "
-            "to finish the others",
-            file=sys.stderr,
-        )
+        why = ("interrupted by a broken pipe (the output's reader went away)"
+               if isinstance(exc, OutputClosed) else "interrupted")  # fmt: skip
+        say(f"gufic_bench: error: {why}; {len(records)} of {len(sweep.tasks)} runs are stored "
+            f"in {runs_dir}/ ({done} from this invocation; {out / 'manifest.json'} is marked "
+            "partial): run the same command again to finish the others")  # fmt: skip
         return 2
     t_runs = time.perf_counter() - t0
 
@@ -265,23 +288,42 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     from gufic_bench.sweep.figures import write_figures  # matplotlib only when drawing
 
     figures = write_figures(out, df, sweep)
-    print(
+    # every result is in place: a reader gone away now cuts the report, not the results
+    out_(
         f"sweep {sweep.name}: {len(records)}/{len(sweep.tasks)} runs stored "
         f"({len(records) - cached} run now, {cached} from {runs_dir}/), "
         f"{(failed.status == 'failed').sum()} failed, {(failed.status == 'suspect').sum()} suspect; "
         f"{time.perf_counter() - t_start:.1f} s"
     )
-    print(f"results: {out}/ (sweep.csv, manifest.json, figures/ with {len(figures)} PNG)")
+    out_(f"results: {out}/ (sweep.csv, manifest.json, figures/ with {len(figures)} PNG)")
     for r in list(failed.itertuples())[:10]:
-        print(f"{r.status}: {r.run_id}: {r.reason}", file=sys.stderr)
+        say(f"{r.status}: {r.run_id}: {r.reason}")
     if len(failed) > 10:
-        print(f"... and {len(failed) - 10} more failed or suspect (see sweep.csv)", file=sys.stderr)
+        say(f"... and {len(failed) - 10} more failed or suspect (see sweep.csv)")
     for line in lost:
-        print(f"lost: {line}", file=sys.stderr)
+        say(f"lost: {line}")
     if lost:
-        print(
-            f"gufic_bench: {len(lost)} runs were not executed; run the same command again",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
+        say(f"gufic_bench: {len(lost)} runs were not executed; run the same command again")
+    return 1 if lost or len(failed) else 0
+
+
+def _mark_partial(out: Path, argv: list[str], sweep) -> None:
+    """The sweep's manifest says ``"partial": true`` while its runs are made: the earlier
+    invocation's manifest so marked, or a first one naming the sweep (which binds the
+    directory to it: :func:`check_out`); the manifest of the finished sweep replaces it."""
+    try:
+        data = json.loads((out / "manifest.json").read_text())
+    except (OSError, ValueError):
+        data = None
+    if not isinstance(data, dict):
+        data = {
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            "command": ["python", "-m", "gufic_bench", "sweep", *argv],
+            "sweep_file": sweep.file,
+            "sweep_text": sweep.text,
+            "sweep": json_safe(sweep.data),
+            "invocations": [],
+        }
+    data["partial"] = True
+    atomic_write(out / "manifest.json",
+                 lambda p: p.write_text(json.dumps(data, indent=2, default=str) + "\n"))  # fmt: skip

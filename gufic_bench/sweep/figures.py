@@ -320,4 +320,7 @@ def write_figures(out: Path, df, sweep: Sweep) -> list[Path]:
     if sweep.wall_time_figure:
         for metric in accuracy_metrics():
             save(figure_metric_vs_wall_time(df, sweep, metric), f"{metric}_vs_wall_time")
+    for old in fig_dir.glob("*.png"):  # an earlier version of the sweep's: not of these results
+        if old not in written:
+            old.unlink(missing_ok=True)
     return written

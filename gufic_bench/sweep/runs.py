@@ -1,5 +1,5 @@
 """Running the tasks of a sweep: one task in a worker process (or on a Dask worker), a local
-fork pool, a Dask cluster, and progress lines on a terminal."""
+fork pool, a Dask cluster, and progress lines on stderr."""
 
 from __future__ import annotations
 
@@ -97,11 +97,15 @@ class SweepProgress:
 
     def __init__(self, total: int, enabled: bool, stream: TextIO | None = None) -> None:
         stream = sys.stderr if stream is None else stream  # the stderr of now, not of the import
-        self.total, self.enabled, self.stream, self.done = total, enabled, stream, 0
+        self.total, self.done = total, 0
+        self.enabled, self.stream = enabled and stream is not None, stream
 
     def note(self, text: str) -> None:
+        """A progress line; a reader gone away interrupts the sweep (gufic_bench/streams.py)."""
         if self.enabled:
-            print(text, file=self.stream, flush=True)
+            from gufic_bench.streams import progress
+
+            progress(text, self.stream)
 
     def finished(self, rec: dict) -> None:
         self.done += 1
