@@ -176,10 +176,24 @@ def dask_distributed():
     return distributed
 
 
+#: How often a run whose future the scheduler lost (a restart, a dropped connection) is
+#: submitted again once the client has reconnected, before it counts as lost.
+RESUBMITS = 3
+#: How long to wait for the client to reconnect to a restarted scheduler (s).
+RECONNECT_S = 60.0
+
+
 def run_dask(
     tasks: Sequence[RunTask], address: str, on_record: Callable[[dict], None]
 ) -> tuple[list[str], dict[str, str]]:
-    """Submit ``tasks`` to the Dask scheduler at ``address``; returns (lost runs, versions)."""
+    """Submit ``tasks`` to the Dask scheduler at ``address``; returns (lost runs, versions).
+
+    A worker that dies is Dask's to handle: its runs go to another worker (a run whose worker
+    dies three times is lost). A scheduler that restarts cancels every future; the client
+    reconnects to the new one and each run not yet received is submitted again (at most
+    :data:`RESUBMITS` times). A run is recorded once, however often it was submitted."""
+    from gufic_bench.registry import one_line
+
     distributed = dask_distributed()
     try:
         client = distributed.Client(address, timeout="20s")
@@ -188,23 +202,58 @@ def run_dask(
             f"--scheduler {address}: cannot connect to a Dask scheduler: {exc}"
         ) from exc
     lost: list[str] = []
+    tries: dict[str, int] = {}
+    recorded: set[str] = set()
+
+    def submit(t: RunTask):
+        n = tries.get(t.run_id, 0)
+        key = f"gufic-sweep-{t.run_id}-{t.scenario_sha256[:8]}" + (f"-r{n}" if n else "")
+        return client.submit(execute, t, key=key)
+
     with client:
-        futures = {
-            client.submit(execute, t, key=f"gufic-sweep-{t.run_id}-{t.scenario_sha256[:8]}"): t
-            for t in tasks
-        }
-        for fut in distributed.as_completed(list(futures)):
-            task = futures[fut]
+        futures = {submit(t): t for t in tasks}
+        pending = distributed.as_completed(list(futures))
+        for fut in pending:
+            task = futures.pop(fut)
             try:
                 rec = fut.result()
-            except Exception as exc:  # the worker died, or cannot import gufic_bench
-                lost.append(f"{task.run_id}: {type(exc).__name__}: {exc}")
+            except Exception as exc:  # the worker died, the scheduler went, no gufic_bench
+                if (_scheduler_lost(exc) and tries.get(task.run_id, 0) < RESUBMITS
+                        and _reconnected(client)):  # fmt: skip
+                    tries[task.run_id] = tries.get(task.run_id, 0) + 1
+                    again = submit(task)
+                    futures[again] = task
+                    pending.add(again)
+                else:
+                    lost.append(f"{task.run_id}: {type(exc).__name__}: {one_line(exc)}")
                 continue
             finally:
                 fut.release()
-            on_record(rec)
+            if task.run_id not in recorded:
+                recorded.add(task.run_id)
+                on_record(rec)
     versions = {"dask": _version("dask"), "distributed": _version("distributed")}
     return lost, versions
+
+
+def _scheduler_lost(exc: BaseException) -> bool:
+    """Whether a future failed because the scheduler went away (not because of its run)."""
+    from distributed.client import FutureCancelledError
+    from distributed.comm.core import CommClosedError
+
+    return isinstance(exc, FutureCancelledError | CommClosedError)
+
+
+def _reconnected(client) -> bool:
+    """Wait until ``client`` is connected again (True) or has given up (False)."""
+    deadline = time.monotonic() + RECONNECT_S
+    while time.monotonic() < deadline:
+        if client.status == "running":
+            return True
+        if client.status in ("closing", "closed"):
+            return False
+        time.sleep(0.1)
+    return False
 
 
 def _version(pkg: str) -> str:
