@@ -42,7 +42,8 @@ def run_parser() -> argparse.ArgumentParser:
         description="Run force-control scenarios on physics engines; print a Table-1-style table "
         "and write a result directory. Subcommands: 'bench' (speed), 'plot DIR' (figures and "
         "report.md), 'check' (regression thresholds), 'equivalence' (same robot in every engine), "
-        "'sweep FILE' (parameter sweeps).",
+        "'contact-fit' (one physical contact in every engine), 'sweep FILE' (parameter sweeps), "
+        "'attribute DIR' (controller or simulator), 'converge DIR' (time-step error).",
     )
     ap.add_argument("--backend", default="mujoco", help="engine name, comma list, or 'all'")
     ap.add_argument(

@@ -4,7 +4,7 @@
 ``check`` runs exactly what the thresholds file covers (gufic_bench/limits.py), prints every
 metric beside its limit and exits 1 naming each breach (a failed run is a breach too).
 ``check DIR`` judges an existing result directory (its summary.csv) without running anything:
-the limits of the runs DIR holds. ``--update`` rewrites limits instead of judging them, from
+the limits of the runs DIR holds (a partial directory's too, with a notice). ``--update`` rewrites limits instead of judging them, from
 fresh runs (``check --update``) or from DIR's rows (``check DIR --update``, which replaces or
 adds those runs' limits and keeps the others): upper = value·(1 + margin), lower =
 value·(1 − margin). A thresholds file that does not exist yet is created by ``--update``: with
@@ -39,6 +39,7 @@ from gufic_bench.limits import (
     row_id,
     write_thresholds,
 )
+from gufic_bench.notes import note
 from gufic_bench.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
 from gufic_bench.registry import one_line
 from gufic_bench.results import package_versions
@@ -170,8 +171,9 @@ def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict
 
 def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
     """The summary rows and recorded versions of an existing result directory, verified
-    against its manifest: a summary.csv cut short, edited or garbled, or a directory an
-    interruption left partial, is refused (exit 2) instead of judged."""
+    against its manifest: a summary.csv cut short, edited or garbled is refused (exit 2)
+    instead of judged; the runs a partial directory (an interrupted command's) holds are
+    judged, with a notice."""
     summary = result_dir / "summary.csv"
     if not summary.is_file():
         raise BenchError(
@@ -187,9 +189,11 @@ def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
         raise corrupt("manifest.json is missing or not JSON") from None
     if not isinstance(manifest, dict) or not isinstance(manifest.get("runs"), list):
         raise corrupt("manifest.json has no list of runs")
-    if manifest.get("partial"):
-        raise corrupt(f"an interrupted command's results ({len(manifest.get('missing') or [])} "
-                      "runs missing); run the same command again to complete them")  # fmt: skip
+    if manifest.get("partial"):  # what an interruption kept is results: judged, and said so
+        missing = manifest.get("missing") if isinstance(manifest.get("missing"), list) else []
+        note(f"{result_dir}: an interrupted command's results ({len(manifest['runs'])} runs "
+             f"kept, {len(missing)} missing: the same command completes them); judging the runs "
+             "it holds")  # fmt: skip
     data = summary.read_bytes()
     recorded = manifest.get("summary")
     if isinstance(recorded, dict) and recorded.get("sha256") != hashlib.sha256(data).hexdigest():

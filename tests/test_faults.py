@@ -120,6 +120,27 @@ def test_a_broken_pipe_says_so_in_one_line(tmp_path, monkeypatch, capsys):
     assert runs_of(out) == ["my__gic__mujoco__published", "my__gufic__mujoco__published"]
 
 
+def test_check_dir_judges_the_runs_a_partial_directory_holds(tmp_path, monkeypatch, capsys):
+    """What an interruption kept is results: ``check DIR`` judges them (and says the directory
+    is partial) instead of calling the directory corrupt; the rerun completes it."""
+    path, out = scenario(tmp_path), tmp_path / "out"
+    args = ["--scenario", str(path), "--controller", "gic,gufic", *ARGS, "--out", str(out)]
+    with monkeypatch.context() as m:
+        break_progress_after(m, 0)
+        assert main(args) == 2
+    assert manifest(out)["partial"] and runs_of(out) == ["my__gic__mujoco__published"]
+    mine = limits_file(tmp_path, path, 10.0)
+    capsys.readouterr()
+    assert main(["check", str(out), "--thresholds", str(mine)]) == 0
+    captured = capsys.readouterr()
+    assert (f"gufic_bench: note: {out}: an interrupted command's results (1 runs kept, 1 "
+            "missing: the same command completes them); judging the runs it holds") in captured.err
+    assert "1/1 within limits" in captured.out
+    mine.write_text(mine.read_text().replace("10.0", "1e-09"))
+    assert main(["check", str(out), "--thresholds", str(mine)]) == 1  # a breach is still one
+    assert main([*args, "--quiet"]) == 0 and len(runs_of(out)) == 2
+
+
 def test_a_reader_gone_after_the_runs_keeps_the_complete_directory_and_exits_non_zero(tmp_path):
     """``... | head -0``: every run is in place when the table meets the closed pipe; the
     directory is complete, the exit code is 2 (the report was cut), never 0."""
@@ -669,3 +690,13 @@ def test_plot_on_a_garbled_manifest_run_says_so_in_one_line(tmp_path, result_dir
     assert main(["plot", str(d)]) == 2
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith(f"gufic_bench: error: {d / 'manifest.json'}: key 'runs[1]': expected"), line
+
+
+def test_help_names_every_subcommand(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["--help"])
+    assert stop.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for name in ("bench", "plot DIR", "check", "equivalence", "contact-fit", "sweep FILE",
+                 "attribute DIR", "converge DIR"):  # fmt: skip
+        assert f"'{name}'" in text, name
