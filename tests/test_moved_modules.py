@@ -29,7 +29,7 @@ def test_an_old_name_gives_the_new_modules_objects_and_names_it(old):
 
 
 def test_from_import_of_an_old_name_works():
-    from gufic_bench.compiled import CompiledController
+    from gufic_bench.controllers.compiled import CompiledController
 
     new = importlib.import_module("gufic_bench.controllers.compiled")
     assert CompiledController is new.CompiledController

@@ -171,10 +171,11 @@ def time_step_errors(result_dir: Path) -> dict:
     path = Path(result_dir) / "convergence.csv"
     if not path.is_file():
         raise BenchError(f"{path}: expected a convergence study (python -m gufic_bench converge DIR)")
-    c = pd.read_csv(path)
-    lacking = [k for k in (*CELL, "metric", "nominal_dt", "error") if k not in c]
-    if lacking:
-        raise BenchError(f"{path}: expected converge's table (it lacks {', '.join(lacking)})")
+    from gufic_bench.store.readers import numeric, read_csv
+
+    c = read_csv(path, (*CELL, "metric", "nominal_dt", "error"),
+                 "a convergence study's table (python -m gufic_bench converge DIR)")  # fmt: skip
+    numeric(path, c, ["nominal_dt", "error"])
     return {(r.scenario, r.controller, r.preset, r.backend, r.contact_model, r.metric,
              dt_key(r.nominal_dt)): float(r.error)
             for r in c.itertuples() if math.isfinite(float(r.error))}  # fmt: skip

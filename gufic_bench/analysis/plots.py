@@ -24,6 +24,7 @@ import matplotlib
 
 matplotlib.use("Agg")  # before pyplot: no display needed, whatever MPLBACKEND says
 
+import matplotlib
 import matplotlib.pyplot as plt
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure

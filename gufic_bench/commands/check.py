@@ -4,7 +4,7 @@
 ``check`` runs exactly what the thresholds file covers (gufic_bench/analysis/limits.py), prints every
 metric beside its limit and exits 1 naming each breach (a failed run is a breach too).
 ``check DIR`` judges an existing result directory (its summary.csv) without running anything:
-the limits of the runs DIR holds. ``--update`` rewrites limits instead of judging them, from
+the limits of the runs DIR holds (a partial directory's too, with a notice). ``--update`` rewrites limits instead of judging them, from
 fresh runs (``check --update``) or from DIR's rows (``check DIR --update``, which replaces or
 adds those runs' limits and keeps the others): upper = value·(1 + margin), lower =
 value·(1 − margin). A thresholds file that does not exist yet is created by ``--update``: with
@@ -35,6 +35,8 @@ from gufic_bench.analysis.limits import (
 )
 from gufic_bench.base.errors import BenchError, ScenarioError
 from gufic_bench.base.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
+from gufic_bench.base.streams import out as out_
+from gufic_bench.base.streams import say
 from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
 from gufic_bench.orchestration.suite import Progress, default_jobs, run_all
 from gufic_bench.run.spec import RunSpec
@@ -168,7 +170,7 @@ def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
     row carries its run's manifest entry as ``_run`` (what its scenario was)."""
     from gufic_bench.store.verify import result_directory
 
-    df, manifest = result_directory(result_dir)
+    df, manifest = result_directory(result_dir, partial=True)
     rows = df.to_dict("records")
     for row, run in zip(rows, manifest["runs"], strict=True):
         row["_run"] = run if isinstance(run, dict) else {}
@@ -271,6 +273,13 @@ def main_check(argv: list[str]) -> int:
             "check --update: the package's own limits are not rewritten in an installed package; "
             "name your own file: --thresholds MINE.toml (created if missing)"
         )
+    dt_errors: dict = {}
+    if args.update:  # what --update writes and reads is checked before any run
+        _check_writable(args.thresholds)
+        for d in args.convergence or []:
+            from gufic_bench.analysis.convergence import time_step_errors
+
+            dt_errors |= time_step_errors(d)
     controllers, scenarios = _names(args.controller), _names(args.scenario)
     names = _scenario_names(scenarios)
 
@@ -306,7 +315,7 @@ def main_check(argv: list[str]) -> int:
         if args.skip_failed:
             for r in rows:
                 if r["status"] != "ok":
-                    print(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
+                    out_(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
                     skipped.add(row_id(r))
             rows = [r for r in rows if r["status"] == "ok"]
         files = _scenario_files(args.result_dir, args.thresholds) if args.result_dir else {}
@@ -318,27 +327,27 @@ def main_check(argv: list[str]) -> int:
                     files[sp.scenario.name] = os.path.relpath(
                         f.resolve(), args.thresholds.resolve().parent
                     )
-        dt_errors: dict = {}
-        for d in args.convergence or []:
-            from gufic_bench.analysis.convergence import time_step_errors
-
-            dt_errors |= time_step_errors(d)
         fresh = new_limits(rows, args.margin, files, dt_errors)
         for lim in fresh:
             dropped = [k for k in (*limited_metrics("max"), *limited_metrics("min"))
                        if k not in lim.upper and k not in lim.lower]  # fmt: skip
             if dropped:
-                print(f"no limit: {lim.run_id}: {', '.join(dropped)} (no value in "
-                      f"{args.result_dir or 'the fresh run'}: NaN or missing)")  # fmt: skip
+                out_(f"no limit: {lim.run_id}: {', '.join(dropped)} (no value in "
+                     f"{args.result_dir or 'the fresh run'}: NaN or missing)")  # fmt: skip
         # DIR's runs replace or join the file's; fresh runs replace theirs, and a fresh run left
         # without limits by --skip-failed leaves the file
         if args.result_dir is None:
             limits = [l for l in limits if l.run_id not in skipped]
         out = merge(limits, fresh)
+        if not out:
+            raise BenchError(
+                f"check --update: --skip-failed left out every run ({len(skipped)} failed or "
+                f"suspect), so {args.thresholds} would hold no [[run]]; nothing written"
+            )
         plugins = _plugin_versions(args.result_dir, specs)
         write_thresholds(args.thresholds, out, args.margin, package_versions(versions), plugins)
-        print(f"{'wrote' if exists else 'created'} {args.thresholds} ({len(fresh)} runs from "
-              f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
+        out_(f"{'wrote' if exists else 'created'} {args.thresholds} ({len(fresh)} runs from "
+             f"{args.result_dir or 'fresh runs'}, {len(out)} in all, margin {args.margin})")  # fmt: skip
         return 0
     by_id: dict[str, list] = {}
     for r in rows:  # the members of an ensemble share their run's id: each is judged
@@ -370,18 +379,32 @@ def main_check(argv: list[str]) -> int:
     set_on = meta.get("versions", {})
     moved = {k: (set_on[k], v) for k, v in versions.items() if k in set_on and set_on[k] != v}
     verdicts = judge(covered, by_id)
-    print(format_verdicts(verdicts))
+    # the verdict stands whatever becomes of the output: a reader that goes away (check | head)
+    # cuts the lines, never the exit code (gufic_bench/base/streams.py)
+    out_(format_verdicts(verdicts))
     for k, (old, new) in moved.items():
-        print(f"note: limits were set on {k} {old}; this is {k} {new}", file=sys.stderr)
+        say(f"note: limits were set on {k} {old}; this is {k} {new}")
     for line in unmatched:
-        print(f"note: not judged: {line}", file=sys.stderr)
+        say(f"note: not judged: {line}")
     if args.result_dir is not None and len(covered) < len(limits):
-        print(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
-              f"{args.result_dir}", file=sys.stderr)  # fmt: skip
+        say(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
+            f"{args.result_dir}")  # fmt: skip
     breaches = [v for v in verdicts if not v.ok]
     for v in breaches:
         what = v.metric if v.kind in ("status", "missing") else (
             f"{v.metric} = {v.value:.6g}, limit {v.kind} {v.limit:.6g}")  # fmt: skip
-        print(f"breach: {v.run_id}: {what}", file=sys.stderr)
-    print(f"{len(verdicts) - len(breaches)}/{len(verdicts)} within limits ({args.thresholds})")
+        say(f"breach: {v.run_id}: {what}")
+    out_(f"{len(verdicts) - len(breaches)}/{len(verdicts)} within limits ({args.thresholds})")
     return 1 if breaches else 0
+
+
+def _check_writable(path: Path) -> None:
+    """``check --update`` can write ``path``, or one line says why, before any run."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise BenchError(f"--thresholds {path}: a directory; name a thresholds file (.toml)")
+    if not folder.is_dir():
+        raise BenchError(f"--thresholds {path}: its folder {folder} does not exist; create it "
+                         "or name a file in an existing folder")  # fmt: skip
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise BenchError(f"--thresholds {path}: cannot be written (permission denied)")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -35,6 +36,10 @@ except ModuleNotFoundError:  # the package works without it, uncompiled
 COMPILED = _numba is not None and os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")
 
 
+#: What marks a file that compiles code: a ``@jit`` decorator or a ``jit(...)`` call.
+_COMPILES = re.compile(rb"@(?:\w+\.)?jit\b|\bjit\(")
+
+
 def _compiled_sources() -> list[Path]:
     """The source files of gufic_bench and of its adapters (gufic_bench.backends) that compile
     code with :func:`jit`."""
@@ -42,7 +47,7 @@ def _compiled_sources() -> list[Path]:
     spec = importlib.util.find_spec("gufic_bench.backends")
     roots += [Path(p) for p in (spec.submodule_search_locations or [])] if spec else []
     files = sorted({f for r in roots for f in r.rglob("*.py")})
-    return [f for f in files if b"jit" in f.read_bytes()]
+    return [f for f in files if _COMPILES.search(f.read_bytes())]
 
 
 def cache_dir() -> Path:
@@ -100,7 +105,9 @@ class _JitClock:
             def on_start(self, ev) -> None:
                 if not clock.said.value:
                     clock.said.value = 1
-                    print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+                    from gufic_bench.base.streams import say
+
+                    say(COMPILE_NOTICE)  # inside numba's compile: never raises
 
             def on_end(self, ev) -> None:
                 pass

@@ -46,13 +46,18 @@ def _table(result_dir: Path, name: str, data: bytes) -> pd.DataFrame:
     lacking = [c for c in KEY_COLUMNS if c not in df.columns]
     if lacking:
         raise _corrupt(result_dir, f"{name} lacks the columns {', '.join(lacking)}")
+    from gufic_bench.metrics import all_metrics
+    from gufic_bench.store.readers import numeric
+
+    numeric(Path(result_dir) / name, df, [m.name for m in all_metrics()])
     return df
 
 
-def result_directory(result_dir: Path) -> tuple[pd.DataFrame, dict]:
+def result_directory(result_dir: Path, partial: bool = False) -> tuple[pd.DataFrame, dict]:
     """(summary.csv, manifest) of a result directory, verified against its manifest: a
-    summary.csv cut short, edited or garbled, or a directory an interruption left partial, is
-    refused (exit 2) instead of analysed."""
+    summary.csv cut short, edited or garbled is refused (exit 2) instead of analysed; so is a
+    directory an interruption left partial, unless ``partial`` (``check DIR`` judges the runs it
+    holds, with a notice naming how many are missing)."""
     result_dir = Path(result_dir)
     summary = result_dir / "summary.csv"
     if not summary.is_file():
@@ -60,7 +65,14 @@ def result_directory(result_dir: Path) -> tuple[pd.DataFrame, dict]:
     manifest = _manifest(result_dir)
     if not isinstance(manifest.get("runs"), list):
         raise _corrupt(result_dir, "manifest.json has no list of runs")
-    if manifest.get("partial"):
+    if manifest.get("partial") and partial:
+        from gufic_bench.base.notes import note
+
+        missing = manifest.get("missing") if isinstance(manifest.get("missing"), list) else []
+        note(f"{result_dir}: an interrupted command's results ({len(manifest['runs'])} runs "
+             f"kept, {len(missing)} missing: the same command completes them); judging the runs "
+             "it holds")  # fmt: skip
+    elif manifest.get("partial"):
         raise _corrupt(result_dir, f"an interrupted command's results "
                        f"({len(manifest.get('missing') or [])} runs missing); run the same "
                        "command again to complete them")  # fmt: skip
