@@ -33,8 +33,9 @@ from gufic_bench.analysis.limits import (
     row_id,
     write_thresholds,
 )
-from gufic_bench.base.errors import BenchError, ScenarioError
+from gufic_bench.base.errors import BenchError, EntryUnavailable, ScenarioError
 from gufic_bench.base.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
+from gufic_bench.base.registry import BACKENDS, one_line
 from gufic_bench.base.streams import out as out_
 from gufic_bench.base.streams import say
 from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
@@ -69,6 +70,23 @@ def specs_for(path: Path, limits: list[Limits]) -> list[RunSpec]:
                 l.contact_model, l.preset)
         for l in limits
     ]  # fmt: skip
+
+
+def installed_only(limits: list[Limits]) -> list[Limits]:
+    """The limits whose engine's package is installed; each engine that is not is named in a
+    notice with what installs it and every cell of it left unjudged (``check`` from a wheel
+    without the drake extra judges MuJoCo and PyBullet, and says which Drake cells it skipped)."""
+    missing: dict[str, str] = {}
+    for b in sorted({l.backend for l in limits}):
+        try:
+            load_backend(b)
+        except EntryUnavailable as exc:
+            missing[b] = BACKENDS.install_hint(b) or one_line(exc)
+    for b, hint in missing.items():
+        cells = [l.run_id for l in limits if l.backend == b]
+        say(f"note: check: {len(cells)} runs on {b} not judged, its package is not installed "
+            f"({hint}): {', '.join(cells)}")  # fmt: skip
+    return [l for l in limits if l.backend not in missing]
 
 
 def default_specs(scenarios: list[str] | None = None) -> list[RunSpec]:
@@ -302,6 +320,10 @@ def main_check(argv: list[str]) -> int:
             )
     else:
         if limits:
+            if not args.update:  # --update writes what it ran: every engine it names must run
+                chosen = installed_only(chosen)
+                if not chosen:
+                    raise BenchError(f"{args.thresholds}: none of its engines is installed")
             specs = specs_for(args.thresholds, chosen)
         else:
             specs = [sp for sp in default_specs(scenarios) if kept(sp.scenario.name, sp.controller)]
