@@ -41,7 +41,7 @@ from gufic_bench.base.schema import words
 from gufic_bench.commands.compile_time import SHORT_RUN_S, measure_compile_time
 from gufic_bench.config.ik import solve_ik, start_pose
 from gufic_bench.config.scenario import Scenario, load_scenario
-from gufic_bench.config.task import joint_guess
+from gufic_bench.config.task import scene_guess
 from gufic_bench.controllers import make_controller
 from gufic_bench.maths import jit
 from gufic_bench.run.runner import run
@@ -93,7 +93,7 @@ def split_timing(
             pass
         ctrl = make_controller(controller, scenario)
         p0, R0 = start_pose(scenario.task)
-        q_guess = joint_guess(scenario.task.start, len(backend.joint_limits[0]), scenario.file)
+        q_guess = scene_guess(scenario.task.start, scenario.scene, len(backend.joint_limits[0]))
         q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
         s = backend.reset(q0)
         ctrl.reset(s)
@@ -156,7 +156,7 @@ def bare_engine_us(
     backend = load_backend(backend_name)(scenario.scene, contact_model)
     try:
         p0, R0 = start_pose(scenario.task)
-        q_guess = joint_guess(scenario.task.start, len(backend.joint_limits[0]), scenario.file)
+        q_guess = scene_guess(scenario.task.start, scenario.scene, len(backend.joint_limits[0]))
         q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
         backend.reset(q0)
         try:

@@ -51,6 +51,14 @@ def run_parser() -> argparse.ArgumentParser:
         help=f"scenario name or path to a .toml file (repeatable; default: {', '.join(PAPER_SUITE)})",
     )
     ap.add_argument(
+        "--robot",
+        action="append",
+        default=None,
+        help="robot name or path to a folder with a robot.toml, for every scenario (repeatable "
+        "or a comma list; default: each scenario's own robot). Another robot than a scenario's "
+        "own names its runs <scenario>.<robot>__...",
+    )
+    ap.add_argument(
         "--controller",
         default=None,
         help="comma list of registered controllers (default: every controller the scenario "
@@ -159,7 +167,8 @@ def build_specs(args: argparse.Namespace) -> list:
             raise BenchError(
                 f"--controller: unknown '{c}'; registered controllers: {words(registered)}"
             )
-    scenarios = [load_scenario(s) for s in (args.scenario or PAPER_SUITE)]
+    robots = [r for arg in (getattr(args, "robot", None) or []) for r in _comma(arg)] or [None]
+    scenarios = [load_scenario(s, r) for s in (args.scenario or PAPER_SUITE) for r in robots]
     models = {sc.file: _contact_models(sc, backends, args.contact_model) for sc in scenarios}
     presets = _comma(args.preset) if args.preset is not None else [None]
     if not presets:
@@ -186,7 +195,7 @@ def build_specs(args: argparse.Namespace) -> list:
     check_run_ids(specs)
     seen = set()
     for sp in specs:  # one start-pose check per scene (the controller does not change it)
-        key = (sp.scenario.file, sp.backend, sp.contact_model)
+        key = (sp.scenario.file, sp.scenario.name, sp.backend, sp.contact_model)
         if key not in seen:
             seen.add(key)
             try:

@@ -20,10 +20,11 @@ from typing import Any
 
 from gufic_bench.base import schema
 from gufic_bench.base.errors import ScenarioError
-from gufic_bench.base.paths import ROBOT_DIR, SCENARIO_DIR, scenario_files
+from gufic_bench.base.paths import SCENARIO_DIR, scenario_files
 from gufic_bench.base.registry import CONTROLLERS
 from gufic_bench.base.schema import Reader, read_toml, words
 from gufic_bench.config.contact import load_library, merge_contact
+from gufic_bench.config.robot import load_robot, resolve_robot
 from gufic_bench.config.scene import Scene
 from gufic_bench.config.task import Task, read_task
 from gufic_bench.surfaces import read_surfaces
@@ -126,32 +127,47 @@ def _controllers(r: Reader) -> dict[str, Any]:
 
 
 def _robot(r: Reader) -> Path:
-    """``robot``: a name of a built-in robot (a folder under robots/), or, with a "/" in it, a
-    path to a folder holding a robot.toml, relative to the scenario file's folder."""
-    robot = r.string("robot")
-    if "/" in robot or "\\" in robot:
-        d = Path(robot) if Path(robot).is_absolute() else Path(r.file).parent / robot
-        if not (d / "robot.toml").is_file():
-            raise r.fail("robot", f"a folder with a robot.toml (looked in {d})", robot)
-        return d
-    known = sorted(p.name for p in ROBOT_DIR.iterdir() if (p / "robot.toml").is_file())
-    if not SAFE_NAME.fullmatch(robot) or not (ROBOT_DIR / robot / "robot.toml").is_file():
-        raise r.fail(
-            "robot",
-            f"the name of a robot under robots/ (known: {words(known)}), or a path to a folder "
-            "with a robot.toml (relative to this file)",
-            robot,
-        )
-    return ROBOT_DIR / robot
+    """``robot``: a registered robot's name (gufic_bench.config.robot: built-in, or from an
+    installed distribution), or, with a "/" in it, a path to a folder holding a robot.toml,
+    relative to the scenario file's folder."""
+    return resolve_robot(r.file, r.key("robot"), r.string("robot"), Path(r.file).parent)
 
 
-def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
-    """Validate a parsed TOML document; raise :class:`ScenarioError` on the first problem."""
+def _override(data: dict[str, Any], file: str, robot: str) -> tuple[dict[str, Any], bool]:
+    """The document with its ``robot`` replaced by ``robot`` (``--robot``: a name or a folder,
+    relative to the working directory), and whether that is another robot than the file's own.
+    Another robot names the scenario ``<name>.<robot>`` (so its runs' ids name the robot; the
+    file's own robot keeps every id as it was)."""
+    folder = resolve_robot("--robot", "robot", robot, Path.cwd())
+    own_value = data.get("robot")
+    if isinstance(own_value, str):
+        try:
+            own = resolve_robot(file, "robot", own_value, Path(file).parent)
+        except ScenarioError:
+            own = None
+        if own is not None and own.resolve() == folder.resolve():
+            return data, False
+    name = load_robot(folder).name
+    out = dict(data)
+    out["robot"] = robot if ("/" not in robot and "\\" not in robot) else str(folder.resolve())
+    if isinstance(data.get("name"), str):
+        out["name"] = f"{data['name']}.{name}"
+    return out, True
+
+
+def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) -> Scenario:
+    """Validate a parsed TOML document; raise :class:`ScenarioError` on the first problem.
+    ``robot`` (``--robot``) replaces the file's robot (:func:`_override`)."""
+    own_robot = True
+    if robot is not None:
+        data, other = _override(data, file, robot)
+        own_robot = not other
     top = Reader(file, data)
     name = top.string("name")
     if not SAFE_NAME.fullmatch(name):
         raise top.fail("name", f"{schema.SAFE_NAME_TEXT}; it names result files", name)
     robot_dir = _robot(top)
+    description = load_robot(robot_dir)  # validated before anything runs
     dt = top.number("dt", positive=True, hi=0.1)
     duration = top.number("duration", positive=True)
     if duration < dt:
@@ -167,6 +183,8 @@ def parse_scenario(data: dict[str, Any], file: str) -> Scenario:
         file=file,
         robot=top.data["robot"],
         robot_dir=robot_dir,
+        own_robot=own_robot,
+        q_reference=description.q_reference,
         dt=dt,
         gravity=top.vector("gravity", 3),  # type: ignore[arg-type]
         surfaces=read_surfaces(file, top.get("surface")),
@@ -195,12 +213,13 @@ def resolve_scenario_path(name_or_path: str) -> Path:
     return SCENARIO_DIR / f"{name_or_path}.toml"
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load and validate one scenario file."""
+def load_scenario(name_or_path: str | Path, robot: str | None = None) -> Scenario:
+    """Load and validate one scenario file; ``robot`` (a robot's name or folder) replaces the
+    file's robot."""
     path = resolve_scenario_path(str(name_or_path))
     if not path.is_file():
         known = ", ".join(p.stem for p in scenario_files())
         raise ScenarioError(
             str(path), "<file>", f"an existing scenario file (known names: {known})"
         )
-    return parse_scenario(read_toml(path, "scenario file"), str(path))
+    return parse_scenario(read_toml(path, "scenario file"), str(path), robot)

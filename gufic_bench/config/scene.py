@@ -29,6 +29,11 @@ class Scene:
     gravity: tuple[float, float, float]
     surfaces: tuple[Surface, ...]
     contact: Mapping[str, ContactModels]
+    #: False: ``--robot`` put another robot than the scenario file's own into this scene.
+    own_robot: bool = True
+    #: The robot's ``q_reference`` (robot.toml), the IK seed when the scenario's
+    #: ``start.q_guess`` is for another robot (gufic_bench.config.task.joint_guess).
+    q_reference: tuple[float, ...] | None = None
 
     def contact_models(self, engine: str) -> ContactModels:
         """The models ``engine`` may build (library models with this scenario's changes)."""

@@ -6,6 +6,7 @@ filter. Controllers never see contact parameters.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,17 +68,35 @@ def read_start(r: Reader, njoints: int | None = None) -> Start:
     return s
 
 
-def joint_guess(start: Start, nq: int, file: str) -> np.ndarray:
-    """The IK seed ``q_guess`` of a start for a robot of ``nq`` joints; a refusal naming the
-    scenario ``file`` and the key when its length is another."""
+def joint_guess(
+    start: Start,
+    nq: int,
+    file: str,
+    reference: Sequence[float] | None = None,
+    own_robot: bool = True,
+) -> np.ndarray:
+    """The IK seed of a start for a robot of ``nq`` joints: the scenario's ``q_guess`` when it
+    is for this robot (``own_robot``) and has ``nq`` numbers; else the robot's ``reference``
+    configuration (robot.toml ``q_reference``) when it has one; else ``q_guess`` if its length
+    fits; else a refusal naming the scenario ``file`` and the key."""
+    if own_robot and len(start.q_guess) == nq:
+        return np.array(start.q_guess)
+    if reference is not None and len(reference) == nq:
+        return np.array(reference, dtype=float)
     if len(start.q_guess) != nq:
         raise ScenarioError(
             file,
             "start.q_guess",
-            f"a list of {nq} numbers, one per joint of the scenario's robot",
+            f"a list of {nq} numbers, one per joint of the scenario's robot (or a "
+            "q_reference in its robot.toml)",
             f"{len(start.q_guess)} numbers",
         )
     return np.array(start.q_guess)
+
+
+def scene_guess(start: Start, scene, nq: int) -> np.ndarray:
+    """:func:`joint_guess` for a scene (its robot's reference and whether it is the file's)."""
+    return joint_guess(start, nq, scene.file, scene.q_reference, scene.own_robot)
 
 
 def read_task(top: Reader, dt: float) -> Task:

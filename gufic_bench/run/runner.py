@@ -22,7 +22,7 @@ import numpy as np
 from gufic_bench.base.errors import BenchError, EngineFailure
 from gufic_bench.config.ik import solve_ik, start_pose
 from gufic_bench.config.scenario import Scenario
-from gufic_bench.config.task import joint_guess
+from gufic_bench.config.task import scene_guess
 from gufic_bench.controllers import make_controller
 from gufic_bench.controllers.base import plain
 from gufic_bench.maths.jit import jit_seconds
@@ -71,7 +71,7 @@ def _start_configuration(
     this backend."""
     lo, hi = backend.joint_limits
     p0, R0 = perturb(*start_pose(sc.task), member)
-    q_guess = joint_guess(sc.task.start, len(lo), sc.file)
+    q_guess = scene_guess(sc.task.start, sc.scene, len(lo))
     try:
         q0, ik_res = solve_ik(backend.kinematics, p0, R0, q_guess, (lo, hi))
     except BenchError as exc:
