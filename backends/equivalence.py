@@ -1,6 +1,7 @@
 """Same robot in every engine: MuJoCo, Pinocchio, PyBullet and Drake compared quantity by quantity.
 
-``python -m backends.equivalence [--n 200] [--seed 0] [--scenario plane_circle]`` prints a
+``python -m backends.equivalence [--n 200] [--seed 0] [--scenario plane_circle] [--robot NAME|PATH]``
+prints a
 table and exits 1 when a tolerance fails. What it checks:
 
 1. **Rigid-body terms** at ``n`` random states (q uniform within the joint limits, q̇ uniform in
@@ -43,6 +44,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from gufic_bench.config.robot import tool_mass
 from gufic_bench.config.scenario import load_scenario
 from gufic_bench.config.scene import Scene
 from gufic_bench.maths.se3 import log_so3
@@ -61,7 +63,6 @@ TOL_FREE_RESIDUAL = 1e-6
 QUANTITIES = ("p", "R", "J_b", "M", "bias")
 #: Drake's static 10 N press must read 10 N less the fingers' weight to this (N).
 TOL_PRESS = 0.1
-FINGER_MASS = 0.02  # kg, both fingers: what the F/T sensor carries besides the contact
 
 
 @dataclass(frozen=True)
@@ -220,7 +221,8 @@ def drake_rows(sc: Scene, n: int, seed: int, rollout: bool) -> list[Row]:
         )
     )
     pressed = press(DrakeBackend(sc, "point_tamsi"), sc, 10.0)
-    expected = 10.0 - FINGER_MASS * abs(sc.gravity[2])
+    # what the F/T sensor carries besides the contact: from the robot (the Indy7's fingers: 0.02 kg)
+    expected = 10.0 - tool_mass(dk.robot) * abs(sc.gravity[2])
     rows.append(Row("Drake F/T sensor sign", "10 N press: F_z reading (N)", pressed.reading, None))
     rows.append(
         Row(
@@ -261,9 +263,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=200, help="random joint states (default 200)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenario", default="plane_circle", help="scenario name or path")
+    ap.add_argument(
+        "--robot",
+        default=None,
+        help="robot name or folder with a robot.toml (default: the scenario's own robot)",
+    )
     ap.add_argument("--quick", action="store_true", help="rigid-body terms only (no rollouts)")
     args = ap.parse_args(argv)
-    sc = load_scenario(args.scenario).scene
+    sc = load_scenario(args.scenario, args.robot).scene
     from .drake.backend import DrakeBackend
 
     for cls in (MujocoBackend, PybulletBackend, DrakeBackend):  # every surface builds, or exit 2

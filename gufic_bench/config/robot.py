@@ -309,3 +309,24 @@ def resolve_robot(file: str, key: str, value: str, relative_to: Path | None) -> 
             value,
         )  # fmt: skip
     return robot_folder(value)
+
+
+def tool_mass(robot: RobotDescription) -> float:
+    """The mass (kg) the F/T sensor carries: the sensor body and its subtree (adapter, TCP
+    frame, pads) in the URDF — a static press reads the contact force less its weight."""
+    root = ET.parse(robot.urdf_path).getroot()
+    children: dict[str, list[str]] = {}
+    for j in root.iter("joint"):
+        parent, child = j.find("parent"), j.find("child")
+        if parent is not None and child is not None:
+            children.setdefault(str(parent.get("link")), []).append(str(child.get("link")))
+    mass = {}
+    for link in root.iter("link"):
+        m = link.find("inertial/mass")
+        mass[str(link.get("name"))] = float(m.get("value", "0")) if m is not None else 0.0
+    total, todo = 0.0, [robot.sensor_body]
+    while todo:
+        name = todo.pop()
+        total += mass.get(name, 0.0)
+        todo += children.get(name, [])
+    return total
