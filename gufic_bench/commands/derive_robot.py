@@ -67,6 +67,7 @@ class Recipe:
     damping: float  # N·m·s/rad, every arm joint
     armature: tuple[float, ...]  # kg·m²
     q_reference: tuple[float, ...]
+    max_dt: float | None  # s: the built-in scenarios' gains are stable up to this step
     note: str  # robot.toml's header: where the constants come from
 
 
@@ -82,6 +83,7 @@ PANDA = Recipe(
     damping=1.0,
     armature=(0.1,) * 7,
     q_reference=(0.0, 0.0, 0.0, -1.5707963267948966, 0.0, 1.5707963267948966, 0.7853981633974483),
+    max_dt=0.0002,
     note=(
         "# Franka Emika Panda (7 DoF) from example-robot-data, with the benchmark's F/T adapter and\n"
         "# two-pad tool on the flange instead of the Franka Hand (docs/model-reference.md).\n"
@@ -89,6 +91,10 @@ PANDA = Recipe(
         "# armature: Franka publishes no rotor inertia; 0.1 kg·m² per joint, the value MuJoCo\n"
         "# Menagerie's franka_emika_panda model uses (docs/model-reference.md gives the reasoning).\n"
         "# joint damping 1.0 N·m·s/rad (in the URDF): Menagerie's value, and the Indy7's.\n"
+        "# max_dt: the scenarios' K_d = 500 on a rotational task inertia of 0.10 kg·m² (the\n"
+        "# Indy7's: 0.48) makes dt·K_d/λ_min = 5.1 at 1 ms, past the explicit step's limit of 2\n"
+        "# (every law diverges within 3 ms; 0.5 ms too); 0.2 ms gives 1.02, the Indy7's 1.05 at\n"
+        "# 1 ms, with the paper's gains unchanged (docs/model-reference.md).\n"
     ),
 )
 #: Every robot this command derives, by name.
@@ -192,7 +198,8 @@ def robot_toml(recipe: Recipe, sha: str) -> str:
         'sensor_body = "ft_adapter"\n'
         'tool_collision_links = ["finger_left", "finger_right"]\n'
         f"q_reference = {_list(recipe.q_reference)}   # rad: tool down over the workspace\n"
-        "\n[source]\n"
+        + (f"max_dt = {recipe.max_dt!r}   # s\n" if recipe.max_dt is not None else "")
+        + "\n[source]\n"
         f'package = "{recipe.distribution}"\n'
         f'version = "{recipe.version}"\n'
         f'file = "{recipe.file}"\n'

@@ -61,6 +61,7 @@ class RobotDescription:
       workspace: the IK seed of a scene whose scenario's ``start.q_guess`` is for another robot,
       and of the engine diagnostics (backends/pybullet/armature.py); without it they use the
       Indy7's.
+    * ``max_dt`` — optional: the largest stable control step with the scenarios' gains (s).
     * ``source`` — for a robot derived from a packaged description: package, version, file
       inside the package and its sha256 (``[source]`` of robot.toml; empty otherwise).
     """
@@ -75,6 +76,9 @@ class RobotDescription:
     sensor_body: str
     tool_collision_links: tuple[str, ...]
     q_reference: tuple[float, ...] | None = None
+    #: The largest time step (s) the built-in scenarios' gains are stable with on this robot: a
+    #: scenario with a larger ``dt`` runs at this one (recorded in the run's scenario).
+    max_dt: float | None = None
     source: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
 
     @property
@@ -242,6 +246,7 @@ def load_robot(robot_dir: str | Path) -> RobotDescription:
         sensor_body=_string(r, "sensor_body"),
         tool_collision_links=_names(r, "tool_collision_links"),
         q_reference=r.vector("q_reference", len(joints)) if r.has("q_reference") else None,
+        max_dt=r.number("max_dt", positive=True, hi=0.1) if r.has("max_dt") else None,
         source=_source(r),
     )
     r.done()

@@ -24,7 +24,7 @@ from gufic_bench.base.paths import SCENARIO_DIR, scenario_files
 from gufic_bench.base.registry import CONTROLLERS
 from gufic_bench.base.schema import Reader, read_toml, words
 from gufic_bench.config.contact import load_library, merge_contact
-from gufic_bench.config.robot import load_robot, resolve_robot
+from gufic_bench.config.robot import RobotDescription, load_robot, resolve_robot
 from gufic_bench.config.scene import Scene
 from gufic_bench.config.task import Task, read_task
 from gufic_bench.surfaces import read_surfaces
@@ -155,6 +155,16 @@ def _override(data: dict[str, Any], file: str, robot: str) -> tuple[dict[str, An
     return out, True
 
 
+def _robot_step(data: dict[str, Any], robot: RobotDescription) -> dict[str, Any]:
+    """The document with ``dt`` lowered to the robot's ``max_dt`` (robot.toml) when it is
+    larger: the step the scenario's gains are stable with on that robot. The document is the
+    run's record, so the step it ran at is in its identity and manifest."""
+    dt = data.get("dt")
+    if robot.max_dt is None or not schema.is_number(dt) or dt <= robot.max_dt:
+        return data
+    return dict(data, dt=robot.max_dt)
+
+
 def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) -> Scenario:
     """Validate a parsed TOML document; raise :class:`ScenarioError` on the first problem.
     ``robot`` (``--robot``) replaces the file's robot (:func:`_override`)."""
@@ -163,11 +173,14 @@ def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) ->
         data, other = _override(data, file, robot)
         own_robot = not other
     top = Reader(file, data)
+    robot_dir = _robot(top)
+    description = load_robot(robot_dir)  # validated before anything runs
+    data = _robot_step(data, description)
+    top = Reader(file, data)
+    top.get("robot")
     name = top.string("name")
     if not SAFE_NAME.fullmatch(name):
         raise top.fail("name", f"{schema.SAFE_NAME_TEXT}; it names result files", name)
-    robot_dir = _robot(top)
-    description = load_robot(robot_dir)  # validated before anything runs
     dt = top.number("dt", positive=True, hi=0.1)
     duration = top.number("duration", positive=True)
     if duration < dt:
