@@ -198,6 +198,7 @@ def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) ->
         robot_dir=robot_dir,
         own_robot=own_robot,
         q_reference=description.q_reference,
+        robot_source=MappingProxyType(dict(description.source)),
         dt=dt,
         gravity=top.vector("gravity", 3),  # type: ignore[arg-type]
         surfaces=read_surfaces(file, top.get("surface")),

@@ -7,7 +7,7 @@ engine, gravity and the time step. Engines never see gains, trajectories or desi
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from gufic_bench.base.errors import ScenarioError
@@ -34,6 +34,9 @@ class Scene:
     #: The robot's ``q_reference`` (robot.toml), the IK seed when the scenario's
     #: ``start.q_guess`` is for another robot (gufic_bench.config.task.joint_guess).
     q_reference: tuple[float, ...] | None = None
+    #: For a robot derived from a packaged description: package, version, file, sha256
+    #: (robot.toml ``[source]``; empty otherwise). Every run's manifest entry records it.
+    robot_source: Mapping[str, str] = field(default_factory=dict)
 
     def contact_models(self, engine: str) -> ContactModels:
         """The models ``engine`` may build (library models with this scenario's changes)."""

@@ -287,6 +287,8 @@ def finish(
     }  # fmt: skip
     if w.engine_log:
         config["engine_log"] = w.engine_log
+    if sc.scene.robot_source:  # a robot derived from a packaged description
+        config["robot_source"] = dict(sc.scene.robot_source)
     return RunResult(
         spec=spec,
         status=status,
