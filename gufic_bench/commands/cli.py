@@ -167,7 +167,10 @@ def build_specs(args: argparse.Namespace) -> list:
             raise BenchError(
                 f"--controller: unknown '{c}'; registered controllers: {words(registered)}"
             )
-    robots = [r for arg in (getattr(args, "robot", None) or []) for r in _comma(arg)] or [None]
+    robots = list(
+        dict.fromkeys(r for arg in (getattr(args, "robot", None) or []) for r in _comma(arg))
+    )
+    robots = robots or [None]  # each scenario's own robot
     scenarios = [load_scenario(s, r) for s in (args.scenario or PAPER_SUITE) for r in robots]
     models = {sc.file: _contact_models(sc, backends, args.contact_model) for sc in scenarios}
     presets = _comma(args.preset) if args.preset is not None else [None]

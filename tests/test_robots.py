@@ -1,0 +1,202 @@
+"""Robots as a registry (gufic_bench/config/robot.py): built-in folders, an installed
+distribution's entry point, a folder by path; the URDF's physics refused before anything runs,
+naming the file and the link; ``--robot`` on the main command; the Panda's derivation."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import sys
+import types
+from importlib.metadata import EntryPoint
+from pathlib import Path
+
+import pytest
+
+from gufic_bench.base import registry
+from gufic_bench.base.errors import BenchError, ScenarioError
+from gufic_bench.base.paths import ROBOT_DIR
+from gufic_bench.config.robot import load_robot, robot_folder, robot_names, tool_mass
+from gufic_bench.config.scenario import load_scenario
+
+INDY7 = ROBOT_DIR / "indy7"
+PANDA = ROBOT_DIR / "panda"
+
+
+def test_builtin_robots_are_registered():
+    names = robot_names()
+    assert {"indy7", "panda"} <= set(names)
+    assert robot_folder("indy7") == INDY7 and robot_folder("panda") == PANDA
+    with pytest.raises(BenchError, match=r"unknown robot 'ur5'.*indy7"):
+        robot_folder("ur5")
+
+
+def test_a_robot_from_an_entry_point(tmp_path, monkeypatch):
+    """A distribution's ``gufic_bench.robots`` entry: a module (its folder is the robot) or a
+    callable returning the folder; a scenario's ``robot`` key and --robot then name it."""
+    pkg = tmp_path / "myarm"
+    shutil.copytree(INDY7, pkg)
+    (pkg / "robot.toml").write_text(
+        (pkg / "robot.toml").read_text().replace('name = "indy7"', 'name = "myarm"')
+    )
+    mod = types.ModuleType("myarm_pkg")
+    mod.folder = lambda: pkg  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "myarm_pkg", mod)
+    eps = [EntryPoint("myarm", "myarm_pkg:folder", "gufic_bench.robots")]
+    real = registry.entry_points
+    monkeypatch.setattr(
+        registry,
+        "entry_points",
+        lambda group: eps if group == "gufic_bench.robots" else real(group=group),
+    )
+    assert "myarm" in robot_names() and robot_folder("myarm") == pkg
+    sc = load_scenario("plane_circle", "myarm")
+    assert sc.scene.robot_dir == pkg and sc.name == "plane_circle.myarm"
+    assert not sc.scene.own_robot
+
+
+def test_robot_override_names_the_run_only_for_another_robot():
+    from gufic_bench.run.spec import RunSpec
+
+    own = RunSpec(load_scenario("plane_circle"), "gic", "mujoco")
+    same = RunSpec(load_scenario("plane_circle", "indy7"), "gic", "mujoco")
+    other = RunSpec(load_scenario("plane_circle", "panda"), "gic", "mujoco")
+    assert own.run_id == same.run_id == "plane_circle__gic__mujoco__published"
+    assert same.scenario.raw == own.scenario.raw  # so the identity is the same
+    assert other.run_id == "plane_circle.panda__gic__mujoco__published"
+    assert other.scenario.raw["robot"] == "panda"
+
+
+def test_robot_by_path_and_refusals(tmp_path):
+    d = tmp_path / "arm"
+    shutil.copytree(INDY7, d)
+    sc = load_scenario("plane_circle", str(d))
+    assert sc.scene.robot_dir == d and sc.name == "plane_circle.indy7"
+    with pytest.raises(ScenarioError, match=r"--robot: key 'robot': .*known: indy7"):
+        load_scenario("plane_circle", "no_such_arm")
+    with pytest.raises(ScenarioError, match=r"a folder with a robot\.toml"):
+        load_scenario("plane_circle", str(tmp_path / "missing"))
+
+
+def test_cli_takes_repeatable_and_comma_robots():
+    """--robot repeatable and comma lists, a robot named twice run once; the file's own robot
+    keeps its ids."""
+    from gufic_bench.commands.cli import build_specs, run_parser
+
+    args = run_parser().parse_args(
+        ["--robot", "indy7,panda", "--robot", "panda", "--scenario", "plane_circle",
+         "--controller", "gic"]
+    )  # fmt: skip
+    ids = [sp.run_id for sp in build_specs(args)]
+    assert ids == [
+        "plane_circle__gic__mujoco__published",
+        "plane_circle.panda__gic__mujoco__published",
+    ]
+
+
+def test_a_robots_start_guess_and_step():
+    """The Indy7's 6-joint q_guess seeds nothing on the Panda: its q_reference does; the
+    Panda runs at its max_dt, the Indy7 at the scenario's dt."""
+    from gufic_bench.config.task import scene_guess
+
+    indy = load_scenario("plane_circle")
+    panda = load_scenario("plane_circle", "panda")
+    assert scene_guess(indy.task.start, indy.scene, 6).tolist() == list(indy.task.start.q_guess)
+    assert scene_guess(panda.task.start, panda.scene, 7).tolist() == list(
+        load_robot(PANDA).q_reference
+    )
+    assert indy.dt == 0.001 and panda.dt == load_robot(PANDA).max_dt == 0.0002
+    assert panda.raw["dt"] == 0.0002  # recorded as run
+
+
+def test_tool_mass_from_the_urdf():
+    assert tool_mass(load_robot(INDY7)) == pytest.approx(0.02)
+    assert tool_mass(load_robot(PANDA)) == pytest.approx(0.02)
+
+
+# --- the URDF's physics, refused naming the file and the link -------------------------------------
+
+PAD = '<collision name="finger_left_pad">'
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "what"),
+    [
+        ('<mass value="11.803"/>', '<mass value="-1.0"/>', "link link1 mass"),
+        ('ixx="0.001" ixy="0.0"', 'ixx="-0.001" ixy="0.0"', "link finger_left inertia"),
+        ('ixx="0.001" ixy="0.0"', 'ixx="0.01" ixy="0.0"', "triangle inequality"),
+        ('lower="-3.05432619" upper="3.05432619"', 'lower="1.0" upper="-1.0"', "joint joint1 limit"),
+        ('<box size="0.019000000000000003 0.0335 0.0853"/></geometry>\n    </collision>',
+         '<mesh filename="pad.stl"/></geometry>\n    </collision>', "link finger_left collision"),
+    ],
+)  # fmt: skip
+def test_urdf_physics_refused_naming_the_link(tmp_path, old, new, what):
+    d = tmp_path / "indy7"
+    shutil.copytree(INDY7, d)
+    urdf = d / "indy7.urdf"
+    text = urdf.read_text()
+    assert old in text
+    urdf.write_text(text.replace(old, new, 1))
+    with pytest.raises(ScenarioError) as err:
+        load_robot(d)
+    assert str(urdf) in str(err.value) and what in str(err.value)
+
+
+def test_link_without_inertial_and_package_uri_refused(tmp_path):
+    d = tmp_path / "indy7"
+    shutil.copytree(INDY7, d)
+    urdf = d / "indy7.urdf"
+    text = urdf.read_text()
+    urdf.write_text(text.replace("</robot>", '  <link name="bare"/>\n</robot>'))
+    with pytest.raises(ScenarioError, match=r"link bare.*<inertial>.*1 kg"):
+        load_robot(d)
+    mesh = '<visual><geometry><mesh filename="package://x/y.dae"/></geometry></visual>\n  </link>'
+    urdf.write_text(text.replace("  </link>", "  " + mesh, 1))
+    with pytest.raises(ScenarioError, match=r"package://"):
+        load_robot(d)
+
+
+def test_a_bad_robot_stops_the_scenario_before_anything_runs(tmp_path):
+    d = tmp_path / "arm"
+    shutil.copytree(INDY7, d)
+    urdf = d / "indy7.urdf"
+    urdf.write_text(urdf.read_text().replace('<mass value="11.803"/>', '<mass value="-1"/>'))
+    with pytest.raises(ScenarioError, match="link link1 mass"):
+        load_scenario("plane_circle", str(d))
+
+
+# --- the Panda's derivation ---------------------------------------------------------------------
+
+
+def test_panda_folder_records_its_source():
+    r = load_robot(PANDA)
+    assert r.nq == 7 and r.source["package"] == "example-robot-data"
+    assert r.source["version"] == "6.0.0" and len(r.source["sha256"]) == 64
+
+
+def test_panda_derivation_reproduces_the_committed_folder(tmp_path):
+    """derive-robot on the installed package writes robots/panda byte for byte, and the file
+    it read has the recorded sha256."""
+    pytest.importorskip(
+        "cmeel", reason="example-robot-data (pip install 'gufic_bench[robots]') is not installed"
+    )
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        distribution("example-robot-data")
+    except PackageNotFoundError:
+        pytest.skip("example-robot-data (pip install 'gufic_bench[robots]') is not installed")
+    from gufic_bench.commands.derive_robot import PANDA as RECIPE
+    from gufic_bench.commands.derive_robot import main, package_file
+
+    assert main(["panda", "--out", str(tmp_path / "p")]) == 0
+    for name in ("robot.toml", "panda.urdf"):
+        assert (tmp_path / "p" / name).read_bytes() == (PANDA / name).read_bytes(), name
+    _, data = package_file(RECIPE)
+    assert hashlib.sha256(data).hexdigest() == load_robot(PANDA).source["sha256"]
+
+
+def test_panda_urdf_has_no_mesh_and_primitive_pads():
+    text = Path(PANDA / "panda.urdf").read_text()
+    assert "<mesh" not in text and "package://" not in text
+    assert text.count("<collision") == 2 and "panda_hand" not in text
