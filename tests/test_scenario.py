@@ -102,7 +102,7 @@ def test_a_scenario_overrides_single_keys_of_a_library_model(tmp_path):
         ("natural_frequency = 5.0", "natural_frequency = 5000.0", "filter.natural_frequency", "ω_n"),
         ('default = "published"', 'default = "stiff"', "contact.mujoco.default", "one of published"),
         ("omega = 1.0", "omega = 1.0\nphase_deg = true", "trajectory.phase_deg", "a number"),
-        ('robot = "indy7"', 'robot = "ur5"', "robot", "a robot under robots/"),
+        ('robot = "indy7"', 'robot = "ur5"', "robot", "the name of a robot (known: indy7"),
         ("value = [0.0, 0.0, 10.0, 0.0, 0.0, 0.0]", "value = [0.0, 0.0, true, 0.0, 0.0, 0.0]",
          "desired_wrench.value[2]", "a number"),
     ],
