@@ -50,8 +50,7 @@ class MovedModule(types.ModuleType):
         if not self.__dict__.get("_warned"):
             self.__dict__["_warned"] = True
             warnings.warn(
-                f"{self.__name__} moved to {new}: import it from there",
-                DeprecationWarning,
+                f"{self.__name__} moved to {new}: import it from there", DeprecationWarning,
                 stacklevel=3,
             )
         return importlib.import_module(new)

@@ -73,9 +73,7 @@ def test_a_sweeps_tank_bounds_are_each_variants_own(tmp_path, capsys):
     under 6 J, each at its own value."""
     key = "controllers.gufic.force_tank.lower"
     df = _sweep_rows(key, [0.5, 6.0], tank=3.0)
-    d = sweep_dir(
-        tmp_path / "s", df, [{"key": key, "values": [0.5, 6.0]}], {"plane_circle": plane_doc()}
-    )
+    d = sweep_dir(tmp_path / "s", df, [{"key": key, "values": [0.5, 6.0]}], {"plane_circle": plane_doc()})
     assert main(["attribute", str(d)]) == 0
     v = _verdicts(d).set_index(["where", "claim"])["verdict"]
     assert v[(f"{key}=0.5", "GUFIC tank_f_min_j − lower bound")] == "controller: holds"
@@ -314,6 +312,4 @@ def test_a_model_suspect_in_one_scenario_stays_valid_in_another():
     models = {(e.scenario, e.backend, e.contact_model) for e in claims(df, None, {"tank_f": 0.5})}
     assert ("plane", "e1", "a") in models and ("sphere", "e1", "a") not in models
     out = left_out(df)
-    assert list(zip(out.scenario, out.backend, out.contact_model, strict=True)) == [
-        ("sphere", "e1", "a")
-    ]
+    assert list(zip(out.scenario, out.backend, out.contact_model, strict=True)) == [("sphere", "e1", "a")]

@@ -86,9 +86,7 @@ def test_verdicts_controller_simulator_and_unresolved():
 
 def test_claims_leave_out_models_that_are_declared_or_suspect():
     df = _design()
-    df.loc[(df.backend == "e2") & (df.contact_model == "b") & (df.member == 0), "status"] = (
-        "suspect"
-    )
+    df.loc[(df.backend == "e2") & (df.contact_model == "b") & (df.member == 0), "status"] = "suspect"
     effects = claims(df, {("e1", "b"): {"signorini": "margin"}}, {"tank_f": 0.5})
     models = {(e.backend, e.contact_model) for e in effects}
     assert models == {("e1", "a"), ("e2", "a")}

@@ -222,11 +222,7 @@ def test_compliant_surfaces_break_coulombs_cone_and_the_run_is_suspect(tmp_path)
     from gufic_bench.run.runner import run
     from gufic_bench.run.spec import RunSpec
 
-    text = (
-        (SCENARIO_DIR / "plane_circle.toml")
-        .read_text()
-        .replace("duration = 10.0", "duration = 2.5")
-    )
+    text = (SCENARIO_DIR / "plane_circle.toml").read_text().replace("duration = 10.0", "duration = 2.5")
     rigid = tmp_path / "rigid.toml"
     rigid.write_text(text)
     soft = tmp_path / "soft.toml"

@@ -21,7 +21,7 @@ from gufic_bench.commands.cli import main
 
 BASE = (SCENARIO_DIR / "plane_regulation.toml").read_text()
 
-PLUGINS = """import numpy as np
+PLUGINS = '''import numpy as np
 
 from gufic_bench.controllers import Controller
 from gufic_bench.metrics import metric
@@ -84,7 +84,7 @@ def text_metric(log):
 @metric("array_metric", "", "returns an array")
 def array_metric(log):
     return log.p[:, 0]
-"""
+'''
 
 
 @pytest.fixture
@@ -106,9 +106,7 @@ def plugins(tmp_path, monkeypatch):
     return install
 
 
-def scenario(
-    tmp_path: Path, name: str, old: str = "", new: str = "", duration: float = 0.2
-) -> Path:
+def scenario(tmp_path: Path, name: str, old: str = "", new: str = "", duration: float = 0.2) -> Path:
     path = tmp_path / f"{name}.toml"
     text = BASE.replace(old, new, 1) if old else BASE
     path.write_text(text.replace('name = "plane_regulation"', f'name = "{name}"')
@@ -170,12 +168,7 @@ def test_controller_plugins_that_raise_or_return_garbage_are_failed_rows(tmp_pat
     plugins(controllers=["raising = h21_plugins:Raising", "shape = h21_plugins:Shape",
                          "text = h21_plugins:Text", "notfinite = h21_plugins:NotFinite"])  # fmt: skip
     out = tmp_path / "out"
-    path = scenario(
-        tmp_path,
-        "s",
-        "[controllers.gic]",
-        "[controllers.notfinite]\nscale = 2.0\n\n[controllers.gic]",
-    )
+    path = scenario(tmp_path, "s", "[controllers.gic]", "[controllers.notfinite]\nscale = 2.0\n\n[controllers.gic]")
     assert main(["--scenario", str(path), "--controller", "raising,shape,text,notfinite,gic",
                  "--jobs", "2", "--out", str(out), "--quiet"]) == 1  # fmt: skip
     assert "Traceback" not in capsys.readouterr().err
@@ -185,26 +178,15 @@ def test_controller_plugins_that_raise_or_return_garbage_are_failed_rows(tmp_pat
                                       "bug at t = 0.000 s")  # fmt: skip
     assert r["shape"]["reason"].startswith("controller 'shape' returned an array of shape (3,)")
     assert r["text"]["reason"].startswith("controller 'text' returned str 'tau'")
-    assert r["notfinite"]["reason"].startswith(
-        "non-finite torque at t = 0.010 s (controller 'notfinite'"
-    )
+    assert r["notfinite"]["reason"].startswith("non-finite torque at t = 0.010 s (controller 'notfinite'")
     assert all(r[c]["status"] == "failed" for c in ("raising", "shape", "text", "notfinite"))
 
 
 def test_a_plugin_that_returns_nan_in_a_lockstep_batch_fails_that_world_only(tmp_path, plugins):
     plugins(controllers=["notfinite = h21_plugins:NotFinite"])
-    path = scenario(
-        tmp_path,
-        "s",
-        "[controllers.gic]",
-        "[controllers.notfinite]\nscale = 1.0\n\n[controllers.gic]",
-    )
+    path = scenario(tmp_path, "s", "[controllers.gic]", "[controllers.notfinite]\nscale = 1.0\n\n[controllers.gic]")
     calm, bad = batch(path, "notfinite", calm=("", ""), bad=("scale = 1.0", "scale = 2.0"))
-    assert (
-        calm.status == "ok"
-        and calm.steps == 200
-        and not calm.config["lockstep"]["compiled_batch_law"]
-    )
+    assert calm.status == "ok" and calm.steps == 200 and not calm.config["lockstep"]["compiled_batch_law"]
     assert bad.status == "failed" and bad.reason.startswith("non-finite torque at t = 0.010 s")
     assert bad.steps == 11
 
@@ -284,9 +266,7 @@ def test_the_first_compile_is_said_once_also_by_forked_workers(tmp_path):
     from gufic_bench.maths import jit
 
     if not jit.COMPILED:
-        pytest.skip(
-            "the laws run uncompiled here (NUMBA_DISABLE_JIT or no numba): nothing compiles"
-        )
+        pytest.skip("the laws run uncompiled here (NUMBA_DISABLE_JIT or no numba): nothing compiles")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     script = tmp_path / "compile_twice.py"  # numba caches functions of files, not of -c
     script.write_text(COMPILE)
@@ -301,9 +281,7 @@ def test_a_cold_cache_reports_the_compile_beside_steps_per_s(tmp_path):
     from gufic_bench.maths import jit
 
     if not jit.COMPILED:
-        pytest.skip(
-            "the laws run uncompiled here (NUMBA_DISABLE_JIT or no numba): nothing compiles"
-        )
+        pytest.skip("the laws run uncompiled here (NUMBA_DISABLE_JIT or no numba): nothing compiles")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "gufic_bench", "--scenario", str(scenario(tmp_path, "s")),
@@ -325,18 +303,8 @@ def test_mujoco_resetting_an_unstable_run_fails_it_and_writes_no_log_file(tmp_pa
                                                                          plugins):  # fmt: skip
     plugins(controllers=["huge = h21_plugins:Huge"])
     monkeypatch.chdir(tmp_path)
-    calm = scenario(
-        tmp_path,
-        "calm",
-        "[controllers.gic]",
-        "[controllers.huge]\nscale = 1.0\n\n[controllers.gic]",
-    )
-    wild = scenario(
-        tmp_path,
-        "wild",
-        "[controllers.gic]",
-        "[controllers.huge]\nscale = 1e300\n\n[controllers.gic]",
-    )
+    calm = scenario(tmp_path, "calm", "[controllers.gic]", "[controllers.huge]\nscale = 1.0\n\n[controllers.gic]")
+    wild = scenario(tmp_path, "wild", "[controllers.gic]", "[controllers.huge]\nscale = 1e300\n\n[controllers.gic]")
     out = tmp_path / "out"
     assert main(["--scenario", str(calm), "--scenario", str(wild), "--controller", "huge",
                  "--jobs", "1", "--out", str(out), "--quiet"]) == 1  # fmt: skip

@@ -91,9 +91,7 @@ def test_the_headline_split_equals_an_independent_split_of_summary_csv(tmp_path,
     pair = raw[raw.controller.isin(["gufic", "gic"]) & (raw.status == "ok")]
     everything = raw[raw.status == "ok"]
     for name, rows in (("GUFIC vs GIC, all models", pair), ("all runs", everything)):
-        got = split[(split.comparison == name) & (split.metric == "force_rmse_n")].set_index(
-            "factor"
-        )
+        got = split[(split.comparison == name) & (split.metric == "force_rmse_n")].set_index("factor")
         y = rows["force_rmse_n"].to_numpy()
         model = rows.backend + "/" + rows.contact_model
         before = _rss(y, [model])
@@ -107,14 +105,10 @@ def test_the_headline_split_equals_an_independent_split_of_summary_csv(tmp_path,
     assert first < out.index("shown apart: GUFIC against GIC over every contact model")
     assert first < out.index("shown apart: every run")
     assert "s, GUFIC against GIC over 3 physically valid models: the controller explains" in out
-    assert (
-        "e1 b: 1 of 12 runs suspect" in out and "e2 bad: declared non-physical (signorini)" in out
-    )
+    assert "e1 b: 1 of 12 runs suspect" in out and "e2 bad: declared non-physical (signorini)" in out
     v = pd.read_csv(d / "verdicts.csv")
     force = v[v.claim == "GIC − GUFIC force_rmse_n"]
-    means = (
-        valid.groupby(["backend", "contact_model", "controller"])["force_rmse_n"].mean().unstack()
-    )
+    means = valid.groupby(["backend", "contact_model", "controller"])["force_rmse_n"].mean().unstack()
     effect = means["gic"] - means["gufic"]
     assert force["effect_min"].iloc[0] == pytest.approx(effect.min(), rel=1e-12)
     assert force["effect_max"].iloc[0] == pytest.approx(effect.max(), rel=1e-12)

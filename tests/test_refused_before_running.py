@@ -27,9 +27,7 @@ def model_table(name: str) -> str:
 def variant(tmp_path: Path, old: str, new: str, name: str = "variant") -> Path:
     assert old in BASE, old
     path = tmp_path / f"{name}.toml"
-    path.write_text(
-        BASE.replace(old, new, 1).replace('name = "plane_regulation"', f'name = "{name}"')
-    )
+    path.write_text(BASE.replace(old, new, 1).replace('name = "plane_regulation"', f'name = "{name}"'))
     return path
 
 
@@ -60,9 +58,7 @@ def refused(capsys, args: list[str], *needles: str) -> str:
 
 
 def test_two_scenarios_with_one_name_are_refused_naming_both_files(tmp_path, capsys, no_runs):
-    a = variant(
-        tmp_path, "K_p = [2500.0, 2500.0, 1500.0]", "K_p = [2400.0, 2500.0, 1500.0]", "same"
-    )
+    a = variant(tmp_path, "K_p = [2500.0, 2500.0, 1500.0]", "K_p = [2400.0, 2500.0, 1500.0]", "same")
     b = tmp_path / "other" / "same.toml"
     b.parent.mkdir()
     b.write_text(a.read_text().replace("2400.0", "2300.0"))
@@ -73,11 +69,8 @@ def test_two_scenarios_with_one_name_are_refused_naming_both_files(tmp_path, cap
 
 
 def test_a_model_named_like_a_preset_suffix_is_refused_naming_both(tmp_path, capsys, no_runs):
-    path = variant(
-        tmp_path,
-        '[contact.mujoco]\ndefault = "published"',
-        '[contact.mujoco]\ndefault = "published"\n' + model_table("published__paper"),
-    )
+    path = variant(tmp_path, '[contact.mujoco]\ndefault = "published"',
+                   '[contact.mujoco]\ndefault = "published"\n' + model_table("published__paper"))
     line = refused(capsys, ["--scenario", str(path), "--controller", "gic", "--preset",
                             "published,paper", "--contact-model", "published,published__paper",
                             "--out", str(tmp_path / "o")], "variant__gic__mujoco__published__paper")  # fmt: skip
@@ -96,9 +89,7 @@ def test_a_300_character_name_is_refused(tmp_path, capsys, no_runs):
 
 
 @pytest.mark.parametrize("out", [".", "..", "/"])
-def test_an_out_that_a_rename_cannot_replace_is_refused(
-    tmp_path, capsys, monkeypatch, no_runs, out
-):
+def test_an_out_that_a_rename_cannot_replace_is_refused(tmp_path, capsys, monkeypatch, no_runs, out):
     (tmp_path / "cwd").mkdir()
     monkeypatch.chdir(tmp_path / "cwd")
     refused(capsys, ["--scenario", "plane_regulation", "--out", out], "not the working directory")
@@ -165,11 +156,7 @@ def test_a_run_id_longer_than_a_file_name_is_refused(tmp_path, monkeypatch, caps
     """Every name within its own limit, the run id beyond a file name's: a plug-in controller
     registered under a 120-character name (the GIC law), a 64-character scenario and model."""
     ctrl, long = "c" * 120, "m" * 64
-    dist(
-        tmp_path / "site",
-        "long_names",
-        f"[gufic_bench.controllers]\n{ctrl} = gufic_bench.controllers.gic:GIC\n",
-    )
+    dist(tmp_path / "site", "long_names", f"[gufic_bench.controllers]\n{ctrl} = gufic_bench.controllers.gic:GIC\n")
     monkeypatch.syspath_prepend(str(tmp_path / "site"))
     gains = BASE.split("[controllers.gic]", 1)[1].split("\n[", 1)[0]
     path = variant(tmp_path, '[contact.mujoco]\ndefault = "published"',
@@ -180,9 +167,7 @@ def test_a_run_id_longer_than_a_file_name_is_refused(tmp_path, monkeypatch, caps
     assert str(path) in line
 
 
-def test_a_controller_module_whose_import_raises_is_one_line(
-    tmp_path, monkeypatch, capsys, no_runs
-):
+def test_a_controller_module_whose_import_raises_is_one_line(tmp_path, monkeypatch, capsys, no_runs):
     dist(tmp_path / "site", "broken_ctrl", "[gufic_bench.controllers]\nbroken = broken_ctrl_mod:C\n",
          {"broken_ctrl_mod": "raise ZeroDivisionError('the author divided by zero')\n"})  # fmt: skip
     monkeypatch.syspath_prepend(str(tmp_path / "site"))
@@ -264,9 +249,7 @@ def test_a_sweep_of_a_million_runs_is_capped_at_once(tmp_path, capsys, no_runs):
     dts = "[" + ", ".join(f"{0.001 + i * 1e-7:.7f}" for i in range(1000)) + "]"
     gains = "[" + ", ".join(f"{2000.0 + i:.1f}" for i in range(1000)) + "]"
     path = sweep_file(tmp_path, "big", dts)
-    path.write_text(
-        path.read_text() + f'[[axis]]\nkey = "controllers.gic.K_p[0]"\nvalues = {gains}\n'
-    )
+    path.write_text(path.read_text() + f'[[axis]]\nkey = "controllers.gic.K_p[0]"\nvalues = {gains}\n')
     refused(capsys, ["sweep", str(path), "--out", str(tmp_path / "o")], "at most 10,000 runs",
             "1,000,000 runs")  # fmt: skip
 
@@ -296,11 +279,7 @@ def test_backend_all_runs_the_engines_that_import_and_names_each_skipped(monkeyp
     real = registry.entry_points
 
     def without_drake(group):
-        eps = [
-            e
-            for e in real(group=group)
-            if not (group == "gufic_bench.backends" and e.name == "drake")
-        ]
+        eps = [e for e in real(group=group) if not (group == "gufic_bench.backends" and e.name == "drake")]
         if group == "gufic_bench.backends":
             eps.append(EntryPoint("drake", "pydrake_not_installed_xyz:DrakeBackend", group))
         return eps

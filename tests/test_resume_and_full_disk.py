@@ -72,20 +72,12 @@ def test_a_resume_reruns_a_stored_run_whose_gain_changed(tmp_path, monkeypatch, 
     scenario(tmp_path, gain="2400.0")  # a gain changed in my.toml
     assert main(["--scenario", str(path), *ARGS, "--out", str(out)]) == 0
     err = capsys.readouterr().err
-    assert (
-        "1 stored runs run again, their inputs changed: my__gic__mujoco__published (the "
-        "scenario document, the controller's configuration or preset changed)"
-    ) in err, err
+    assert ("1 stored runs run again, their inputs changed: my__gic__mujoco__published (the "
+            "scenario document, the controller's configuration or preset changed)") in err, err
     now = runs_of(out)
     assert set(now) == {"my__gic__mujoco__published", "my__gufic__mujoco__published"}
-    assert (
-        now["my__gic__mujoco__published"]["identity"]
-        != first["my__gic__mujoco__published"]["identity"]
-    )
-    assert (
-        now["my__gic__mujoco__published"]["scenario_config"]["controllers"]["gic"]["K_p"][0]
-        == 2400.0
-    )
+    assert now["my__gic__mujoco__published"]["identity"] != first["my__gic__mujoco__published"]["identity"]
+    assert now["my__gic__mujoco__published"]["scenario_config"]["controllers"]["gic"]["K_p"][0] == 2400.0
 
 
 def test_an_unchanged_resume_keeps_the_stored_run(tmp_path, monkeypatch):
@@ -112,16 +104,10 @@ def test_an_identity_covers_every_field_of_a_run_spec_and_names_what_changed():
         member: int = 0
 
     sc = load_scenario("plane_regulation")
-    a, b = (
-        identity(Member(sc, "gic", "mujoco", member=0)),
-        identity(Member(sc, "gic", "mujoco", member=1)),
-    )
+    a, b = identity(Member(sc, "gic", "mujoco", member=0)), identity(Member(sc, "gic", "mujoco", member=1))
     assert a["sha256"] != b["sha256"] and [k for k in a if a[k] != b[k]] == ["spec", "sha256"]
     assert changed(a, b) == "the run's options changed"
-    plain, explicit = (
-        identity(RunSpec(sc, "gic", "mujoco")),
-        identity(RunSpec(sc, "gic", "mujoco", "published", "published")),
-    )
+    plain, explicit = identity(RunSpec(sc, "gic", "mujoco")), identity(RunSpec(sc, "gic", "mujoco", "published", "published"))
     assert plain == explicit
     assert changed(None, plain).startswith("it was stored without an identity")
 
@@ -178,9 +164,7 @@ def test_check_refuses_a_summary_cut_in_half_or_edited(tmp_path, capsys):
     (out / "summary.csv").write_bytes(whole[: len(whole) // 2])
     assert main(["check", str(out), "--thresholds", str(limits)]) == 2
     (line,) = capsys.readouterr().err.splitlines()
-    assert (
-        "corrupt or incomplete result directory: summary.csv is not the file its manifest" in line
-    )
+    assert "corrupt or incomplete result directory: summary.csv is not the file its manifest" in line
     (out / "summary.csv").write_bytes(whole.replace(b",ok,", b",ok ,", 1))
     assert main(["check", str(out), "--thresholds", str(limits)]) == 2
     assert "sha256 differs" in capsys.readouterr().err
@@ -202,9 +186,7 @@ HOLD = ("import sys, time; from pathlib import Path; from gufic_bench.store.outl
 @pytest.mark.parametrize("command", ["run", "sweep"])
 def test_a_second_command_on_the_same_out_is_refused(tmp_path, capsys, command):
     out = tmp_path / "out"
-    holder = subprocess.Popen(
-        [sys.executable, "-c", HOLD, str(out)], stdout=subprocess.PIPE, text=True
-    )
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(out)], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "locked"
         if command == "run":
@@ -257,7 +239,6 @@ def test_a_crash_during_a_resume_loses_no_time_series(tmp_path, monkeypatch):
         stop_after(m, 1)
         assert main(["--scenario", str(path), *ARGS, "--out", str(out)]) == 2
     kept = out / "timeseries" / "my__gic__mujoco__published.parquet"
-
     def crash(*a, **k):
         raise SystemExit(3)
 
@@ -312,9 +293,7 @@ def test_no_room_for_the_summary_keeps_the_work_directory_for_the_next_command(t
     assert "the disk is full" in line and f"they stay in {work}/" in line
     assert sorted(p.stem for p in (work / ".journal").glob("*.json")) == [
         "my__gic__mujoco__published", "my__gufic__mujoco__published"]  # fmt: skip
-    os.rename(
-        work, tmp_path / ".out.tmp-999999999"
-    )  # as the next process finds it: its writer gone
+    os.rename(work, tmp_path / ".out.tmp-999999999")  # as the next process finds it: its writer gone
     assert main(["--scenario", str(path), *ARGS, "--out", str(out)]) == 0
     assert "kept 2 finished runs" in capsys.readouterr().err
     assert len(runs_of(out)) == 2 and sorted(os.listdir(tmp_path)) == ["my.toml", "out"]

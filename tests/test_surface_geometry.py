@@ -403,8 +403,5 @@ def test_drake_hydroelastic_on_convex_pieces_keeps_coulombs_cone(kinds, tmp_path
     df = pd.read_csv(out / "summary.csv").set_index("scenario")
     assert set(df.status) == {"ok"}, df.reason
     a, b = df.loc["plane_regulation_on_step"], df.loc["plane_regulation"]
-    assert a.cone_exceed_frac <= 0.01 and a.cone_ratio_max < 1.05, (
-        a.cone_exceed_frac,
-        a.cone_ratio_max,
-    )
+    assert a.cone_exceed_frac <= 0.01 and a.cone_ratio_max < 1.05, (a.cone_exceed_frac, a.cone_ratio_max)
     assert a.cone_ratio_max == pytest.approx(b.cone_ratio_max, rel=0.01)

@@ -89,9 +89,7 @@ def _text(col: pd.Series) -> np.ndarray:
     return col.astype(object).where(col.notna(), "").astype(str).to_numpy()
 
 
-def _formula_data(
-    rows: pd.DataFrame, metric: str, axes: list[str]
-) -> tuple[list[str], pd.DataFrame]:
+def _formula_data(rows: pd.DataFrame, metric: str, axes: list[str]) -> tuple[list[str], pd.DataFrame]:
     """The terms of the OLS formula, in order, and its data frame for one scenario's rows
     (factors with one level are left out)."""
     d = pd.DataFrame({
@@ -142,9 +140,7 @@ def _term_name(term: str, axes: list[str]) -> str:
     return axes[int(term[6:-1])]  # C(axisN)
 
 
-def variance_split(
-    df: pd.DataFrame, metrics=METRICS, axes: list[str] | None = None
-) -> pd.DataFrame:
+def variance_split(df: pd.DataFrame, metrics=METRICS, axes: list[str] | None = None) -> pd.DataFrame:
     """Per scenario and metric: each factor's share of the variance (module docstring), and
     the members' (the residual). Rows: scenario, metric, factor, share, sum_sq, df, runs."""
     import statsmodels.formula.api as smf
@@ -179,9 +175,7 @@ def variance_split(
             resid = float(fits[-1].ssr)
             out.append((scenario, metric, "members", resid / total, resid,
                         float(fits[-1].df_resid), len(r)))  # fmt: skip
-    return pd.DataFrame(
-        out, columns=["scenario", "metric", "factor", "share", "sum_sq", "df", "runs"]
-    )
+    return pd.DataFrame(out, columns=["scenario", "metric", "factor", "share", "sum_sq", "df", "runs"])
 
 
 # --- what each run says of itself: declared criteria, tank bounds --------------------------------

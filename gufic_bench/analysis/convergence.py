@@ -123,14 +123,8 @@ def study(df: pd.DataFrame, metrics=METRICS) -> pd.DataFrame:
     """Per cell and metric of a sweep over ``dt``: module docstring. A cell with a level where a
     run failed or is suspect is judged apart: named (``not_ok``), not converged, no error."""
     keys = [c for c in CELL if c in df]
-    extra = [
-        c
-        for c in df.columns
-        if c not in keys
-        and c not in metrics
-        and c not in ("dt", "member", "status", "reason", "engine_versions", "run_id")
-        and not _is_metric(c)
-    ]
+    extra = [c for c in df.columns if c not in keys and c not in metrics and c not in (
+        "dt", "member", "status", "reason", "engine_versions", "run_id") and not _is_metric(c)]
     keys += extra
     rows = []
     for cell, g in df.groupby(keys, dropna=False, sort=False):
@@ -176,9 +170,7 @@ def time_step_errors(result_dir: Path) -> dict:
 
     path = Path(result_dir) / "convergence.csv"
     if not path.is_file():
-        raise BenchError(
-            f"{path}: expected a convergence study (python -m gufic_bench converge DIR)"
-        )
+        raise BenchError(f"{path}: expected a convergence study (python -m gufic_bench converge DIR)")
     c = pd.read_csv(path)
     lacking = [k for k in (*CELL, "metric", "nominal_dt", "error") if k not in c]
     if lacking:
@@ -220,11 +212,9 @@ def main_converge(argv: list[str]) -> int:
           f"dt = {nominal * 1e3:g} ms (more than {TOLERANCE:.0%} from the converged estimate, "
           f"beyond the ensembles' noise): {len(bad)}")  # fmt: skip
     for r in bad.itertuples():
-        print(
-            f"  {r.scenario} {r.controller} {r.backend} {r.contact_model} {r.metric}: "
-            f"{r.nominal:.5g} at {r.nominal_dt * 1e3:g} ms against {r.converged_estimate:.5g} "
-            f"({r.relative_error:+.1%}; {r.note})"
-        )
+        print(f"  {r.scenario} {r.controller} {r.backend} {r.contact_model} {r.metric}: "
+              f"{r.nominal:.5g} at {r.nominal_dt * 1e3:g} ms against {r.converged_estimate:.5g} "
+              f"({r.relative_error:+.1%}; {r.note})")
     if len(apart):
         cells = apart.drop_duplicates(subset=[c for c in apart.columns if c in CELL])
         print(f"not judged (a run failed or is suspect at some time step): {len(cells)} cells")

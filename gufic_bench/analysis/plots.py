@@ -44,8 +44,6 @@ LINE_STYLES = ("-", "-.", "--", ":")
 FORMATS = ("png", "svg", "pdf")
 #: PNG resolution: small files to commit, still readable on GitHub.
 DPI = 110
-
-
 def variant_colours(runs: list[Run]) -> dict[tuple[str, str, str], str]:
     """One colour per (backend, contact model, preset), the same in every figure."""
     palette = plt.get_cmap("tab10").colors

@@ -22,6 +22,7 @@ COLUMNS = ["t", "p_x", "p_y", "p_z", "pd_x", "pd_y", "pd_z", "fz_filt"]
 OPTIONAL_COLUMNS = ["passivity_gap_j"]
 
 
+
 @dataclass(frozen=True)
 class Run:
     """One run of a result directory: its manifest entry and its (downsampled) time series:

@@ -188,9 +188,7 @@ def ensemble_table(df: pd.DataFrame) -> str:
     wm = max(wm, 12)
     head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
     head += f"{'preset':<{wp}}" if presets else ""
-    head += f"{'ok/n':<7}" + "".join(
-        f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True)
-    )
+    head += f"{'ok/n':<7}" + "".join(f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True))
     lines = [f"ensemble: mean ± half-width of the {95}% interval of the mean per cell", head,
              "-" * len(head)]  # fmt: skip
     for cell, g in stats.groupby(keys, dropna=False, sort=False):

@@ -278,9 +278,7 @@ def check_number(
     try:
         x = float(v)
     except OverflowError:  # an integer beyond any float
-        raise ScenarioError(
-            file, key, "a finite number", f"an integer of {len(str(v))} digits"
-        ) from None
+        raise ScenarioError(file, key, "a finite number", f"an integer of {len(str(v))} digits") from None
     if not math.isfinite(x):
         raise ScenarioError(file, key, "a finite number", v)
     if positive and x <= 0:

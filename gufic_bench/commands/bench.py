@@ -234,11 +234,7 @@ def format_ratios(rows: list[BenchRow]) -> str:
     for r in rows:
         engine = r.backend.partition("/")[0]
         target = TARGETS.get(engine)
-        goal = (
-            ""
-            if target is None
-            else f" [≤ {target:.1f}: {'met' if r.ratio <= target else 'missed'}]"
-        )
+        goal = "" if target is None else f" [≤ {target:.1f}: {'met' if r.ratio <= target else 'missed'}]"
         closed = 1e6 / r.closed_loop_steps_per_s
         if r.fused_us == r.fused_us:  # a fused run
             split = (f"fused loop {r.fused_us:.1f} µs of which engine {r.fused_engine_us:.1f}, "

@@ -350,9 +350,7 @@ def main_check(argv: list[str]) -> int:
         for lim in limits:
             if lim.run_id not in by_id:
                 continue
-            why = {
-                id(r): _content_mismatch(r, lim, args.thresholds, docs) for r in by_id[lim.run_id]
-            }
+            why = {id(r): _content_mismatch(r, lim, args.thresholds, docs) for r in by_id[lim.run_id]}
             kept = [r for r in by_id[lim.run_id] if not why[id(r)]]
             if len(kept) < len(by_id[lim.run_id]):
                 first = next(w for w in why.values() if w)

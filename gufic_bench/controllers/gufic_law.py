@@ -39,9 +39,7 @@ P_TF, P_TI = 16, 19  # (lower, margin, upper) of the force and the impedance tan
 P_DT, P_FD = 22, 23  # dt, F_d (6)
 P_GATE, P_CLAMP, P_SHAPE_P, P_SHAPE_R, P_CAP, P_CAP_REPL = 29, 30, 31, 32, 33, 34
 P_ON_MEAS, P_SHAPING, P_EXACT, P_SCALE_RATE, P_TRANSPORT, P_BY_ENERGY = 35, 36, 37, 38, 39, 40
-P_DNULL = (
-    41  # D_null, the null-space damping of a redundant arm (gufic_bench.maths.linalg.task_torque)
-)
+P_DNULL = 41  # D_null, the null-space damping of a redundant arm (gufic_bench.maths.linalg.task_torque)
 N_PARAMS = 42
 # state: tank states x_f, x_i, the PID integral (6), the set-point p (3) and R (9, row-major)
 S_XF, S_XI, S_INT, S_PSET, S_RSET, N_STATE = 0, 1, 2, 8, 11, 20

@@ -22,9 +22,7 @@ P_TF, P_TI = 15, 18  # (lower, margin, upper)
 P_DT, P_FD = 21, 22  # dt, F_d (6)
 P_GATE, P_CLAMP, P_SHAPE_P, P_SHAPE_R, P_CAP, P_CAP_REPL = 28, 29, 30, 31, 32, 33
 P_ON_MEAS, P_SHAPING, P_BY_ENERGY, P_DESIRED_FRAME = 34, 35, 36, 37
-P_DNULL = (
-    38  # D_null, the null-space damping of a redundant arm (gufic_bench.maths.linalg.task_torque)
-)
+P_DNULL = 38  # D_null, the null-space damping of a redundant arm (gufic_bench.maths.linalg.task_torque)
 N_PARAMS = 39
 S_XF, S_XI, S_INT, S_PSET, S_RSET, N_STATE = 0, 1, 2, 8, 11, 20
 O_VREF, O_DLAW, N_OUT = 0, 6, 7

@@ -115,9 +115,7 @@ def identity(spec: RunSpec) -> dict[str, str]:
     name, params = sc.scene.contact_params(spec.backend, spec.contact_model)
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))
     ctrl = make_controller(spec.controller, sc, spec.preset)
-    fields = {
-        f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name != "scenario"
-    }
+    fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name != "scenario"}
     fields |= {"contact_model": name, "preset": ctrl.preset}  # as resolved: None is the default
     code = {m: h for m in plugin_modules(spec) if (h := module_sha(m)) is not None}
     parts = {

@@ -208,10 +208,7 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
                 steps[i] = k + 1
                 verdict, speed = safe_set(s.q, s.qd, lo, hi, runfaults.MAX_JOINT_SPEED)
                 if i in broken:
-                    ws[i].status, ws[i].reason = (
-                        "failed",
-                        f"engine failed at t={s.t:.3f} s: {broken[i]}",
-                    )
+                    ws[i].status, ws[i].reason = "failed", f"engine failed at t={s.t:.3f} s: {broken[i]}"
                 elif verdict:
                     ws[i].status, ws[i].reason = "failed", diverged(verdict, speed, s.t)
                 elif k + 1 < lengths[i]:
@@ -331,10 +328,7 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
                     w = ws[active[j]]
                     if active[j] in broken:
                         t = float(st.t[active[j]])
-                        w.status, w.reason = (
-                            "failed",
-                            f"engine failed at t={t:.3f} s: {broken[active[j]]}",
-                        )
+                        w.status, w.reason = "failed", f"engine failed at t={t:.3f} s: {broken[active[j]]}"
                     elif verdict[j]:
                         w.status, w.reason = (
                             "failed",

@@ -95,9 +95,7 @@ class Recorder:
         a = self.a
         return RecordBuffers(
             **{name: a[name] for name in STEP_RECORD if name != "contact"},
-            contact=self.contact,
-            J=self._J,
-            M=self._M,
+            contact=self.contact, J=self._J, M=self._M,
         )
 
     def record(self, k: int, s, tau: np.ndarray, des, f_m: np.ndarray, values: tuple) -> None:

@@ -68,10 +68,7 @@ def cpu_identity() -> dict:
                     flags = set(value.split())
     except OSError:  # not Linux: what the platform module says
         pass
-    out = {
-        "model": model or platform.processor() or platform.machine(),
-        "fp_flags": sorted(f for f in FP_FLAGS if f in flags),
-    }
+    out = {"model": model or platform.processor() or platform.machine(), "fp_flags": sorted(f for f in FP_FLAGS if f in flags)}
     try:
         from llvmlite import binding
 

@@ -56,9 +56,7 @@ def _manifest(path: Path) -> dict | None:
 def _is_result_manifest(data: dict | None) -> bool:
     """Whether ``data`` is the manifest of a result directory of the main command (a list of
     runs), not a sweep's (``sweep_file``) or another program's."""
-    return (
-        isinstance(data, dict) and isinstance(data.get("runs"), list) and "sweep_file" not in data
-    )
+    return isinstance(data, dict) and isinstance(data.get("runs"), list) and "sweep_file" not in data
 
 
 def default_out(root: Path = Path("runs")) -> Path:
@@ -119,10 +117,8 @@ def journaled(directory: Path) -> dict[str, dict]:
         except (OSError, ValueError):
             continue
         ts = rec.get("timeseries") if isinstance(rec, dict) else None
-        if (
-            isinstance(rec, dict)
-            and isinstance(rec.get("run_id"), str)
-            and (ts is None or (directory / ts).is_file())
+        if isinstance(rec, dict) and isinstance(rec.get("run_id"), str) and (
+            ts is None or (directory / ts).is_file()
         ):
             out[rec["run_id"]] = rec
     return out
@@ -240,9 +236,7 @@ class ResultDir:
             (work / "timeseries").mkdir(parents=True)
             (work / JOURNAL).mkdir()
         except OSError as exc:
-            raise BenchError(
-                f"--out {final}: cannot write a result directory there: {exc}"
-            ) from exc
+            raise BenchError(f"--out {final}: cannot write a result directory there: {exc}") from exc
         rd = cls(final, work, {}, reserved=reserved, lock=lock)
         for rec in resumed.values():  # the finished runs' time series come along
             rd._adopt(final, rec)
@@ -250,12 +244,8 @@ class ResultDir:
             rd._adopt_orphan(orphan, wanted if not force else None, stale)
         if stale:
             items = [f"{rid} ({why})" for rid, why in sorted(stale.items())]
-            shown = "; ".join(items[:5]) + (
-                f"; and {len(items) - 5} more" if len(items) > 5 else ""
-            )
-            note(
-                f"--out {final}: {len(items)} stored runs run again, their inputs changed: {shown}"
-            )
+            shown = "; ".join(items[:5]) + (f"; and {len(items) - 5} more" if len(items) > 5 else "")
+            note(f"--out {final}: {len(items)} stored runs run again, their inputs changed: {shown}")
         return rd
 
     def _adopt(self, source: Path, rec: dict) -> None:

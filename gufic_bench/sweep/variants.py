@@ -238,9 +238,7 @@ def load_sweep(path: str | Path) -> Sweep:
         if m not in METRIC_COLUMNS():
             raise top.fail("metrics", f"summary metrics ({', '.join(METRIC_COLUMNS())})", m)
     wall_fig = top.boolean("wall_time_figure", False)
-    members = top.integer(
-        "ensemble", 1, positive=True
-    )  # runs per variant (gufic_bench/run/ensemble.py)
+    members = top.integer("ensemble", 1, positive=True)  # runs per variant (gufic_bench/run/ensemble.py)
     fixed = fixed_of(file, data.get("set", {}), controllers)
     axes = axes_of(file, data.get("axis"), controllers)
     for ax in axes:
