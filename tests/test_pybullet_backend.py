@@ -410,7 +410,14 @@ def test_tool_geometry_pybullet_cannot_build_is_refused(tmp_path):
     urdf.write_text(
         text.replace(pad, '<geometry><mesh filename="pad.stl"/></geometry>\n    </collision>', 1)
     )
-    robot = load_robot(d)
+    from dataclasses import replace
+
+    from gufic_bench.base.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"indy7\.urdf.*finger_left collision"):
+        load_robot(d)  # refused before anything runs (gufic_bench/config/robot.py)
+    # the adapter's own defence, for a description that skipped that check
+    robot = replace(load_robot(ROBOT_DIR / "indy7"), urdf_path=urdf)
     model = PinocchioModel(robot, (0.0, 0.0, -9.81)).model
     with pytest.raises(ValueError, match=r"indy7\.urdf.*finger_left.*<mesh>"):
         tool_collision_shapes(robot, model)
