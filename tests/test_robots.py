@@ -109,6 +109,18 @@ def test_a_robots_start_guess_and_step():
     assert panda.raw["dt"] == 0.0002  # recorded as run
 
 
+def test_a_file_naming_the_robot_keeps_its_step(tmp_path):
+    """max_dt lowers only the step of a scenario put on the robot by --robot: a file that
+    names the Panda itself (or a sweep variant of one) runs at the dt it says."""
+    from gufic_bench.base.paths import SCENARIO_DIR
+
+    text = (SCENARIO_DIR / "plane_circle.toml").read_text()
+    path = tmp_path / "panda_1ms.toml"
+    path.write_text(text.replace('robot = "indy7"', 'robot = "panda"'))
+    sc = load_scenario(path)
+    assert sc.scene.own_robot and sc.dt == 0.001 and sc.name == "plane_circle"
+
+
 def test_tool_mass_from_the_urdf():
     assert tool_mass(load_robot(INDY7)) == pytest.approx(0.02)
     assert tool_mass(load_robot(PANDA)) == pytest.approx(0.02)

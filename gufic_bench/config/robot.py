@@ -77,7 +77,8 @@ class RobotDescription:
     tool_collision_links: tuple[str, ...]
     q_reference: tuple[float, ...] | None = None
     #: The largest time step (s) the built-in scenarios' gains are stable with on this robot: a
-    #: scenario with a larger ``dt`` runs at this one (recorded in the run's scenario).
+    #: scenario put on this robot by ``--robot`` with a larger ``dt`` runs at this one
+    #: (recorded in the run's scenario); a file naming this robot keeps its own ``dt``.
     max_dt: float | None = None
     source: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
 

@@ -156,9 +156,12 @@ def _override(data: dict[str, Any], file: str, robot: str) -> tuple[dict[str, An
 
 
 def _robot_step(data: dict[str, Any], robot: RobotDescription) -> dict[str, Any]:
-    """The document with ``dt`` lowered to the robot's ``max_dt`` (robot.toml) when it is
-    larger: the step the scenario's gains are stable with on that robot. The document is the
-    run's record, so the step it ran at is in its identity and manifest."""
+    """The document of a scenario run on another robot than its own (``--robot``) with ``dt``
+    lowered to that robot's ``max_dt`` (robot.toml) when it is larger: the step the scenario's
+    gains are stable with on that robot. The document is the run's record, so the step it ran
+    at is in its identity and manifest. A file that names the robot itself keeps its ``dt``
+    (and a sweep over dt, which rebuilds scenarios from their documents, gets the dt it asks
+    for)."""
     dt = data.get("dt")
     if robot.max_dt is None or not schema.is_number(dt) or dt <= robot.max_dt:
         return data
@@ -175,7 +178,8 @@ def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) ->
     top = Reader(file, data)
     robot_dir = _robot(top)
     description = load_robot(robot_dir)  # validated before anything runs
-    data = _robot_step(data, description)
+    if not own_robot:  # the file's dt was chosen for its own robot
+        data = _robot_step(data, description)
     top = Reader(file, data)
     top.get("robot")
     name = top.string("name")
