@@ -12,6 +12,7 @@ import pytest
 
 from gufic_bench.base.errors import EntryUnavailable
 from gufic_bench.base.registry import BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES
+from gufic_bench.config.robot import ROBOTS
 from gufic_bench.testing import ONLY, distributions_seen, entries, wanted_distributions
 from gufic_bench.testing.contracts import (
     check_controller,
@@ -25,7 +26,7 @@ from gufic_bench.testing.contracts import (
     check_trajectory,
 )
 
-REGISTRIES = [BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES]
+REGISTRIES = [BACKENDS, CONTROLLERS, METRICS, SURFACES, TRAJECTORIES, ROBOTS]
 #: Engines the equivalence report builds surfaces in, and their adapter's scene module.
 SURFACE_ENGINES = {"MuJoCo": "mujoco.scene", "PyBullet": "pybullet.backend", "Drake": "drake.scene"}
 
@@ -125,3 +126,60 @@ def test_engine_contract(name):
     except EntryUnavailable as exc:
         pytest.skip(str(exc))
     check_engine(name)
+
+
+# --- robots (gufic_bench/testing/robot_contracts.py) -----------------------------------------------
+
+
+def _engine_missing(engine: str) -> str | None:
+    from gufic_bench.testing.robot_contracts import ENGINE_PACKAGES
+
+    for package in ENGINE_PACKAGES[engine]:
+        try:
+            importlib.import_module(package)
+        except ModuleNotFoundError:
+            return package
+    return None
+
+
+def _need(*engines: str) -> None:
+    for e in engines:
+        missing = _engine_missing(e)
+        if missing:
+            pytest.skip(f"the {e} backend needs the Python package '{missing}', not installed")
+
+
+ROBOT_ENGINES = ("mujoco", "pybullet", "drake")
+
+
+@pytest.mark.parametrize("name", entries(ROBOTS))
+def test_robot_description_contract(name):
+    from gufic_bench.testing.robot_contracts import check_robot_description
+
+    check_robot_description(name)
+
+
+@pytest.mark.parametrize("name", entries(ROBOTS))
+def test_robot_terms_contract(name):
+    from gufic_bench.testing.robot_contracts import check_robot_terms
+
+    _need(*ROBOT_ENGINES)
+    check_robot_terms(name)
+
+
+@pytest.mark.parametrize("engine", ROBOT_ENGINES)
+@pytest.mark.parametrize("name", entries(ROBOTS))
+def test_robot_press_and_closed_loop_contract(name, engine):
+    from gufic_bench.testing.robot_contracts import check_robot_closed_loop, check_robot_press
+
+    _need(engine)
+    check_robot_press(name, engine)
+    check_robot_closed_loop(name, engine)
+
+
+@pytest.mark.parametrize("name", entries(ROBOTS))
+def test_robot_starts_contract(name):
+    from gufic_bench.testing.robot_contracts import check_robot_starts
+
+    _need("mujoco")
+    check_robot_starts(name)
