@@ -11,6 +11,7 @@ import pytest
 from gufic_bench.config.robot import robot_names
 from gufic_bench.testing.robot_contracts import (
     ENGINE_PACKAGES,
+    PRESS_PACKAGES,
     check_robot_closed_loop,
     check_robot_description,
     check_robot_press,
@@ -23,7 +24,7 @@ ENGINES = tuple(ENGINE_PACKAGES)
 
 
 def engine(name: str) -> None:
-    for package in ENGINE_PACKAGES[name]:
+    for package in ENGINE_PACKAGES.get(name, PRESS_PACKAGES if name == "press" else ()):
         pytest.importorskip(package, reason=f"the {name} backend needs '{package}', not installed")
 
 
@@ -48,6 +49,7 @@ def test_rigid_body_terms_equal_across_engines(robot):
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_static_press_sensor_sign(robot, backend):
     engine(backend)
+    engine("press")
     check_robot_press(robot, backend)
 
 

@@ -36,6 +36,9 @@ ENGINE_PACKAGES = {
     "pybullet": ("pybullet", "pinocchio"),
     "drake": ("pydrake", "pinocchio"),
 }
+#: What the press needs besides the engine: backends/contact_fit.py seeds its IK through the
+#: PyBullet adapter's armature module, which imports Pinocchio.
+PRESS_PACKAGES = ("pinocchio",)
 TOL_TERMS = 1e-12
 #: PyBullet's own J_b (its link-state pose): equivalence's tolerance.
 TOL_PYBULLET_J = 1e-6

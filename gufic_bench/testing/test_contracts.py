@@ -132,9 +132,10 @@ def test_engine_contract(name):
 
 
 def _engine_missing(engine: str) -> str | None:
-    from gufic_bench.testing.robot_contracts import ENGINE_PACKAGES
+    from gufic_bench.testing.robot_contracts import ENGINE_PACKAGES, PRESS_PACKAGES
 
-    for package in ENGINE_PACKAGES[engine]:
+    packages = PRESS_PACKAGES if engine == "press" else ENGINE_PACKAGES[engine]
+    for package in packages:
         try:
             importlib.import_module(package)
         except ModuleNotFoundError:
@@ -146,7 +147,8 @@ def _need(*engines: str) -> None:
     for e in engines:
         missing = _engine_missing(e)
         if missing:
-            pytest.skip(f"the {e} backend needs the Python package '{missing}', not installed")
+            what = "the press" if e == "press" else f"the {e} backend"
+            pytest.skip(f"{what} needs the Python package '{missing}', not installed")
 
 
 ROBOT_ENGINES = ("mujoco", "pybullet", "drake")
@@ -169,12 +171,20 @@ def test_robot_terms_contract(name):
 
 @pytest.mark.parametrize("engine", ROBOT_ENGINES)
 @pytest.mark.parametrize("name", entries(ROBOTS))
-def test_robot_press_and_closed_loop_contract(name, engine):
-    from gufic_bench.testing.robot_contracts import check_robot_closed_loop, check_robot_press
+def test_robot_closed_loop_contract(name, engine):
+    from gufic_bench.testing.robot_contracts import check_robot_closed_loop
 
     _need(engine)
-    check_robot_press(name, engine)
     check_robot_closed_loop(name, engine)
+
+
+@pytest.mark.parametrize("engine", ROBOT_ENGINES)
+@pytest.mark.parametrize("name", entries(ROBOTS))
+def test_robot_press_contract(name, engine):
+    from gufic_bench.testing.robot_contracts import check_robot_press
+
+    _need(engine, "press")
+    check_robot_press(name, engine)
 
 
 @pytest.mark.parametrize("name", entries(ROBOTS))
