@@ -212,3 +212,22 @@ def test_panda_urdf_has_no_mesh_and_primitive_pads():
     text = Path(PANDA / "panda.urdf").read_text()
     assert "<mesh" not in text and "package://" not in text
     assert text.count("<collision") == 2 and "panda_hand" not in text
+
+
+def test_main_command_runs_another_robot_and_records_its_source(tmp_path):
+    """--robot panda on the main command: the run is named for the robot, runs at its step, and
+    its manifest entry records the package description it was derived from."""
+    import json
+
+    pytest.importorskip("mujoco", reason="the mujoco engine is not installed")
+    from gufic_bench.commands.cli import main
+
+    out = tmp_path / "out"
+    code = main(["--robot", "panda", "--scenario", "plane_regulation", "--controller", "gic",
+                 "--backend", "mujoco", "--out", str(out), "--quiet"])  # fmt: skip
+    assert code == 0
+    (run,) = json.loads((out / "manifest.json").read_text())["runs"]
+    assert run["run_id"] == "plane_regulation.panda__gic__mujoco__published"
+    assert run["status"] == "ok" and len(run["start"]["q0"]) == 7
+    assert run["scenario_config"]["dt"] == 0.0002
+    assert run["robot_source"] == dict(load_robot(PANDA).source)
