@@ -231,3 +231,24 @@ def test_main_command_runs_another_robot_and_records_its_source(tmp_path):
     assert run["status"] == "ok" and len(run["start"]["q0"]) == 7
     assert run["scenario_config"]["dt"] == 0.0002
     assert run["robot_source"] == dict(load_robot(PANDA).source)
+
+
+def test_a_sweep_takes_the_robot_as_an_axis(tmp_path):
+    """``key = "robot"`` is an axis like any key of the scenario document (zipped with each
+    robot's step): one row per robot, each run on its own joint count."""
+    import pandas as pd
+
+    pytest.importorskip("mujoco", reason="the mujoco engine is not installed")
+    from gufic_bench.commands.cli import main
+
+    sweep = tmp_path / "robots.toml"
+    sweep.write_text(
+        'name = "robots"\nscenario = "plane_regulation"\nbackends = ["mujoco"]\n'
+        'controllers = ["gic"]\nmetrics = ["trans_rmse_m"]\n[set]\nduration = 0.2\n'
+        '[[axis]]\nkey = "robot"\nvalues = ["indy7", "panda"]\nzip = "robot"\n'
+        '[[axis]]\nkey = "dt"\nvalues = [0.001, 0.0002]\nzip = "robot"\n'
+    )
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    df = pd.read_csv(tmp_path / "out" / "sweep.csv")
+    assert df["robot"].tolist() == ["indy7", "panda"]
+    assert df["status"].tolist() == ["ok", "ok"]
