@@ -31,6 +31,15 @@ def test_builtin_robots_are_registered():
         robot_folder("ur5")
 
 
+def test_builtin_robots_are_entry_points_too():
+    """pyproject.toml registers the built-ins as modules of the group: a module entry's folder
+    is the robot (what a plug-in package does)."""
+    from gufic_bench.config.robot import ROBOTS, _entry_folder
+
+    assert {"indy7", "panda"} <= set(ROBOTS.names())
+    assert _entry_folder("indy7") == INDY7 and _entry_folder("panda") == PANDA
+
+
 def test_a_robot_from_an_entry_point(tmp_path, monkeypatch):
     """A distribution's ``gufic_bench.robots`` entry: a module (its folder is the robot) or a
     callable returning the folder; a scenario's ``robot`` key and --robot then name it."""
