@@ -257,11 +257,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
         "execution_wall_time_s": round(t_runs, 2),
     }
     manifest = {
-        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "command": ["python", "-m", "gufic_bench", "sweep", *argv],
-        "sweep_file": sweep.file,
-        "sweep_text": sweep.text,
-        "sweep": json_safe(sweep.data),
+        **_manifest_head(sweep, argv),
         "scenarios": sweep.scenarios,
         # each scenario's document as the sweep read it: what `attribute` reads the declared
         # contact criteria and the tank bounds of every variant from (gufic_bench/commands/attribute.py)
@@ -323,6 +319,18 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     return 1 if lost or len(failed) else 0
 
 
+def _manifest_head(sweep, argv: list[str]) -> dict:
+    """What every manifest of a sweep directory starts with: when, the command, the sweep file
+    and its text (what binds the directory to its sweep)."""
+    return {
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": ["python", "-m", "gufic_bench", "sweep", *argv],
+        "sweep_file": sweep.file,
+        "sweep_text": sweep.text,
+        "sweep": json_safe(sweep.data),
+    }
+
+
 def _mark_partial(out: Path, argv: list[str], sweep) -> None:
     """The sweep's manifest says ``"partial": true`` while its runs are made: the earlier
     invocation's manifest so marked, or a first one naming the sweep (which binds the
@@ -332,14 +340,7 @@ def _mark_partial(out: Path, argv: list[str], sweep) -> None:
     except (OSError, ValueError):
         data = None
     if not isinstance(data, dict):
-        data = {
-            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-            "command": ["python", "-m", "gufic_bench", "sweep", *argv],
-            "sweep_file": sweep.file,
-            "sweep_text": sweep.text,
-            "sweep": json_safe(sweep.data),
-            "invocations": [],
-        }
+        data = {**_manifest_head(sweep, argv), "invocations": []}
     data["partial"] = True
     atomic_write(out / "manifest.json",
                  lambda p: p.write_text(json.dumps(data, indent=2, default=str) + "\n"))  # fmt: skip
