@@ -1,6 +1,6 @@
-"""The public compiled path (gufic_bench/controllers/compiled.py, docs/compiled.md): a parallel
-force/position controller written here, in the test file, as one compiled step with declared
-parameters, state and outputs, registered as an installed distribution registers it. It runs
+"""The public compiled path (gufic_bench/controllers/compiled.py, docs/compiled.md): the parallel
+force/position controller of docs/compiled.md (gufic_bench/examples/pfc.py), one compiled step
+with declared parameters, state and outputs, registered by an entry point. It runs
 serially and in lockstep with the same results bit for bit, its compiled step equals the same
 step run as plain Python, its kernels come from numba's cache in a second process, and a step
 whose arguments do not match its declarations is refused when the class is defined."""
@@ -17,74 +17,14 @@ import pytest
 
 from gufic_bench.base.registry import CONTROLLERS
 from gufic_bench.config.scenario import load_scenario
-from gufic_bench.controllers.compiled import (
-    Channel,
-    CompiledController,
-    Field,
-    jit,
-    lu,
-    lu_solve,
-    matvec,
-    tmatvec,
-    velocity_field,
-)
-
-# --- the third party's code ------------------------------------------------------------------
-
-
-@jit
-def pfc_step(x, K_p, K_R, K_d, k_f, k_i, integral, e_pos, F_cmd):
-    """Parallel force/position control on SE(3): F = −K e_G − K_d e_V + F_d + k_f(F_d − f_m) +
-    k_i ∫(F_d − f_m) dt along the force axes (where F_d ≠ 0; the integral runs only while the
-    sensor reads a contact force, so the approach does not wind it up), τ = M J_b⁻¹V̇_d* +
-    J_bᵀF + bias, with V_d* GIC's reference twist (the velocity field with gain 0)."""
-    V = matvec(x.J, x.qd)
-    Vs, dVs, e = velocity_field(x.R, x.p, V, x.R_d, x.p_d, x.V_d, x.dV_d, 0.0)
-    F = -K_d * (V - Vs)
-    F[:3] -= K_p * e[:3]
-    F[3:] -= K_R * e[3:]
-    for i in range(6):
-        if x.F_d[i] != 0.0:  # a force axis: the force loop on top of the soft position loop
-            err = x.F_d[i] - x.f_m[i]
-            if abs(x.f_m[i]) > 0.5:  # in contact, by the sensor
-                integral[i] += err * x.dt
-            F[i] += x.F_d[i] + k_f * err + k_i * integral[i]
-    e_pos[:] = e[:3]
-    F_cmd[:] = F
-    LU, order = lu(x.J)
-    return matvec(x.M, lu_solve(LU, order, dVs)) + tmatvec(x.J, F) + x.bias
-
-
-class PFC(CompiledController):
-    name = "pfc"
-    presets = ("stock",)
-    parameters = (
-        Field("K_p", 3, default=(2000.0, 2000.0, 100.0), positive=True),
-        Field("K_R", 3, default=(2000.0, 2000.0, 2000.0), positive=True),
-        Field("K_d", 6, default=(500.0, 500.0, 250.0, 500.0, 500.0, 500.0), positive=True),
-        Field("k_f", default=1.0),
-        Field("k_i", default=4.0),
-    )
-    state = (Field("integral", 6),)
-    channels = (
-        Channel("e_pos", (3,), "m", "position error in the TCP frame"),
-        Channel("F_cmd", (6,), "N, N·m", "the commanded wrench"),
-    )
-    step = pfc_step
-
-
-ENTRY_POINTS = "[gufic_bench.controllers]\npfc = tests.test_compiled_plugin:PFC\n"
+from gufic_bench.controllers.compiled import Channel, CompiledController, Field, jit
+from gufic_bench.examples.pfc import PFC
 
 
 @pytest.fixture
-def pfc(tmp_path, monkeypatch):
-    site = tmp_path / "site"
-    dist = site / "pfc_bench-0.3.dist-info"
-    dist.mkdir(parents=True)
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: pfc-bench\nVersion: 0.3\n")
-    (dist / "entry_points.txt").write_text(ENTRY_POINTS)
-    monkeypatch.syspath_prepend(str(site))
-    assert "pfc" in CONTROLLERS
+def pfc(tmp_path):
+    """The example of docs/compiled.md, registered by gufic_bench's own entry point."""
+    assert CONTROLLERS.load("pfc") is PFC
     return tmp_path
 
 
@@ -152,7 +92,7 @@ from gufic_bench.maths import jit
 from gufic_bench.seam.backend import RobotState
 from gufic_bench.config.scenario import load_scenario
 from gufic_bench.base.schema import Reader
-from tests.test_compiled_plugin import PFC
+from gufic_bench.examples.pfc import PFC
 assert jit.COMPILED == (sys.argv[3] == "compiled")
 sc = load_scenario("plane_regulation")
 ctrl = PFC(sc.task, PFC.read_config(Reader("x", {})), sc.dt)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from gufic_bench.backends.mujoco.backend import MujocoBackend
 
+from gufic_bench.base.registry import CONTROLLERS
 from gufic_bench.config.scenario import load_scenario
 from gufic_bench.maths import jit
 from gufic_bench.run import fused
@@ -58,10 +59,15 @@ def _same(a, b):
         assert (np.isnan(v) and np.isnan(u)) or u == v, (k, v, u)
 
 
-@pytest.mark.parametrize("controller", ["gufic", "gic", "ufic"])
+#: Every registered controller with a compiled law (the built-ins and docs/compiled.md's example).
+COMPILED_LAWS = [n for n in CONTROLLERS.names() if CONTROLLERS.load(n).has_batch_law()]
+
+
+@pytest.mark.parametrize("controller", COMPILED_LAWS)
 def test_a_fused_run_equals_the_step_by_step_run(monkeypatch, tmp_path, controller):
     """plane_circle for 2 s (the impact and pressing included), with a noisy F/T sensor: the
-    metrics and every column of the time series are equal."""
+    run takes the fused loop, and its metrics and every column of the time series equal the
+    step-by-step run's."""
     sc = load_scenario("plane_circle")
     sc = dataclasses.replace(sc, duration=2.0, sensor=dataclasses.replace(
         sc.sensor, force_std_n=0.3, torque_std_nm=0.01, seed=3))  # fmt: skip
@@ -74,6 +80,7 @@ def test_a_fused_run_equals_the_step_by_step_run(monkeypatch, tmp_path, controll
     monkeypatch.setattr(fused, "qualifies", lambda ctrl: False)
     b = run(spec, timeseries_path=tmp_path / "b.parquet")
     _same(a, b)
+    assert a.status == "ok", a.reason
     import pandas as pd
 
     ta, tb = pd.read_parquet(tmp_path / "a.parquet"), pd.read_parquet(tmp_path / "b.parquet")

@@ -22,6 +22,7 @@ import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+import inspect
 from functools import lru_cache
 from operator import attrgetter
 from types import MappingProxyType
@@ -62,6 +63,24 @@ def joint_torque(
     Fa, order, Jbar, Lam = task_factor(J, M)
     return task_torque(J, M, Fa, order, Jbar, Lam, np.asarray(a, dtype=float),
                        np.asarray(F, dtype=float), qd, float(d_null))  # fmt: skip
+
+
+#: The arguments of every compiled batch law (:attr:`Controller.batch_kernel`), in order.
+LAW_ARGS = ("t", "R", "p", "J_b", "qd", "M", "bias", "R_d", "p_d", "V_d", "dV_d", "f_m", "fdot",
+            "P", "S", "O", "ids", "tau")  # fmt: skip
+
+
+def law_arguments(kernel: Any) -> list[str] | None:
+    """The argument names of a compiled (or plain) kernel, None if it has no Python signature."""
+    py = getattr(kernel, "py_func", kernel)
+    try:
+        return list(inspect.signature(py).parameters)
+    except (TypeError, ValueError):
+        return None
+
+
+#: The kernels whose signature :meth:`Controller.law_kernel` has checked.
+_CHECKED: set = set()
 
 
 @lru_cache(maxsize=16)
@@ -150,11 +169,13 @@ class Controller(ABC):
         getter = attrgetter(*attrs) if attrs else (lambda obj: ())
         self._values = (lambda obj: (getter(obj),)) if len(attrs) == 1 else getter
 
-    #: The law over a batch of worlds, compiled (gufic_bench.run.lockstep), or None: the lockstep
-    #: runner then calls each world's controller. Signature: ``(R, p, J_b, qd, M, bias, R_d,
-    #: p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau)``, every argument stacked over the worlds
-    #: (the law's parameter, state and output rows P, S, O of :meth:`law_arrays`); it writes
-    #: world i's torque into ``tau[i]`` for each i in ``ids``, exactly as :meth:`control` would.
+    #: The law over a batch of worlds, compiled (gufic_bench.run.lockstep, gufic_bench.run.fused),
+    #: or None: the lockstep runner then calls each world's controller. Signature: ``(t, R, p,
+    #: J_b, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau)`` (:data:`LAW_ARGS`),
+    #: every argument stacked over the worlds (the law's parameter, state and output rows P, S, O
+    #: of :meth:`law_arrays`); it writes world i's torque into ``tau[i]`` for each i in ``ids``,
+    #: exactly as :meth:`control` would. A
+    #: :class:`~gufic_bench.controllers.compiled.CompiledController` has its kernel generated.
     batch_kernel: ClassVar[Any] = None
 
     # --- the two methods a controller implements -------------------------------------------------
@@ -210,16 +231,33 @@ class Controller(ABC):
 
     @classmethod
     def has_batch_law(cls) -> bool:
-        """Whether the lockstep runner can run this law over a batch compiled (:meth:`batch_law`)."""
+        """Whether the lockstep and fused loops can run this law compiled (:meth:`law_kernel`)."""
         return cls.batch_kernel is not None
+
+    @classmethod
+    def law_kernel(cls) -> Any:
+        """The compiled law over a batch (:attr:`batch_kernel`'s signature), the one function the
+        lockstep and the fused loops call; refused naming the migration if a hand-written
+        kernel still has the signature without ``t`` of gufic_bench 0.2."""
+        kernel = cls.batch_kernel
+        if kernel is None or kernel in _CHECKED:
+            return kernel
+        args = law_arguments(kernel)
+        if args is not None and len(args) != len(LAW_ARGS):
+            raise TypeError(
+                f"controller '{cls.name}': its batch_kernel takes {len(args)} arguments {args}; "
+                f"it must take {len(LAW_ARGS)}, {list(LAW_ARGS)} (since 0.3 the time t comes "
+                "first: add a leading t argument)"
+            )
+        _CHECKED.add(kernel)
+        return kernel
 
     @classmethod
     def batch_law(cls, st, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau) -> None:
         """The law over the worlds ``ids`` of batch snapshot ``st`` (gufic_bench.seam.batch), writing
-        each world's torque into ``tau[i]``; default: :attr:`batch_kernel` on the snapshot's
-        fields (gufic_bench.controllers.compiled.CompiledController builds its own)."""
-        cls.batch_kernel(st.R, st.p, st.J_b, st.qd, st.M, st.bias, R_d, p_d, V_d, dV_d, f_m,
-                         fdot, P, S, O, ids, tau)  # fmt: skip
+        each world's torque into ``tau[i]``: :meth:`law_kernel` on the snapshot's fields."""
+        cls.law_kernel()(st.t, st.R, st.p, st.J_b, st.qd, st.M, st.bias, R_d, p_d, V_d, dV_d,
+                         f_m, fdot, P, S, O, ids, tau)  # fmt: skip
 
     def law_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The parameter, state and output arrays :attr:`batch_kernel` reads and writes for

@@ -66,6 +66,7 @@ from gufic_bench.maths.fields import velocity_field
 from gufic_bench.maths.filters import zoh, zoh_step
 from gufic_bench.maths.jit import COMPILED, jit
 from gufic_bench.maths.linalg import (
+    NULL_DAMPING,
     dot,
     lu,
     lu_solve,
@@ -95,6 +96,7 @@ from gufic_bench.seam.snapshot import RobotState
 
 __all__ = [
     "COMPILED",
+    "NULL_DAMPING",
     "Ad_inv_relative",
     "Channel",
     "CompiledController",
@@ -393,10 +395,10 @@ class CompiledController(Controller):
         return cls.step is not None
 
     @classmethod
-    def batch_law(cls, st, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau) -> None:
-        """The generated batch kernel over the worlds ``ids`` of batch snapshot ``st``."""
-        cls.kernels().batch(st.t, st.R, st.p, st.J_b, st.qd, st.M, st.bias, R_d, p_d, V_d,
-                            dV_d, f_m, fdot, P, S, O, ids, tau)  # fmt: skip
+    def law_kernel(cls) -> Any:
+        """The generated batch kernel (:attr:`~gufic_bench.controllers.base.Controller.batch_kernel`'s
+        signature): what the lockstep and the fused loops run."""
+        return cls.kernels().batch
 
     def law_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.P, self.S, self.O

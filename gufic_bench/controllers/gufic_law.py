@@ -144,9 +144,9 @@ def step(
 
 
 @jit
-def batch_step(R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
+def batch_step(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
     """:func:`step` for each world i in ``ids``, every argument stacked over the worlds
-    (gufic_bench.controllers.base.Controller.batch_kernel)."""
+    (gufic_bench.controllers.base.Controller.batch_kernel; the time ``t`` is not read)."""
     # no Coriolis matrix in a batch: presets that need it run alone
     nq = J.shape[2]
     zero_C, zero_Jdot = np.zeros((nq, nq)), np.zeros((J.shape[1], nq))

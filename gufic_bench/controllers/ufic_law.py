@@ -138,9 +138,9 @@ def step(
 
 
 @jit
-def batch_step(R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
+def batch_step(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
     """:func:`step` for each world i in ``ids``, every argument stacked over the worlds
-    (gufic_bench.controllers.base.Controller.batch_kernel)."""
+    (gufic_bench.controllers.base.Controller.batch_kernel; the time ``t`` is not read)."""
     for i in ids:
         tau[i] = step(R[i], p[i], J[i], qd[i], M[i], bias[i], R_d[i], V_d[i], dV_d[i], f_m[i],
                       fdot[i], P[i], S[i], O[i])  # fmt: skip

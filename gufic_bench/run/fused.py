@@ -9,7 +9,7 @@ A run whose three parts each offer a compiled kernel runs its loop compiled, in 
   the snapshot of the new state into the buffers ``cur`` (a
   :class:`~gufic_bench.seam.batch.BatchState` with a world axis of one, read by name), with exactly
   the arithmetic of the adapter's own :meth:`~gufic_bench.seam.backend.Backend.step`;
-* the **law** (:attr:`gufic_bench.controllers.base.Controller.batch_kernel` with the
+* the **law** (:meth:`gufic_bench.controllers.base.Controller.law_kernel` with the
   controller's :meth:`~gufic_bench.controllers.base.Controller.law_arrays`): the compiled step
   the lockstep runner loops over a batch, here over a batch of one world;
 * the **trajectory** (:meth:`gufic_bench.trajectories.base.Trajectory.batch_kernel`).
@@ -95,8 +95,8 @@ def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, h
             fdot[0, i] = YD[0, i]
             u[0, i] = cur.wrench[0, i] + noise[k - k0, i] if noisy else cur.wrench[0, i]
         # law
-        _law(cur.R, cur.p, cur.J_b, cur.qd, cur.M, cur.bias, Rd, pd, Vd, dVd, f_m, fdot, P, S, O,
-             ids, tau)
+        _law(cur.t, cur.R, cur.p, cur.J_b, cur.qd, cur.M, cur.bias, Rd, pd, Vd, dVd, f_m, fdot, P,
+             S, O, ids, tau)
         _zoh(phi, gamma, Y, YD, u, ids)
         # record
         j = k % _CHUNK
@@ -195,7 +195,7 @@ def qualifies(ctrl) -> bool:
     return (
         ENABLED
         and _jit.COMPILED
-        and type(ctrl).batch_kernel is not None
+        and type(ctrl).has_batch_law()
         and not ctrl.needs_coriolis
         and ctrl.trajectory.batch_kernel([ctrl.trajectory]) is not None
     )
@@ -209,7 +209,7 @@ def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = 
     n = sc.steps
     cls = type(ctrl)
     traj_kernel, targs = ctrl.trajectory.batch_kernel([ctrl.trajectory])
-    loop = compiled_loop(engine.kernel, cls.batch_kernel, traj_kernel)
+    loop = compiled_loop(engine.kernel, cls.law_kernel(), traj_kernel)
     s = reset_state
     cur = BatchState(**{name: np.array([getattr(s, name)], dtype=bool if name == "in_contact" else float)
                         for name in BatchState._fields})  # fmt: skip
