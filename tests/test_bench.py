@@ -117,3 +117,21 @@ def test_the_bench_table_aligns_every_column_with_its_header():
         # every number ends where its header ends (right-aligned), names start where theirs do
         assert set(ends[2:]) <= set(cells), (head, line)
         assert line.index(line.split()[1]) == head.index("controller")
+
+
+def test_a_compiled_plugin_row_is_judged_against_gic_in_the_same_run():
+    """bench prints each row's closed-loop cost per step against GIC's row of the same engine,
+    with the 1.2x target for a CompiledController (docs/compiled.md's pfc) and none otherwise."""
+    from gufic_bench.commands.bench import BenchRow
+
+    def row(c, sps):
+        return BenchRow("mujoco", c, sps, sps, 5.0, 20.0, 10.0, 14.0)
+
+    text = format_ratios([row("gic", 50_000.0), row("pfc", 40_000.0), row("gufic", 20_000.0)])
+    lines = text.splitlines()
+    pfc = lines[lines.index(next(ln for ln in lines if "mujoco pfc:" in ln)) + 1]
+    assert pfc.strip() == "against gic in this run: 1.25x its closed-loop cost per step " \
+        "[≤ 1.2 for a CompiledController: missed]"  # fmt: skip
+    gufic = [ln for ln in lines if "against gic" in ln and "2.50x" in ln]
+    assert gufic and "CompiledController" not in gufic[0]
+    assert sum("against gic" in ln for ln in lines) == 2  # not for gic itself

@@ -32,15 +32,17 @@ def _code(path: Path) -> str:
 def _python_block(doc: str, after: str) -> str:
     """The first ```python block of ``doc`` after the heading ``after``."""
     text = (ROOT / "docs" / doc).read_text()
-    m = re.search(r"```python\n(.*?)```", text[text.index(after):], re.S)
+    m = re.search(r"```python\n(.*?)```", text[text.index(after) :], re.S)
     assert m, f"docs/{doc}: no python block after '{after}'"
     return m.group(1)
 
 
 @pytest.mark.parametrize(
     ("doc", "heading", "example"),
-    [("plugins.md", "## A controller", "impedance.py"),
-     ("compiled.md", "## A worked example", "pfc.py")],  # fmt: skip
+    [
+        ("plugins.md", "## A controller", "impedance.py"),
+        ("compiled.md", "## A worked example", "pfc.py"),
+    ],
 )
 def test_the_documented_controller_is_the_shipped_example_line_for_line(doc, heading, example):
     assert _python_block(doc, heading) == _code(EXAMPLES / example)

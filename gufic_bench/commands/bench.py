@@ -43,6 +43,7 @@ from gufic_bench.config.ik import solve_ik, start_pose
 from gufic_bench.config.scenario import Scenario, load_scenario
 from gufic_bench.config.task import scene_guess
 from gufic_bench.controllers import make_controller
+from gufic_bench.controllers.compiled import CompiledController
 from gufic_bench.maths import jit
 from gufic_bench.run.runner import run
 from gufic_bench.run.spec import RunSpec
@@ -231,10 +232,15 @@ def format_ratios(rows: list[BenchRow]) -> str:
     is set, and where the step goes — the fused loop and its engine share where the run is
     fused, else the controller, the adapter and its engine share."""
     lines = ["ratios (closed-loop cost per step / bare engine step; target in brackets):"]
+    gic_rows = {r.backend: r for r in rows if r.controller == "gic"}
     for r in rows:
         engine = r.backend.partition("/")[0]
         target = TARGETS.get(engine)
-        goal = "" if target is None else f" [≤ {target:.1f}: {'met' if r.ratio <= target else 'missed'}]"
+        goal = (
+            ""
+            if target is None
+            else f" [≤ {target:.1f}: {'met' if r.ratio <= target else 'missed'}]"
+        )
         closed = 1e6 / r.closed_loop_steps_per_s
         if r.fused_us == r.fused_us:  # a fused run
             split = (f"fused loop {r.fused_us:.1f} µs of which engine {r.fused_engine_us:.1f}, "
@@ -248,7 +254,28 @@ def format_ratios(rows: list[BenchRow]) -> str:
             stepped = 1e6 / r.stepped_steps_per_s
             lines.append(f"    step by step instead (Backend.step, RobotState): bare/closed "
                          f"{stepped / r.engine_us:.2f}, {stepped:.1f} µs/step")  # fmt: skip
+        gic = gic_rows.get(r.backend)
+        if gic is not None and r is not gic:
+            x = gic.closed_loop_steps_per_s / r.closed_loop_steps_per_s
+            goal = ""
+            if _is_compiled_plugin(r.controller):
+                goal = f" [≤ {PLUGIN_TARGET:.1f} for a CompiledController: {'met' if x <= PLUGIN_TARGET else 'missed'}]"
+            lines.append(
+                f"    against gic in this run: {x:.2f}x its closed-loop cost per step{goal}"
+            )
     return "\n".join(lines)
+
+
+#: A CompiledController plug-in's closed-loop cost per step at most this many times GIC's.
+PLUGIN_TARGET = 1.2
+
+
+def _is_compiled_plugin(name: str) -> bool:
+    """Whether controller ``name`` is written on the public CompiledController path."""
+    try:
+        return issubclass(CONTROLLERS.load(name), CompiledController)
+    except Exception:
+        return False
 
 
 def main_bench(argv: list[str]) -> int:

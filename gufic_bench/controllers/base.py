@@ -19,10 +19,10 @@ much per call; the result is the same. Tests and one-off code keep ``@``.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
-import inspect
 from functools import lru_cache
 from operator import attrgetter
 from types import MappingProxyType

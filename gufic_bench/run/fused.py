@@ -76,7 +76,7 @@ class FusedOutcome:
 #: from :data:`~gufic_bench.run.recorder.STEP_RECORD`). ``cur`` is the engine's snapshot, a
 #: :class:`~gufic_bench.seam.batch.BatchState` of one world; ``rec`` the run's
 #: :class:`~gufic_bench.run.recorder.RecordBuffers`. ``print(fused.loop_text())`` shows it whole.
-_STEP = '''
+_STEP = """
 def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, hist, lo, hi,
            max_speed, timing, out):
     hS, hO = hist
@@ -112,7 +112,7 @@ def {name}(k0, k1, E, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, rec, h
             out[0], out[1], out[2] = k + 1, verdict, speed
             return
     out[0], out[1], out[2] = k1, 0, 0.0
-'''
+"""
 
 #: The loop's names of the step values of :data:`~gufic_bench.run.recorder.STEP_RECORD`.
 _STEP_VALUES = {"tau": "tau", "pd": "pd", "Rd": "Rd", "f_m": "f_m", "wrench": "u"}
@@ -201,7 +201,9 @@ def qualifies(ctrl) -> bool:
     )
 
 
-def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = False) -> FusedOutcome:
+def run_fused(
+    w, engine: FusedEngine, reset_state, progress=None, timed: bool = False
+) -> FusedOutcome:
     """Run world ``w`` (:class:`gufic_bench.run.runner.World`, its controller reset at the snapshot
     ``reset_state``) to its end or until it leaves the safe set, fused (module docstring)."""
     ctrl, rec = w.ctrl, w.rec
@@ -238,7 +240,9 @@ def run_fused(w, engine: FusedEngine, reset_state, progress=None, timed: bool = 
         k = done
         t = float(cur.t[0])
         if engine.time() != t:  # MuJoCo resets its data on a bad state, time included
-            failure = f"the engine reset its state (its time {engine.time():.3f} s, the loop's {t:.3f} s)"
+            failure = (
+                f"the engine reset its state (its time {engine.time():.3f} s, the loop's {t:.3f} s)"
+            )
             break
         if verdict:
             break
