@@ -105,9 +105,8 @@ class MujocoWorlds(Worlds):
 
     def _snapshot(self, active: np.ndarray | None) -> BatchState:
         J_prev = self._J_prev
-        parts = snapshot(self._qpos, self._qvel, *self._out, *self._index,
-                         np.zeros((0, 6, 0)) if J_prev is None else J_prev)  # fmt: skip
-        st = BatchState(*parts)
+        st = snapshot(self._qpos, self._qvel, *self._out, *self._index,
+                      np.zeros((0, 6, 0)) if J_prev is None else J_prev)  # fmt: skip
         if active is not None and len(active) < self.n:  # rows of worlds that stood still
             prev = self._last
             idle = np.setdiff1d(np.arange(self.n), active)
@@ -164,4 +163,6 @@ def snapshot(
         record[i] = contact_record(sensordata[i], cs_adr, cs_mu, SLOTS, SLOT, p[i], R[i], J[i],
                                    qd[i])  # fmt: skip
         contact[i] = in_contact(record[i])
-    return t, q, qd, p, R, J, M, bias, wrench, contact, cw, passive, record
+    return BatchState(t=t, q=q, qd=qd, p=p, R=R, J_b=J, M=M, bias=bias, wrench=wrench,
+                      in_contact=contact, contact_wrench=cw, passive_torque=passive,
+                      contact=record)  # fmt: skip

@@ -309,17 +309,6 @@ class Controller(ABC):
         return ()
 
 
-def setpoint_tank_channels(S: np.ndarray, O: np.ndarray, law: Any) -> tuple[np.ndarray, ...]:
-    """(p_set, R_set, V_ref, tank_f, tank_i, D_law) of every world from the stacked state and
-    output rows of a compiled law with a set-point and two tanks (``law``: its module, whose
-    ``S_*``/``O_*`` indices lay the rows out: gufic_law, ufic_law); the tanks' energies
-    T = ½x², as the controllers' ``control`` forms them."""
-    x_f, x_i = S[:, law.S_XF], S[:, law.S_XI]
-    return (S[:, law.S_PSET : law.S_PSET + 3], S[:, law.S_RSET : law.S_RSET + 9].reshape(-1, 3, 3),
-            O[:, law.O_VREF : law.O_VREF + 6], 0.5 * x_f * x_f, 0.5 * x_i * x_i,
-            O[:, law.O_DLAW])  # fmt: skip
-
-
 def plain(x: Any) -> Any:
     """Mappings, dataclasses and tuples -> JSON-friendly dicts and lists."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):

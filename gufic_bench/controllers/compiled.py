@@ -31,7 +31,8 @@ are written in place (a scalar state or output is an array of one element, ``e[0
 (3, 3) field is a 3x3 view. The step returns the joint torque, a new array.
 
 ``x`` (:class:`StepIn`) holds the snapshot (``t``, ``R``, ``p``, ``J`` = J_b, ``qd``, ``M``,
-``bias``), the nominal g_d(t) and its body twists (``R_d``, ``p_d``, ``V_d``, ``dV_d``), the
+``bias``; ``C``, ``J_dot``: the Coriolis matrix and J̇_b where ``needs_coriolis``, else zeros),
+the nominal g_d(t) and its body twists (``R_d``, ``p_d``, ``V_d``, ``dV_d``), the
 filtered wrench and its rate the step may read (``f_m``, ``fdot``: the task's F/T filter, one
 step delayed, as for every controller), the desired wrench ``F_d`` and the control period ``dt``.
 
@@ -61,7 +62,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from gufic_bench.base.schema import REQUIRED, Reader
-from gufic_bench.controllers.base import Channel, Controller
+from gufic_bench.controllers.base import Channel, Controller, zero_coriolis
 from gufic_bench.maths.fields import velocity_field
 from gufic_bench.maths.filters import zoh, zoh_step
 from gufic_bench.maths.jit import COMPILED, jit
@@ -130,7 +131,7 @@ __all__ = [
 ]
 
 #: Bumped when the generated text's meaning changes (it is part of the cached kernels' names).
-TEMPLATE_VERSION = 1
+TEMPLATE_VERSION = 2
 #: The hidden head of every packed parameter row: F_d (6) and dt (1).
 _HEAD = 7
 
@@ -145,6 +146,8 @@ class StepIn(NamedTuple):
     qd: np.ndarray
     M: np.ndarray
     bias: np.ndarray
+    C: np.ndarray
+    J_dot: np.ndarray
     R_d: np.ndarray
     p_d: np.ndarray
     V_d: np.ndarray
@@ -199,15 +202,17 @@ def _view(array: str, offset: int, size: int, dims: tuple, scalar_as_float: bool
 
 
 _SERIAL = """
-def {serial}(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O):
-    x = _StepIn(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P[0:6], P[6])
+def {serial}(t, R, p, J, qd, M, bias, C, J_dot, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O):
+    x = _StepIn(t, R, p, J, qd, M, bias, C, J_dot, R_d, p_d, V_d, dV_d, f_m, fdot, P[0:6], P[6])
     return _step(x{args})
 
 
 def {batch}(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
+    nq = J.shape[2]  # no Coriolis terms in a batch: laws that read them run alone
+    C, J_dot = np.zeros((nq, nq)), np.zeros((J.shape[1], nq))
     for i in ids:
-        tau[i] = {serial}(t[i], R[i], p[i], J[i], qd[i], M[i], bias[i], R_d[i], p_d[i], V_d[i],
-                          dV_d[i], f_m[i], fdot[i], P[i], S[i], O[i])
+        tau[i] = {serial}(t[i], R[i], p[i], J[i], qd[i], M[i], bias[i], C, J_dot, R_d[i], p_d[i],
+                          V_d[i], dV_d[i], f_m[i], fdot[i], P[i], S[i], O[i])
 """
 
 
@@ -253,7 +258,7 @@ def build_kernels(cls: type[CompiledController]) -> Kernels:
     # cache after the file, the function and the line, and invalidates it when the file changes
     code = compile("\n" * max(0, line - 2) + source, filename, "exec")
     g: dict[str, Any] = {"__name__": module.__name__ if module else py.__module__,
-                         "_step": step, "_StepIn": StepIn}  # fmt: skip
+                         "_step": step, "_StepIn": StepIn, "np": np}  # fmt: skip
     exec(code, g)
     g[serial] = _compiled(g[serial])
     g[batch] = _compiled(g[batch])
@@ -381,8 +386,9 @@ class CompiledController(Controller):
     def control(self, s: RobotState) -> np.ndarray:
         """One compiled step (module docstring)."""
         d = self.des
-        return self._serial(s.t, s.R, s.p, s.J_b, s.qd, s.M, s.bias, d.R, d.p, d.V, d.dV,
-                            self.f_m, self.fdot, self.P, self.S, self.O)  # fmt: skip
+        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else zero_coriolis(s.J_b.shape)
+        return self._serial(s.t, s.R, s.p, s.J_b, s.qd, s.M, s.bias, C, J_dot, d.R, d.p, d.V,
+                            d.dV, self.f_m, self.fdot, self.P, self.S, self.O)  # fmt: skip
 
     def values(self) -> tuple:
         """The declared channels after the last step: views of the outputs."""

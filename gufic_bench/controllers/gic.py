@@ -15,14 +15,14 @@ import numpy as np
 
 from gufic_bench.base.schema import Reader
 from gufic_bench.config.task import Task
-from gufic_bench.controllers.base import Channel, Controller, zero_coriolis
+from gufic_bench.controllers.base import Channel
+from gufic_bench.controllers.compiled import CompiledController, Field
 from gufic_bench.maths.fields import velocity_field
 from gufic_bench.maths.filters import PAPER_FILTER
 from gufic_bench.maths.jit import jit
 from gufic_bench.maths.linalg import NULL_DAMPING, matvec, task_factor, task_solve, task_torque
 from gufic_bench.maths.passivity import impedance_storage, reference_power
 from gufic_bench.maths.se3 import f_G
-from gufic_bench.seam.backend import RobotState
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,27 @@ class GICConfig:
     K_d: tuple[float, ...]
 
 
-class GIC(Controller):
+@jit
+def gic_step(x, K_p, K_R, K_d, exact, D_null, V_ref):
+    """One step of eq. 2: F = −K_d e_V − f_G(g, g_d), τ = J_bᵀ(M̃ V̇_d* + F) + the bias term
+    (``exact``: eq. 2 as printed, with C̃ and J̇_b); V_d* goes to ``V_ref``."""
+    V = matvec(x.J, x.qd)
+    LU, order, Jbar, Lam = task_factor(x.J, x.M)  # J_b, factorised once for every solve of the step
+    Vs, dVs, _ = velocity_field(x.R, x.p, V, x.R_d, x.p_d, x.V_d, x.dV_d, 0.0)
+    V_ref[:] = Vs
+    F = -K_d * (V - Vs) - f_G(x.R, x.p, x.R_d, x.p_d, K_p, K_R)
+    # (a redundant arm: J̄ for J⁻¹, plus the null-space damping D_null, linalg.task_torque)
+    if exact > 0.5:  # eq. 2 exactly: M J⁻¹(V̇_d* − J̇ J⁻¹V_d*) − C J⁻¹e_V + bias
+        a = dVs - matvec(x.J_dot, task_solve(LU, order, Jbar, Vs))
+        return (
+            task_torque(x.J, x.M, LU, order, Jbar, Lam, a, F, x.qd, D_null)
+            + x.bias
+            - matvec(x.C, task_solve(LU, order, Jbar, V - Vs))
+        )
+    return task_torque(x.J, x.M, LU, order, Jbar, Lam, dVs, F, x.qd, D_null) + x.bias
+
+
+class GIC(CompiledController):
     """τ = J_bᵀ(M̃ V̇_d* + C̃V_d* + G̃ − K_d e_V − f_G(g, g_d)), V_d* = Ad_{g⁻¹g_d} V_d^b,
     e_V = V^b − V_d*, with the nominal g_d(t) (C̃V_d* + G̃ by preset, module docstring)."""
 
@@ -43,8 +63,16 @@ class GIC(Controller):
     claims_passivity = True
     null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.maths.linalg.task_torque)
     left_invariant = True
+    parameters = (
+        Field("K_p", 3, description="translational stiffness (diagonal)"),
+        Field("K_R", 3, description="rotational stiffness (diagonal)"),
+        Field("K_d", 6, description="damping (diagonal)"),
+        Field("exact", description="1: eq. 2 as printed (the paper preset), 0: the published bias"),
+        Field("D_null", description="null-space damping of a redundant arm"),
+    )
     channels = (Channel("V_ref", (6,), "m/s, rad/s", "V_d*, the twist the damping acts on"),)
     preset_filters = MappingProxyType({"paper": PAPER_FILTER})
+    step = gic_step
 
     @classmethod
     def read_config(cls, r: Reader) -> GICConfig:
@@ -58,27 +86,12 @@ class GIC(Controller):
         super().__init__(task, config, dt, preset)
         self.gains = config
         self.K_d = np.array(config.K_d)
-        self.V_ref = np.zeros(6)
         self.needs_coriolis = self.preset == "paper"
-        self.params = np.array(
-            [*config.K_p, *config.K_R, *config.K_d, float(self.needs_coriolis), self.null_damping]
-        )
 
-    def control(self, s: RobotState) -> np.ndarray:
-        des = self.des
-        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else zero_coriolis(s.J_b.shape)
-        V_ref = np.empty(6)
-        tau = step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, C, J_dot, des.R, des.p, des.V, des.dV,
-                   self.params, V_ref)  # fmt: skip
-        self.V_ref = V_ref
-        return tau
-
-    def law_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.params, np.zeros(0), np.zeros(6)
-
-    @classmethod
-    def batch_values(cls, S: np.ndarray, O: np.ndarray) -> tuple[np.ndarray, ...]:
-        return (O,)
+    def parameter_values(self) -> dict[str, object]:
+        c = self.config
+        return {"K_p": c.K_p, "K_R": c.K_R, "K_d": c.K_d,
+                "exact": float(self.preset == "paper"), "D_null": self.null_damping}  # fmt: skip
 
     def unmetered_power(self, log) -> dict[str, np.ndarray]:
         """The reference's work against the true wrench beyond GIC meters no wrench, and
@@ -98,53 +111,3 @@ class GIC(Controller):
         return impedance_storage(
             log, log.channels["V_ref"], log.Rd, log.pd, np.array(g.K_p), np.array(g.K_R)
         )
-
-
-@jit
-def step(
-    R: np.ndarray,
-    p: np.ndarray,
-    J: np.ndarray,
-    qd: np.ndarray,
-    M: np.ndarray,
-    bias: np.ndarray,
-    C: np.ndarray,
-    J_dot: np.ndarray,
-    R_d: np.ndarray,
-    p_d: np.ndarray,
-    V_db: np.ndarray,
-    dV_db: np.ndarray,
-    P: np.ndarray,
-    V_ref: np.ndarray,
-) -> np.ndarray:
-    """One step of eq. 2, compiled: F = −K_d e_V − f_G(g, g_d), τ = J_bᵀ(M̃ V̇_d* + F) + the bias
-    term (P = (K_p, K_R, K_d, exact, D_null)); V_d* goes to ``V_ref``."""
-    V = matvec(J, qd)
-    LU, order, Jbar, Lam = task_factor(J, M)  # J_b, factorised once for every solve of the step
-    Vs, dVs, _ = velocity_field(R, p, V, R_d, p_d, V_db, dV_db, 0.0)
-    V_ref[:] = Vs
-    F = -P[6:12] * (V - Vs) - f_G(R, p, R_d, p_d, P[0:3], P[3:6])
-    # (a redundant arm: J̄ for J⁻¹, plus the null-space damping P[13], linalg.task_torque)
-    if P[12] > 0.5:  # eq. 2 exactly: M J⁻¹(V̇_d* − J̇ J⁻¹V_d*) − C J⁻¹e_V + bias
-        a = dVs - matvec(J_dot, task_solve(LU, order, Jbar, Vs))
-        return (
-            task_torque(J, M, LU, order, Jbar, Lam, a, F, qd, P[13])
-            + bias
-            - matvec(C, task_solve(LU, order, Jbar, V - Vs))
-        )
-    return task_torque(J, M, LU, order, Jbar, Lam, dVs, F, qd, P[13]) + bias
-
-
-@jit
-def batch_step(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
-    """:func:`step` for each world i in ``ids``, every argument stacked over the worlds
-    (gufic_bench.controllers.base.Controller.batch_kernel; the time ``t`` is not read); V_d* goes to ``O[i]``."""
-    # no Coriolis matrix in a batch: presets that need it run alone
-    nq = J.shape[2]
-    zero_C, zero_Jdot = np.zeros((nq, nq)), np.zeros((J.shape[1], nq))
-    for i in ids:
-        tau[i] = step(R[i], p[i], J[i], qd[i], M[i], bias[i], zero_C, zero_Jdot, R_d[i], p_d[i], V_d[i],
-                      dV_d[i], P[i], O[i])  # fmt: skip
-
-
-GIC.batch_kernel = batch_step

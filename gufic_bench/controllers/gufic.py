@@ -20,13 +20,8 @@ import numpy as np
 from gufic_bench.base.schema import Reader
 from gufic_bench.config.task import Task
 from gufic_bench.controllers import gufic_law as law
-from gufic_bench.controllers.base import (
-    Channel,
-    Controller,
-    read_options,
-    setpoint_tank_channels,
-    zero_coriolis,
-)
+from gufic_bench.controllers.base import Channel, read_options
+from gufic_bench.controllers.compiled import CompiledController, Field
 from gufic_bench.controllers.gufic_options import CHOICES, PRESETS, GUFICOptions
 from gufic_bench.maths.filters import PAPER_FILTER
 from gufic_bench.maths.linalg import NULL_DAMPING
@@ -52,7 +47,7 @@ class GUFICConfig:
     options: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
 
-class GUFIC(Controller):
+class GUFIC(CompiledController):
     """GUFIC with the options of :class:`GUFICOptions` (preset ``published`` by default)."""
 
     name = "gufic"
@@ -60,6 +55,23 @@ class GUFIC(Controller):
     claims_passivity = True
     null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.maths.linalg.task_torque)
     left_invariant = True
+    #: The step's parameters (gufic_bench.controllers.gufic_law.step), from the gains and the
+    #: options by :meth:`parameter_values`.
+    parameters = (
+        Field("K_p", 3), Field("K_R", 3), Field("K_d", 6),
+        Field("field_gain", description="±ζ, the velocity field's gain (option field_sign)"),
+        Field("force_kp"), Field("force_kd"), Field("force_ki"),
+        Field("force_tank", 3, description="(lower, margin, upper) of the force tank"),
+        Field("impedance_tank", 3, description="(lower, margin, upper) of the impedance tank"),
+        Field("gate_width"), Field("clamp"), Field("shaping_p"), Field("shaping_R"),
+        Field("cap"), Field("cap_replacement"),
+        Field("p_on_measurement"), Field("shaping"), Field("exact"), Field("scale_rate"),
+        Field("transport"), Field("by_energy"),
+        Field("D_null", description="null-space damping of a redundant arm"),
+    )  # fmt: skip
+    #: The law's state: the tank states, the PID integral, the integrated set-point g_d'.
+    state = (Field("x_f"), Field("x_i"), Field("integral", 6), Field("g_p", 3),
+             Field("g_R", (3, 3)))  # fmt: skip
     channels = (
         Channel(
             "p_set",
@@ -75,6 +87,7 @@ class GUFIC(Controller):
         Channel("D_law", (), "W", "the power the law's energy account dissipates (audit)"),
     )
     preset_filters = MappingProxyType({"paper": PAPER_FILTER})
+    step = law.step
 
     @classmethod
     def read_config(cls, r: Reader) -> GUFICConfig:
@@ -98,61 +111,32 @@ class GUFIC(Controller):
     def __init__(
         self, task: Task, config: GUFICConfig, dt: float, preset: str | None = None
     ) -> None:
+        self.gains = config
+        named = PRESETS.get(preset or self.presets[0])  # an unknown one: refused by the base class
+        if named is not None:
+            self.options = dataclasses.replace(named, **dict(config.options))
         super().__init__(task, config, dt, preset)
-        g = self.gains = config
-        o = self.options = dataclasses.replace(PRESETS[self.preset], **dict(config.options))
-        self.needs_coriolis = o.torque_bias == "exact_coriolis"
+        g = config
+        self.needs_coriolis = self.options.torque_bias == "exact_coriolis"
         self.bounds = {"tank_f": (g.force_tank.lower, g.force_tank.upper),
                        "tank_i": (g.impedance_tank.lower, g.impedance_tank.upper)}  # fmt: skip
-        self.params = law_parameters(g, o, self.F_d, dt, self.null_damping)
-        self.state = np.zeros(law.N_STATE)
-        self.out = np.zeros(law.N_OUT)
-        # the channels: views of the state and the output (gufic_bench.controllers.*_law)
-        self.p_set = self.state[law.S_PSET : law.S_PSET + 3]
-        self.R_set = self.state[law.S_RSET : law.S_RSET + 9].reshape(3, 3)
-        self.integral = self.state[law.S_INT : law.S_INT + 6]
-        self.V_ref = self.out[law.O_VREF : law.O_VREF + 6]
-        self.D_law = 0.0
-        self.reset_state()
 
-    def reset_state(self) -> None:
-        g, S = self.gains, self.state
-        S[law.S_XF] = math.sqrt(2.0 * g.force_tank.initial)
-        S[law.S_XI] = math.sqrt(2.0 * g.impedance_tank.initial)
-        S[law.S_INT : law.S_INT + 6] = 0.0
-        self.tank_f, self.tank_i = g.force_tank.initial, g.impedance_tank.initial
+    def parameter_values(self) -> dict[str, Any]:
+        """The step's parameters from the gains, the options and the null-space damping."""
+        return law_parameters(self.gains, self.options, self.null_damping)
 
-    def reset(self, state: RobotState) -> None:
-        super().reset(state)
-        self.reset_state()
+    def initial_state(self, state: RobotState) -> dict[str, Any]:
+        """Full tanks at their initial energy (x = √(2T)), no integral, and the set-point g_d'
+        at the initial pose or the nominal g_d(0) (option setpoint_init)."""
+        g = self.gains
         if self.options.setpoint_init == "initial_pose":
             p, R = state.p, state.R
         else:
             des = self.trajectory(state.t)
             p, R = des.p, des.R
-        self.state[law.S_PSET : law.S_PSET + 3] = p
-        self.state[law.S_RSET : law.S_RSET + 9] = np.ravel(R)
-
-    def control(self, s: RobotState) -> np.ndarray:
-        """One compiled step of the law; the channels are views of the law's state and output
-        arrays, so they hold this step's values until the next step (the recorder copies them)."""
-        des = self.des
-        C, J_dot = (s.C, s.J_b_dot) if self.needs_coriolis else zero_coriolis(s.J_b.shape)
-        tau = law.step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, C, J_dot, des.R, des.p, des.V, des.dV,
-                       self.f_m, self.fdot, self.params, self.state, self.out)  # fmt: skip
-        x_f, x_i = self.state[law.S_XF], self.state[law.S_XI]
-        self.tank_f, self.tank_i = 0.5 * x_f * x_f, 0.5 * x_i * x_i
-        self.D_law = self.out[law.O_DLAW]
-        return tau
-
-    batch_kernel = law.batch_step
-
-    def law_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.params, self.state, self.out
-
-    @classmethod
-    def batch_values(cls, S: np.ndarray, O: np.ndarray) -> tuple[np.ndarray, ...]:
-        return setpoint_tank_channels(S, O, law)
+        return {"x_f": math.sqrt(2.0 * g.force_tank.initial),
+                "x_i": math.sqrt(2.0 * g.impedance_tank.initial),
+                "integral": 0.0, "g_p": p, "g_R": R}  # fmt: skip
 
     def failure(self, log) -> str | None:
         """A tank below its lower bound fails the run (the law is passive only above it)."""
@@ -188,29 +172,21 @@ class GUFIC(Controller):
         }
 
 
-def law_parameters(
-    g: GUFICConfig, o: GUFICOptions, F_d: np.ndarray, dt: float, d_null: float = NULL_DAMPING
-) -> np.ndarray:
-    """The step's parameter array (gufic_bench.controllers.gufic_law, ``P_*``) from the gains,
-    the options and the null-space damping ``d_null`` of a redundant arm."""
-    P = np.zeros(law.N_PARAMS)
-    P[law.P_KP : law.P_KP + 3] = g.K_p
-    P[law.P_KR : law.P_KR + 3] = g.K_R
-    P[law.P_KD : law.P_KD + 6] = g.K_d
-    P[law.P_FIELD] = g.zeta if o.field_sign == "descent" else -g.zeta
-    P[law.P_FKP], P[law.P_FKD], P[law.P_FKI] = g.force_kp, g.force_kd, g.force_ki
-    for at, t in ((law.P_TF, g.force_tank), (law.P_TI, g.impedance_tank)):
-        P[at : at + 3] = (t.lower, t.margin, t.upper)
-    P[law.P_DT] = dt
-    P[law.P_FD : law.P_FD + 6] = F_d
-    P[law.P_GATE], P[law.P_CLAMP] = o.integral_gate_width_n, o.integral_clamp
-    P[law.P_SHAPE_P], P[law.P_SHAPE_R] = o.shaping_translation_m, o.shaping_rotation
-    P[law.P_CAP], P[law.P_CAP_REPL] = o.dissipation_cap_w, o.dissipation_replacement_w
-    P[law.P_ON_MEAS] = o.p_on_measurement
-    P[law.P_SHAPING] = o.direction_shaping
-    P[law.P_EXACT] = o.torque_bias == "exact_coriolis"
-    P[law.P_SCALE_RATE] = o.scale_rate
-    P[law.P_TRANSPORT] = o.transport_desired_wrench
-    P[law.P_BY_ENERGY] = o.tank_integration == "energy"
-    P[law.P_DNULL] = d_null
-    return P
+def law_parameters(g: GUFICConfig, o: GUFICOptions, d_null: float = NULL_DAMPING) -> dict[str, Any]:
+    """The step's parameters (gufic_bench.controllers.gufic_law.step) from the gains, the
+    options and the null-space damping ``d_null`` of a redundant arm; switches are 1.0 or 0.0."""
+    return {
+        "K_p": g.K_p, "K_R": g.K_R, "K_d": g.K_d,
+        "field_gain": g.zeta if o.field_sign == "descent" else -g.zeta,
+        "force_kp": g.force_kp, "force_kd": g.force_kd, "force_ki": g.force_ki,
+        "force_tank": (g.force_tank.lower, g.force_tank.margin, g.force_tank.upper),
+        "impedance_tank": (g.impedance_tank.lower, g.impedance_tank.margin, g.impedance_tank.upper),
+        "gate_width": o.integral_gate_width_n, "clamp": o.integral_clamp,
+        "shaping_p": o.shaping_translation_m, "shaping_R": o.shaping_rotation,
+        "cap": o.dissipation_cap_w, "cap_replacement": o.dissipation_replacement_w,
+        "p_on_measurement": float(o.p_on_measurement), "shaping": float(o.direction_shaping),
+        "exact": float(o.torque_bias == "exact_coriolis"), "scale_rate": float(o.scale_rate),
+        "transport": float(o.transport_desired_wrench),
+        "by_energy": float(o.tank_integration == "energy"),
+        "D_null": d_null,
+    }  # fmt: skip

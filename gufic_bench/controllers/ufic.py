@@ -40,12 +40,8 @@ import numpy as np
 from gufic_bench.base.schema import Reader
 from gufic_bench.config.task import Task
 from gufic_bench.controllers import ufic_law as law
-from gufic_bench.controllers.base import (
-    Channel,
-    Controller,
-    read_options,
-    setpoint_tank_channels,
-)
+from gufic_bench.controllers.base import Channel, read_options
+from gufic_bench.controllers.compiled import CompiledController, Field
 from gufic_bench.maths.filters import PAPER_FILTER
 from gufic_bench.maths.linalg import NULL_DAMPING
 from gufic_bench.maths.passivity import kinetic_error_energy, reference_power
@@ -100,7 +96,7 @@ class UFICConfig:
     options: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
 
-class UFIC(Controller):
+class UFIC(CompiledController):
     """UFIC with Cartesian (world-frame) errors and an integrated modified trajectory."""
 
     name = "ufic"
@@ -124,6 +120,23 @@ class UFIC(Controller):
         Channel("D_law", (), "W", "the power the law's energy account dissipates (audit)"),
     )
     preset_filters = MappingProxyType({"paper": PAPER_FILTER})
+    #: The step's parameters (gufic_bench.controllers.ufic_law.step), from the gains and the
+    #: options by :meth:`parameter_values`.
+    parameters = (
+        Field("K", 6, description="(K_p, K_R), the Cartesian stiffness"),
+        Field("D", 6, description="K_d, the Cartesian damping"),
+        Field("force_kp"), Field("force_kd"), Field("force_ki"),
+        Field("force_tank", 3, description="(lower, margin, upper) of the force tank"),
+        Field("impedance_tank", 3, description="(lower, margin, upper) of the impedance tank"),
+        Field("gate_width"), Field("clamp"), Field("shaping_p"), Field("shaping_R"),
+        Field("cap"), Field("cap_replacement"), Field("p_on_measurement"), Field("shaping"),
+        Field("by_energy"), Field("desired_frame"),
+        Field("D_null", description="null-space damping of a redundant arm"),
+    )  # fmt: skip
+    #: The law's state: the tank states, the PID integral, the modified trajectory x_d'.
+    state = (Field("x_f"), Field("x_i"), Field("integral", 6), Field("g_p", 3),
+             Field("g_R", (3, 3)))  # fmt: skip
+    step = law.step
 
     @classmethod
     def read_config(cls, r: Reader) -> UFICConfig:
@@ -146,72 +159,43 @@ class UFIC(Controller):
     def __init__(
         self, task: Task, config: UFICConfig, dt: float, preset: str | None = None
     ) -> None:
-        super().__init__(task, config, dt, preset)
-        g = self.gains = config
-        o = self.options = dataclasses.replace(PRESETS[self.preset], **dict(config.options))
+        self.gains = g = config
+        named = PRESETS.get(preset or self.presets[0])  # an unknown one: refused by the base class
+        if named is not None:
+            self.options = dataclasses.replace(named, **dict(config.options))
         self.K = np.array([*g.K_p, *g.K_R])
+        super().__init__(task, config, dt, preset)
         self.bounds = {
             "tank_f": (g.force_tank.lower, g.force_tank.upper),
             "tank_i": (g.impedance_tank.lower, g.impedance_tank.upper),
         }
-        P = self.params = np.zeros(law.N_PARAMS)
-        P[law.P_K : law.P_K + 6] = self.K
-        P[law.P_D : law.P_D + 6] = g.K_d
-        P[law.P_FKP], P[law.P_FKD], P[law.P_FKI] = g.force_kp, g.force_kd, g.force_ki
-        for at, t in ((law.P_TF, g.force_tank), (law.P_TI, g.impedance_tank)):
-            P[at : at + 3] = (t.lower, t.margin, t.upper)
-        P[law.P_DT] = dt
-        P[law.P_FD : law.P_FD + 6] = self.F_d
-        P[law.P_GATE], P[law.P_CLAMP] = o.integral_gate_width_n, o.integral_clamp
-        P[law.P_SHAPE_P], P[law.P_SHAPE_R] = o.shaping_translation_m, o.shaping_rotation
-        P[law.P_CAP], P[law.P_CAP_REPL] = o.dissipation_cap_w, o.dissipation_replacement_w
-        P[law.P_ON_MEAS], P[law.P_SHAPING] = o.p_on_measurement, o.direction_shaping
-        P[law.P_BY_ENERGY] = o.tank_integration == "energy"
-        P[law.P_DESIRED_FRAME] = o.stiffness_frame == "desired"
-        P[law.P_DNULL] = self.null_damping
-        self.state = np.zeros(law.N_STATE)
-        self.out = np.zeros(law.N_OUT)
-        # the channels: views of the state and the output (gufic_bench.controllers.*_law)
-        self.p_set = self.state[law.S_PSET : law.S_PSET + 3]
-        self.R_set = self.state[law.S_RSET : law.S_RSET + 9].reshape(3, 3)
-        self.integral = self.state[law.S_INT : law.S_INT + 6]
-        self.V_ref = self.out[law.O_VREF : law.O_VREF + 6]
-        self.D_law = 0.0
-        self._reset_state()
 
-    def _reset_state(self) -> None:
-        g, S = self.gains, self.state
-        S[law.S_XF] = math.sqrt(2.0 * g.force_tank.initial)
-        S[law.S_XI] = math.sqrt(2.0 * g.impedance_tank.initial)
-        S[law.S_INT : law.S_INT + 6] = 0.0
-        self.tank_f, self.tank_i = g.force_tank.initial, g.impedance_tank.initial
+    def parameter_values(self) -> dict[str, Any]:
+        """The step's parameters from the gains, the options and the null-space damping;
+        switches are 1.0 or 0.0."""
+        g, o = self.gains, self.options
+        return {
+            "K": self.K, "D": g.K_d,
+            "force_kp": g.force_kp, "force_kd": g.force_kd, "force_ki": g.force_ki,
+            "force_tank": (g.force_tank.lower, g.force_tank.margin, g.force_tank.upper),
+            "impedance_tank": (g.impedance_tank.lower, g.impedance_tank.margin,
+                               g.impedance_tank.upper),
+            "gate_width": o.integral_gate_width_n, "clamp": o.integral_clamp,
+            "shaping_p": o.shaping_translation_m, "shaping_R": o.shaping_rotation,
+            "cap": o.dissipation_cap_w, "cap_replacement": o.dissipation_replacement_w,
+            "p_on_measurement": float(o.p_on_measurement), "shaping": float(o.direction_shaping),
+            "by_energy": float(o.tank_integration == "energy"),
+            "desired_frame": float(o.stiffness_frame == "desired"),
+            "D_null": self.null_damping,
+        }  # fmt: skip
 
-    def reset(self, state: RobotState) -> None:
-        super().reset(state)
-        self._reset_state()
-        des = self.trajectory(state.t)  # x_d'(0) = x_d(0)
-        self.state[law.S_PSET : law.S_PSET + 3] = des.p
-        self.state[law.S_RSET : law.S_RSET + 9] = np.ravel(des.R)
-
-    def control(self, s: RobotState) -> np.ndarray:
-        """One compiled step of the law; the channels are views of the law's state and output
-        arrays, so they hold this step's values until the next step (the recorder copies them)."""
-        des = self.des
-        tau = law.step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, des.R, des.V, des.dV, self.f_m,
-                       self.fdot, self.params, self.state, self.out)  # fmt: skip
-        x_f, x_i = self.state[law.S_XF], self.state[law.S_XI]
-        self.tank_f, self.tank_i = 0.5 * x_f * x_f, 0.5 * x_i * x_i
-        self.D_law = self.out[law.O_DLAW]
-        return tau
-
-    batch_kernel = law.batch_step
-
-    def law_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.params, self.state, self.out
-
-    @classmethod
-    def batch_values(cls, S: np.ndarray, O: np.ndarray) -> tuple[np.ndarray, ...]:
-        return setpoint_tank_channels(S, O, law)
+    def initial_state(self, state: RobotState) -> dict[str, Any]:
+        """Full tanks at their initial energy (x = √(2T)), no integral, x_d'(0) = x_d(0)."""
+        g = self.gains
+        des = self.trajectory(state.t)
+        return {"x_f": math.sqrt(2.0 * g.force_tank.initial),
+                "x_i": math.sqrt(2.0 * g.impedance_tank.initial),
+                "integral": 0.0, "g_p": des.p, "g_R": des.R}  # fmt: skip
 
     def failure(self, log) -> str | None:
         """A tank below its lower bound fails the run."""

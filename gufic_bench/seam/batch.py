@@ -9,33 +9,30 @@ definition, world by world. Backends without it run one world per process, as al
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from collections import namedtuple
 
 import numpy as np
 
 from gufic_bench.seam.snapshot import RobotState
 
+#: The fields of :class:`~gufic_bench.seam.snapshot.RobotState` a batch does not carry: the
+#: Coriolis terms, which only a serial run that asks for them computes
+#: (:meth:`gufic_bench.seam.backend.Backend.enable_coriolis`); runs whose law needs them run alone.
+SERIAL_ONLY = ("C", "J_b_dot")
+#: A batch snapshot's fields: RobotState's, in its order, but :data:`SERIAL_ONLY`.
+BATCH_FIELDS = tuple(f.name for f in dataclasses.fields(RobotState) if f.name not in SERIAL_ONLY)
 
-class BatchState(NamedTuple):
-    """The snapshots of N worlds: each array has a leading axis of N (fresh arrays every step,
-    owned by the snapshot, so views of a world stay valid). The one layout of a snapshot's
-    arrays: the lockstep adapters return it, and the fused loop's engine kernel writes into one
-    with a world axis of one (a named tuple, so compiled code reads its fields by name)."""
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    p: np.ndarray
-    R: np.ndarray
-    J_b: np.ndarray
-    M: np.ndarray
-    bias: np.ndarray
-    wrench: np.ndarray
-    in_contact: np.ndarray
-    contact_wrench: np.ndarray
-    passive_torque: np.ndarray
-    contact: np.ndarray
+class BatchState(namedtuple("BatchArrays", BATCH_FIELDS)):
+    """The snapshots of N worlds: each field of :class:`RobotState` (:data:`BATCH_FIELDS`) as an
+    array with a leading axis of N (fresh arrays every step, owned by the snapshot, so views of
+    a world stay valid). The one layout of a snapshot's arrays, derived from RobotState's fields:
+    the lockstep adapters return it, and the fused loop's engine kernel writes into one with a
+    world axis of one (a named tuple, so compiled code builds and reads it by name)."""
+
+    __slots__ = ()
 
     def world(self, i: int) -> RobotState:
         """World ``i``'s snapshot (views of the batch's arrays)."""
