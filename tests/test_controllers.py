@@ -65,7 +65,7 @@ def compare(ctrl, oracle, s, sc):
     assert np.abs(tau - tau_o).max() <= 1e-12 * scale, (tau, tau_o)
     assert np.abs(ctrl.p_set - oracle.g_set[:3, 3]).max() <= 1e-12
     assert np.abs(ctrl.R_set - oracle.g_set[:3, :3]).max() <= 1e-12
-    assert np.abs(np.array(ctrl.integral) - oracle.I).max() <= 1e-12
+    assert np.abs(ctrl.packed("integral") - oracle.I).max() <= 1e-12
     assert ctrl.tank_f == pytest.approx(oracle.tf.T, rel=1e-12)
     assert ctrl.tank_i == pytest.approx(oracle.ti.T, rel=1e-12)
 

@@ -20,7 +20,6 @@ import pytest
 
 from gufic_bench.base.paths import ROBOT_DIR, SCENARIO_DIR
 from gufic_bench.config.scenario import load_scenario
-from gufic_bench.controllers import gic as gic_module
 from gufic_bench.controllers import joint_torque, make_controller
 from gufic_bench.maths.fields import velocity_field
 from gufic_bench.maths.jit import jit
@@ -192,12 +191,13 @@ def test_indy7_gic_is_bit_for_bit_the_old_law(preset):
     """GIC on 6-joint snapshots: the shared map gives the old law's torques bit for bit."""
     sc = load_scenario("plane_circle")
     ctrl = make_controller("gic", sc, preset)
+    g = ctrl.config
+    P = np.array([*g.K_p, *g.K_R, *g.K_d, float(preset == "paper")])
     for s in snapshots(sc, 60, seed=5):
-        des = sc.task.trajectory(s.t)
-        new = gic_module.step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, s.C, s.J_b_dot, des.R, des.p,
-                              des.V, des.dV, ctrl.params, np.empty(6))  # fmt: skip
+        des = ctrl.des = sc.task.trajectory(s.t)
+        new = ctrl.control(s)
         old = old_gic_step(s.R, s.p, s.J_b, s.qd, s.M, s.bias, s.C, s.J_b_dot, des.R, des.p,
-                           des.V, des.dV, ctrl.params[:13], np.empty(6))  # fmt: skip
+                           des.V, des.dV, P, np.empty(6))  # fmt: skip
         assert np.array_equal(new, old)
 
 
@@ -214,7 +214,7 @@ def test_redundant_law_torque_is_task_law_plus_null_term():
     sc = load_scenario("plane_circle")
     a = make_controller("gic", sc)
     b = make_controller("gic", sc)
-    b.params[13] = 50.0  # another D_null
+    b.packed("D_null")[0] = 50.0  # another D_null
     for s in snapshots(sc, 20, seed=9, nq=7):
         a.des = b.des = sc.task.trajectory(s.t)
         ta, tb = a.control(s), b.control(s)
@@ -331,11 +331,8 @@ def test_default_null_damping():
 
     assert Controller.null_damping == 0.0
     sc = load_scenario("plane_circle")
-    assert make_controller("gic", sc).params[13] == NULL_DAMPING
-    from gufic_bench.controllers import gufic_law, ufic_law
-
-    assert make_controller("gufic", sc).params[gufic_law.P_DNULL] == NULL_DAMPING
-    assert make_controller("ufic", sc).params[ufic_law.P_DNULL] == NULL_DAMPING
+    for name in ("gic", "gufic", "ufic"):
+        assert make_controller(name, sc).packed("D_null")[0] == NULL_DAMPING
 
 
 def test_seven_joint_lockstep_equals_serial(tmp_path):

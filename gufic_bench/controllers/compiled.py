@@ -374,6 +374,17 @@ class CompiledController(Controller):
             out[o : o + n] = v.ravel()
         return out
 
+    def packed(self, name: str) -> np.ndarray:
+        """The view of declared parameter or state ``name`` in the packed arrays (a scalar as an
+        array of one element; writing it changes what the next step reads)."""
+        cls = type(self)
+        for fields, arr, start in ((cls.parameters, self.P, _HEAD), (cls.state, self.S, 0)):
+            for n, o, k, dims in _layout(fields, start):
+                if n == name:
+                    return arr[o : o + k].reshape(dims) if dims else arr[o : o + 1]
+        names = [f.name for f in (*cls.parameters, *cls.state)]
+        raise KeyError(f"controller '{cls.name}' declares no parameter or state '{name}' ({names})")
+
     def reset(self, state: RobotState) -> None:
         """The filter, the declared state (:meth:`initial_state`) and the outputs, at rest."""
         super().reset(state)
