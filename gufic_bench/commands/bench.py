@@ -271,9 +271,13 @@ PLUGIN_TARGET = 1.2
 
 
 def _is_compiled_plugin(name: str) -> bool:
-    """Whether controller ``name`` is written on the public CompiledController path."""
+    """Whether controller ``name`` is a plug-in (or a shipped example) written on the public
+    CompiledController path; the paper's laws in gufic_bench.controllers are written on it too,
+    but carry no target against GIC."""
     try:
-        return issubclass(CONTROLLERS.load(name), CompiledController)
+        cls = CONTROLLERS.load(name)
+        builtin = cls.__module__.startswith("gufic_bench.controllers.")
+        return issubclass(cls, CompiledController) and not builtin
     except Exception:
         return False
 
