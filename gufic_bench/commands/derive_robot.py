@@ -6,12 +6,16 @@ folder, byte for byte — and reads only installed files (nothing is downloaded)
 
 1. read the package's URDF (its sha256 is recorded in robot.toml ``[source]``, and so in every
    run's identity and manifest);
-2. drop the links the recipe replaces (the Panda's own hand and fingers) and every joint that
-   touches them; lock any other moving joint that is not an arm joint (``type="fixed"``);
+2. drop the links the recipe replaces (the Panda's own hand and fingers; the UR10's ``world``
+   root, which Drake refuses beside its own world, and its x-forward ``ee_link`` frame) and
+   every joint that touches them; lock any other moving joint that is not an arm joint
+   (``type="fixed"``); drop the ROS-only ``<transmission>`` and ``<gazebo>`` elements (Drake
+   would make actuators of the transmissions beside the adapter's own);
 3. strip every ``<visual>`` and ``<collision>`` (the package's meshes: MuJoCo cannot resolve
    ``package://`` nor read .dae, Drake refuses .stl collision meshes; arm-environment contact is
    out of scope, as for the Indy7);
-4. set each arm joint's ``<dynamics>`` to the recipe's viscous damping (docs/model-reference.md);
+4. set each arm joint's ``<dynamics>`` to the recipe's viscous damping, one value per joint
+   (docs/model-reference.md);
 5. put the benchmark's tool on the flange: the Indy7 folder's F/T adapter, TCP frame and two
    box pads, copied element for element from robots/indy7/indy7.urdf (contact comparable across
    robots), and the ``<mujoco>`` compiler block the Indy7's URDF has (no static-body fusion, no
@@ -64,11 +68,13 @@ class Recipe:
     base_link: str
     flange: str
     drop_links: tuple[str, ...]
-    damping: float  # N·m·s/rad, every arm joint
+    damping: tuple[float, ...]  # N·m·s/rad, per arm joint
     armature: tuple[float, ...]  # kg·m²
     q_reference: tuple[float, ...]
     max_dt: float | None  # s: the built-in scenarios' gains are stable up to this step
     note: str  # robot.toml's header: where the constants come from
+    #: The URDF's second header line: what the derivation replaced.
+    urdf_note: str = "Meshes stripped; the package's hand replaced by the benchmark's tool (robots/indy7)."
 
 
 PANDA = Recipe(
@@ -80,7 +86,7 @@ PANDA = Recipe(
     base_link="panda_link0",
     flange="panda_link8",
     drop_links=("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger"),
-    damping=1.0,
+    damping=(1.0,) * 7,
     armature=(0.1,) * 7,
     q_reference=(0.0, 0.0, 0.0, -1.5707963267948966, 0.0, 1.5707963267948966, 0.7853981633974483),
     max_dt=0.0002,
@@ -97,8 +103,33 @@ PANDA = Recipe(
         "# 1 ms, with the paper's gains unchanged (docs/model-reference.md).\n"
     ),
 )
+UR10 = Recipe(
+    name="ur10",
+    distribution="example-robot-data",
+    version="6.0.0",
+    file="cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur10_robot.urdf",
+    joints=(
+        "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
+        "wrist_1_joint", "wrist_2_joint", "wrist_3_joint",
+    ),  # fmt: skip
+    base_link="base_link",
+    flange="tool0",
+    drop_links=("world", "ee_link"),
+    damping=(10.0, 10.0, 5.0, 2.0, 2.0, 2.0),
+    armature=(0.1,) * 6,
+    q_reference=(
+        0.0, -1.5707963267948966, 1.5707963267948966,
+        -1.5707963267948966, -1.5707963267948966, 3.141592653589793,
+    ),  # fmt: skip
+    max_dt=None,
+    note="# UR10 TODO\n",
+    urdf_note=(
+        "Meshes stripped, the world root link and the x-forward ee_link frame dropped; the "
+        "benchmark's tool on the flange tool0 (robots/indy7)."
+    ),
+)
 #: Every robot this command derives, by name.
-RECIPES: dict[str, Recipe] = {r.name: r for r in (PANDA,)}
+RECIPES: dict[str, Recipe] = {r.name: r for r in (PANDA, UR10)}
 
 
 def package_file(recipe: Recipe) -> tuple[Path, bytes]:
@@ -133,6 +164,9 @@ def derive_urdf(recipe: Recipe, data: bytes, tool_urdf: Path, sha: str) -> str:
     for link in list(root.findall("link")):
         if link.get("name") in dropped:
             root.remove(link)
+    for el in list(root):
+        if el.tag in ("transmission", "gazebo"):  # ROS control and Gazebo only
+            root.remove(el)
     for joint in list(root.findall("joint")):
         ends = {joint.find("parent").get("link"), joint.find("child").get("link")}  # type: ignore[union-attr]
         if ends & dropped:
@@ -147,12 +181,12 @@ def derive_urdf(recipe: Recipe, data: bytes, tool_urdf: Path, sha: str) -> str:
             if child.tag in ("visual", "collision"):
                 link.remove(child)
     joints = _by_name(root, "joint")
-    for name in recipe.joints:
+    for name, damping in zip(recipe.joints, recipe.damping, strict=True):
         j = joints[name]
         for child in list(j):
             if child.tag in ("dynamics", "safety_controller"):
                 j.remove(child)
-        ET.SubElement(j, "dynamics", {"damping": repr(recipe.damping), "friction": "0.0"})
+        ET.SubElement(j, "dynamics", {"damping": repr(damping), "friction": "0.0"})
         lim = j.find("limit")
         if lim is not None:  # the benchmark applies torques unclipped on every engine
             lim.attrib.update(UNLIMITED)
@@ -178,7 +212,7 @@ def derive_urdf(recipe: Recipe, data: bytes, tool_urdf: Path, sha: str) -> str:
         '<?xml version="1.0"?>\n'
         f"<!-- GENERATED by `python -m gufic_bench derive-robot {recipe.name}` from "
         f"{recipe.distribution} {recipe.version}, {recipe.file} (sha256 {sha}): do not edit. -->\n"
-        "<!-- Meshes stripped; the package's hand replaced by the benchmark's tool (robots/indy7). -->\n"
+        f"<!-- {recipe.urdf_note} -->\n"
     )
     return header + ET.tostring(root, encoding="unicode") + "\n"
 
