@@ -29,7 +29,7 @@ def engine(name: str) -> None:
 
 
 def test_every_builtin_robot_is_tested():
-    assert {"indy7", "panda"} <= set(ROBOTS)
+    assert {"indy7", "panda", "ur10"} <= set(ROBOTS)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

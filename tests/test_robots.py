@@ -21,12 +21,14 @@ from gufic_bench.config.scenario import load_scenario
 
 INDY7 = ROBOT_DIR / "indy7"
 PANDA = ROBOT_DIR / "panda"
+UR10 = ROBOT_DIR / "ur10"
 
 
 def test_builtin_robots_are_registered():
     names = robot_names()
-    assert {"indy7", "panda"} <= set(names)
+    assert {"indy7", "panda", "ur10"} <= set(names)
     assert robot_folder("indy7") == INDY7 and robot_folder("panda") == PANDA
+    assert robot_folder("ur10") == UR10
     with pytest.raises(BenchError, match=r"unknown robot 'ur5'.*indy7"):
         robot_folder("ur5")
 
@@ -36,8 +38,9 @@ def test_builtin_robots_are_entry_points_too():
     is the robot (what a plug-in package does)."""
     from gufic_bench.config.robot import ROBOTS, _entry_folder
 
-    assert {"indy7", "panda"} <= set(ROBOTS.names())
+    assert {"indy7", "panda", "ur10"} <= set(ROBOTS.names())
     assert _entry_folder("indy7") == INDY7 and _entry_folder("panda") == PANDA
+    assert _entry_folder("ur10") == UR10
 
 
 def test_a_robot_from_an_entry_point(tmp_path, monkeypatch):
@@ -133,6 +136,7 @@ def test_a_file_naming_the_robot_keeps_its_step(tmp_path):
 def test_tool_mass_from_the_urdf():
     assert tool_mass(load_robot(INDY7)) == pytest.approx(0.02)
     assert tool_mass(load_robot(PANDA)) == pytest.approx(0.02)
+    assert tool_mass(load_robot(UR10)) == pytest.approx(0.02)
 
 
 # --- the URDF's physics, refused naming the file and the link -------------------------------------
@@ -189,15 +193,20 @@ def test_a_bad_robot_stops_the_scenario_before_anything_runs(tmp_path):
 # --- the Panda's derivation ---------------------------------------------------------------------
 
 
-def test_panda_folder_records_its_source():
-    r = load_robot(PANDA)
-    assert r.nq == 7 and r.source["package"] == "example-robot-data"
+DERIVED = {"panda": PANDA, "ur10": UR10}
+
+
+@pytest.mark.parametrize(("name", "nq"), [("panda", 7), ("ur10", 6)])
+def test_derived_folder_records_its_source(name, nq):
+    r = load_robot(DERIVED[name])
+    assert r.nq == nq and r.source["package"] == "example-robot-data"
     assert r.source["version"] == "6.0.0" and len(r.source["sha256"]) == 64
 
 
-def test_panda_derivation_reproduces_the_committed_folder(tmp_path):
-    """derive-robot on the installed package writes robots/panda byte for byte, and the file
-    it read has the recorded sha256."""
+@pytest.mark.parametrize("name", sorted(DERIVED))
+def test_derivation_reproduces_the_committed_folder(tmp_path, name):
+    """derive-robot on the installed package writes robots/<name> byte for byte (twice the
+    same), and the file it read has the recorded sha256."""
     pytest.importorskip(
         "cmeel", reason="example-robot-data (pip install 'gufic_bench[robots]') is not installed"
     )
@@ -207,20 +216,53 @@ def test_panda_derivation_reproduces_the_committed_folder(tmp_path):
         distribution("example-robot-data")
     except PackageNotFoundError:
         pytest.skip("example-robot-data (pip install 'gufic_bench[robots]') is not installed")
-    from gufic_bench.commands.derive_robot import PANDA as RECIPE
-    from gufic_bench.commands.derive_robot import main, package_file
+    from gufic_bench.commands.derive_robot import RECIPES, main, package_file
 
-    assert main(["panda", "--out", str(tmp_path / "p")]) == 0
-    for name in ("robot.toml", "panda.urdf"):
-        assert (tmp_path / "p" / name).read_bytes() == (PANDA / name).read_bytes(), name
-    _, data = package_file(RECIPE)
-    assert hashlib.sha256(data).hexdigest() == load_robot(PANDA).source["sha256"]
+    folder = DERIVED[name]
+    for run in ("a", "b"):
+        assert main([name, "--out", str(tmp_path / run)]) == 0
+        for file in ("robot.toml", f"{name}.urdf"):
+            assert (tmp_path / run / file).read_bytes() == (folder / file).read_bytes(), file
+    _, data = package_file(RECIPES[name])
+    assert hashlib.sha256(data).hexdigest() == load_robot(folder).source["sha256"]
 
 
 def test_panda_urdf_has_no_mesh_and_primitive_pads():
     text = Path(PANDA / "panda.urdf").read_text()
     assert "<mesh" not in text and "package://" not in text
     assert text.count("<collision") == 2 and "panda_hand" not in text
+
+
+def test_ur10_urdf_has_the_tool_on_tool0_and_nothing_ros_only():
+    """The UR10's tool hangs on tool0 (z out of the flange); no world root link (Drake has
+    its own), no transmission (Drake would make actuators of it), no mesh."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(UR10 / "ur10.urdf").getroot()
+    links = {e.get("name") for e in root.findall("link")}
+    assert "world" not in links and "ee_link" not in links and "tool0" in links
+    assert not root.findall("transmission") and not root.findall("gazebo")
+    mount = next(j for j in root.findall("joint") if j.get("name") == "ft_adapter_joint")
+    assert mount.find("parent").get("link") == "tool0"  # type: ignore[union-attr]
+    text = (UR10 / "ur10.urdf").read_text()
+    assert "<mesh" not in text and text.count("<collision") == 2
+    damping = [float(d.get("damping")) for d in root.iter("dynamics")]  # type: ignore[arg-type]
+    assert damping == [10.0, 10.0, 5.0, 2.0, 2.0, 2.0]
+
+
+def test_ur10_reference_is_tool_down():
+    """q_reference puts the tool's z axis straight down, its pads as R_d0 has them."""
+    import numpy as np
+
+    pytest.importorskip(
+        "pinocchio", reason="pin (pip install 'gufic_bench[pybullet]') is not installed"
+    )
+    from gufic_bench.backends.pinocchio_model import PinocchioModel
+
+    r = load_robot(UR10)
+    _, R, _ = PinocchioModel(r, (0.0, 0.0, -9.81)).kinematics(np.array(r.q_reference))
+    assert np.allclose(R, [[0, 1, 0], [1, 0, 0], [0, 0, -1]], atol=1e-9)
+    assert load_scenario("plane_circle", "ur10").dt == r.max_dt == 0.000175
 
 
 def test_main_command_runs_another_robot_and_records_its_source(tmp_path):

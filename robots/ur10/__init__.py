@@ -1,0 +1,1 @@
+"""Package data of gufic_bench (pyproject.toml, [tool.setuptools]): this folder is installed as part of the package."""
