@@ -93,6 +93,8 @@ def test_the_wheel_has_one_top_level_name_and_its_data(wheel):
     for scenario in (REPO_ROOT / "scenarios").glob("*.toml"):
         assert f"gufic_bench/scenarios/{scenario.name}" in names
     for data in ("robots/indy7/indy7.urdf", "robots/indy7/robot.toml",
+                 "robots/panda/panda.urdf", "robots/panda/robot.toml",
+                 "robots/ur10/ur10.urdf", "robots/ur10/robot.toml",
                  "reference_results/thresholds.toml", "backends/mujoco/backend.py"):  # fmt: skip
         assert f"gufic_bench/{data}" in names
     entry_points = (
@@ -101,6 +103,7 @@ def test_the_wheel_has_one_top_level_name_and_its_data(wheel):
         .decode()
     )
     assert "gufic_bench.backends.mujoco.backend:MujocoBackend" in entry_points
+    assert "ur10 = gufic_bench.robots.ur10" in entry_points
     assert "gufic-bench = gufic_bench.commands.cli:main" in entry_points
 
 
