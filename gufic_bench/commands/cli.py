@@ -20,7 +20,6 @@ from gufic_bench.base.registry import CONTROLLERS, one_line
 from gufic_bench.base.schema import words
 from gufic_bench.config.contact import select
 from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
-from gufic_bench.controllers import make_controller
 from gufic_bench.orchestration.suite import DEFAULT_BATCH, default_jobs
 from gufic_bench.run.identity import identity
 from gufic_bench.seam.backend import installed_backends, load_backend
@@ -210,7 +209,7 @@ def build_specs(args: argparse.Namespace) -> list:
                 f"--preset: controller '{sp.controller}' has no preset '{sp.preset}' "
                 f"(its presets: {words(cls.presets)})"
             )
-        make_controller(sp.controller, sp.scenario, sp.preset)
+        sp.scenario.controller_config(sp.controller)  # a required key missing: refused here
     check_run_ids(specs)
     seen = set()
     for sp in specs:  # one start-pose check per scene (the controller does not change it)

@@ -162,7 +162,7 @@ class Controller(ABC):
         self.f_m = self.filter.y
         self.fdot = self.filter.yd
         #: Whether the law needs the snapshot's C and J̇_b (Backend.enable_coriolis).
-        self.needs_coriolis = False
+        self.needs_coriolis = type(self).reads_coriolis(config, preset)
         #: (lower, upper) bounds of "tank" channels, for figures (name -> bounds).
         self.bounds: dict[str, tuple[float, float]] = {}
         attrs = [c.attr or c.name for c in self.channels]
@@ -275,10 +275,25 @@ class Controller(ABC):
         """The declared channels' values after the last step, in declaration order."""
         return self._values(self)
 
+    @classmethod
+    def reads_coriolis(cls, config: Any, preset: str) -> bool:
+        """Whether the law with ``config`` and ``preset`` reads the snapshot's C and J̇_b
+        (:attr:`needs_coriolis`; such a run enables them on its engine and is never batched).
+        Default: no."""
+        return False
+
+    @classmethod
+    def describe(cls, task: Task, config: Any, preset: str) -> dict:
+        """The resolved configuration of this controller with ``config`` and ``preset`` for
+        ``task``, as the result manifest records it and the run's identity hashes it — without
+        building the controller. Default: name, preset, the configuration, the F/T filter."""
+        spec = cls.preset_filters.get(preset, task.filter)
+        return {"controller": cls.name, "preset": preset, "config": plain(config),
+                "filter": plain(spec) | {"cutoff_hz": spec.cutoff_hz}}  # fmt: skip
+
     def record(self) -> dict:
-        """Resolved configuration, for the result manifest."""
-        return {"controller": self.name, "preset": self.preset, "config": plain(self.config),
-                "filter": plain(self.filter.spec) | {"cutoff_hz": self.filter.spec.cutoff_hz}}  # fmt: skip
+        """Resolved configuration, for the result manifest (:meth:`describe`)."""
+        return type(self).describe(self.task, self.config, self.preset)
 
     def channel_info(self) -> dict[str, dict]:
         """What the manifest records of each channel: columns, unit, description, kind, bounds."""

@@ -86,7 +86,11 @@ class GIC(CompiledController):
         super().__init__(task, config, dt, preset)
         self.gains = config
         self.K_d = np.array(config.K_d)
-        self.needs_coriolis = self.preset == "paper"
+
+    @classmethod
+    def reads_coriolis(cls, config: GICConfig, preset: str) -> bool:
+        """The paper preset: eq. 2 as printed, with C̃ and J̇_b."""
+        return preset == "paper"
 
     def parameter_values(self) -> dict[str, object]:
         c = self.config

@@ -112,12 +112,10 @@ class GUFIC(CompiledController):
         self, task: Task, config: GUFICConfig, dt: float, preset: str | None = None
     ) -> None:
         self.gains = config
-        named = PRESETS.get(preset or self.presets[0])  # an unknown one: refused by the base class
-        if named is not None:
-            self.options = dataclasses.replace(named, **dict(config.options))
+        if (preset or self.presets[0]) in PRESETS:  # an unknown one: refused by the base class
+            self.options = self.options_for(config, preset or self.presets[0])
         super().__init__(task, config, dt, preset)
         g = config
-        self.needs_coriolis = self.options.torque_bias == "exact_coriolis"
         self.bounds = {"tank_f": (g.force_tank.lower, g.force_tank.upper),
                        "tank_i": (g.impedance_tank.lower, g.impedance_tank.upper)}  # fmt: skip
 
@@ -164,11 +162,22 @@ class GUFIC(CompiledController):
         + γ_i(1 − β_i)V_dᵀ(F_f' + F_e) ≥ 0, plus what the published dissipation cap withholds."""
         return log.channels["D_law"]
 
-    def record(self) -> dict:
-        return super().record() | {
-            "options": {
-                f.name: getattr(self.options, f.name) for f in dataclasses.fields(self.options)
-            }
+    @classmethod
+    def reads_coriolis(cls, config: GUFICConfig, preset: str) -> bool:
+        """Option torque_bias = exact_coriolis: eq. 18 exactly, with C̃ and J̇_b."""
+        return cls.options_for(config, preset).torque_bias == "exact_coriolis"
+
+    @classmethod
+    def options_for(cls, config: GUFICConfig, preset: str) -> GUFICOptions:
+        """The preset's options with the scenario's overrides."""
+        return dataclasses.replace(PRESETS[preset], **dict(config.options))
+
+    @classmethod
+    def describe(cls, task: Task, config: GUFICConfig, preset: str) -> dict:
+        """The base class's record and the resolved options."""
+        o = cls.options_for(config, preset)
+        return super().describe(task, config, preset) | {
+            "options": {f.name: getattr(o, f.name) for f in dataclasses.fields(o)}
         }
 
 

@@ -160,9 +160,8 @@ class UFIC(CompiledController):
         self, task: Task, config: UFICConfig, dt: float, preset: str | None = None
     ) -> None:
         self.gains = g = config
-        named = PRESETS.get(preset or self.presets[0])  # an unknown one: refused by the base class
-        if named is not None:
-            self.options = dataclasses.replace(named, **dict(config.options))
+        if (preset or self.presets[0]) in PRESETS:  # an unknown one: refused by the base class
+            self.options = self.options_for(config, preset or self.presets[0])
         self.K = np.array([*g.K_p, *g.K_R])
         super().__init__(task, config, dt, preset)
         self.bounds = {
@@ -227,9 +226,15 @@ class UFIC(CompiledController):
         """D_law per step, as GUFIC's (gufic_bench/controllers/gufic.py)."""
         return log.channels["D_law"]
 
-    def record(self) -> dict:
-        return super().record() | {
-            "options": {
-                f.name: getattr(self.options, f.name) for f in dataclasses.fields(self.options)
-            }
+    @classmethod
+    def options_for(cls, config: UFICConfig, preset: str) -> UFICOptions:
+        """The preset's options with the scenario's overrides."""
+        return dataclasses.replace(PRESETS[preset], **dict(config.options))
+
+    @classmethod
+    def describe(cls, task: Task, config: UFICConfig, preset: str) -> dict:
+        """The base class's record and the resolved options."""
+        o = cls.options_for(config, preset)
+        return super().describe(task, config, preset) | {
+            "options": {f.name: getattr(o, f.name) for f in dataclasses.fields(o)}
         }

@@ -107,7 +107,7 @@ def _timeseries(directory: Path | None, spec: RunSpec) -> Path | None:
 def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> RunResult:
     """A run that raised before it had a record: a failed result with the error as its
     reason and no figures (the other runs of the suite go on)."""
-    from gufic_bench.controllers import make_controller
+    from gufic_bench.controllers import default_preset
     from gufic_bench.metrics import all_metrics
     from gufic_bench.metrics.base import exc_text
     from gufic_bench.run.identity import identity
@@ -118,7 +118,7 @@ def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> Run
     model, preset = spec.contact_model or "", spec.preset or ""
     try:
         model = spec.scenario.scene.contact_params(spec.backend, spec.contact_model)[0]
-        preset = preset or make_controller(spec.controller, spec.scenario, spec.preset).preset
+        preset = preset or default_preset(spec.controller)
         config["identity"] = identity(spec)
     except Exception:  # what raised may be what these read (a broken plug-in)
         pass

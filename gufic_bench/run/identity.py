@@ -109,25 +109,38 @@ def plugin_modules(spec: RunSpec) -> list[str]:
 def identity(spec: RunSpec) -> dict[str, str]:
     """The hash of each part of what produces ``spec``'s run, and ``"sha256"``, the hash of
     them all."""
-    from gufic_bench.controllers import make_controller
-
     sc = spec.scenario
     name, params = sc.scene.contact_params(spec.backend, spec.contact_model)
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))
-    ctrl = make_controller(spec.controller, sc, spec.preset)
+    record = controller_record(spec)
     fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name != "scenario"}
-    fields |= {"contact_model": name, "preset": ctrl.preset}  # as resolved: None is the default
+    fields |= {"contact_model": name, "preset": record["preset"]}  # as resolved: None is the default
     code = {m: h for m in plugin_modules(spec) if (h := module_sha(m)) is not None}
     parts = {
         "scenario": sha(_plain(dict(sc.raw))),
         "contact": sha({"model": name, "params": _plain(dict(params))}),
         "robot": sha({p.name: file_sha(p) for p in robot}),
-        "controller": sha(ctrl.record()),
+        "controller": sha(record),
         "spec": sha(_plain(fields)),
         "version": sha(__version__),
         "code": sha(code),
     }
     return parts | {"sha256": sha(parts)}
+
+
+def controller_record(spec: RunSpec) -> dict:
+    """What the run's controller records of itself (Controller.describe), without building it
+    (a plug-in that overrides ``record`` instead is built for it)."""
+    from gufic_bench.controllers import Controller, controller_class, make_controller
+
+    cls = controller_class(spec.controller)
+    sc = spec.scenario
+    if cls.record is not Controller.record:
+        return make_controller(spec.controller, sc, spec.preset).record()
+    preset = spec.preset or cls.presets[0]
+    if preset not in cls.presets:  # refused as make_controller refuses it
+        make_controller(spec.controller, sc, spec.preset)
+    return cls.describe(sc.task, sc.controller_config(spec.controller), preset)
 
 
 def changed(old: dict | None, new: dict[str, str]) -> str:

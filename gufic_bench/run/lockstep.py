@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gufic_bench.base.errors import is_storage_full
+from gufic_bench.base.errors import BenchError, is_storage_full
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.maths.jit import jit, jit_seconds
 from gufic_bench.metrics.base import exc_text
@@ -42,9 +42,11 @@ def batch_key(spec: RunSpec) -> tuple | None:
     or its controller needs the Coriolis matrix, which batched snapshots do not carry."""
     if not load_backend(spec.backend).batched:
         return None
-    from gufic_bench.controllers import make_controller
+    from gufic_bench.controllers import controller_class
 
-    if make_controller(spec.controller, spec.scenario, spec.preset).needs_coriolis:
+    cls = controller_class(spec.controller)
+    if cls.reads_coriolis(spec.scenario.controller_config(spec.controller),
+                          spec.preset or cls.presets[0]):  # fmt: skip
         return None
     sc = spec.scenario
     return (spec.backend, spec.contact_model, spec.controller, _value(sc.scene), sc.dt)
@@ -131,6 +133,13 @@ def run_lockstep(
             ws = [prepare(spec, probe) for spec in specs]
         finally:
             probe.close()
+        wrong = [w.spec.controller for w in ws if w.ctrl.needs_coriolis]
+        if wrong:  # batch_key asked the class; an instance that disagrees would read zeros
+            raise BenchError(
+                f"controller '{wrong[0]}' needs the Coriolis terms, which batched worlds do not "
+                "carry, but its class's reads_coriolis(config, preset) says it does not: "
+                "override reads_coriolis instead of setting needs_coriolis in __init__"
+            )
         if compiled_law(ws):  # one record for the batch, each world's rows a Recorder of its own
             ctrl, nq = ws[0].ctrl, len(ws[0].q0)
             A = stacked_arrays(n, max(s.scenario.steps for s in specs), nq, ctrl)
