@@ -21,10 +21,10 @@ import numpy as np
 from gufic_bench.base.errors import BenchError, is_storage_full
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.maths.jit import jit, jit_seconds
-from gufic_bench.metrics.base import exc_text
 from gufic_bench.run.recorder import CHUNK, STEP_RECORD, Recorder, stacked_arrays
-from gufic_bench.run.runner import World, diverged, finish, prepare
+from gufic_bench.run.runner import finish, prepare
 from gufic_bench.run.spec import RunResult, RunSpec
+from gufic_bench.run.stages import World, control, diverged, sensed
 from gufic_bench.seam import runfaults
 from gufic_bench.seam.backend import load_backend
 from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
@@ -211,10 +211,9 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
         while active:
             stopped = []
             for i in active:
-                w, s = ws[i], states[i]
-                if w.noise is not None:
-                    s = dataclasses.replace(s, wrench=s.wrench + w.noise.normal(0.0, w.noise_std))
-                why, recorded = _control(w, s, k, shape, taus[i])
+                w = ws[i]
+                s = sensed(w, states[i])
+                why, recorded = control(w, s, k, shape, taus[i])
                 if recorded:
                     steps[i] = k + 1
                 if why:
@@ -248,32 +247,6 @@ def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
         if gc_was_enabled:
             gc.enable()
     return time.perf_counter() - wall0, steps
-
-
-def _control(w: World, s, k: int, shape: tuple, out: np.ndarray) -> tuple[str, bool]:
-    """World ``w``'s control step ``k`` on snapshot ``s``: its torque into ``out`` and its row
-    recorded, as the serial runner does. (Why the world stops instead: its controller raised or
-    returned a torque no engine may step, or empty; whether step ``k`` was recorded.)"""
-    ctrl = w.ctrl
-    who = f"controller '{w.spec.controller}'"
-    try:
-        tau = ctrl(s)
-    except Exception as exc:
-        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
-    try:
-        ok = tau.shape == shape and finite(tau)
-    except Exception:
-        ok = False
-    recorded = ok or (isinstance(tau, np.ndarray) and tau.shape == shape)
-    try:
-        if recorded:  # a non-finite torque too: the record shows what the law returned
-            w.rec.record(k, s, tau, ctrl.des, ctrl.f_m, ctrl.values())
-    except Exception as exc:
-        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
-    if not ok:
-        return torque_problem(tau, shape, s.t, who), recorded
-    out[:] = tau
-    return "", True
 
 
 def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:

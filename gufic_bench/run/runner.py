@@ -8,14 +8,11 @@ controller's own failure check and storage function and to every registered metr
 
 from __future__ import annotations
 
-import dataclasses
 import gc
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -33,9 +30,8 @@ from gufic_bench.run.ensemble import perturb
 from gufic_bench.run.plausibility import suspicion
 from gufic_bench.run.recorder import Recorder, write_timeseries
 from gufic_bench.run.spec import RunResult, RunSpec
-from gufic_bench.seam import runfaults
+from gufic_bench.run.stages import World, control, diverged, outside_safe_set, sensed
 from gufic_bench.seam.backend import load_backend
-from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
 
 #: The deepest penetration of a tool geometry into the environment a start pose may have (m):
 #: a start in light contact is allowed, a start inside a surface is refused before anything runs.
@@ -100,27 +96,6 @@ def run(
         backend.close()
 
 
-@dataclass
-class World:
-    """One run being simulated: its controller, its record and its start (the runner's and the
-    lockstep runner's shared state of a run)."""
-
-    spec: RunSpec
-    ctrl: Any
-    rec: Recorder
-    q0: np.ndarray
-    ik_res: float
-    p0: np.ndarray
-    R0: np.ndarray
-    noise: np.random.Generator | None
-    noise_std: np.ndarray
-    limits: tuple[np.ndarray, np.ndarray]
-    status: str = "ok"
-    reason: str = ""
-    #: What the engine reported during the run (Backend.engine_log).
-    engine_log: list = field(default_factory=list)
-
-
 def prepare(spec: RunSpec, backend) -> World:
     """The controller, start configuration, sensor noise and empty record of a run on
     ``backend`` (Coriolis terms switched on if the controller needs them)."""
@@ -140,24 +115,11 @@ def prepare(spec: RunSpec, backend) -> World:
     return World(spec, ctrl, rec, q0, ik_res, p0, R0, noise, noise_std, backend.joint_limits)
 
 
-def diverged(verdict: int, speed: float, t: float) -> str:
-    """Why a state outside the safe set (:func:`safe_set`'s verdict) stopped the run."""
-    if verdict == 2:
-        return f"diverged at t={t:.3f} s: joint limit reached"
-    if not math.isfinite(speed):
-        return f"diverged at t={t:.3f} s: non-finite state"
-    return f"diverged at t={t:.3f} s: joint speed {speed:.4g} rad/s > {runfaults.MAX_JOINT_SPEED}"
-
-
 def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
     jit0 = jit_seconds()
     w = prepare(spec, backend)
     ctrl, n, sc_dt = w.ctrl, spec.scenario.steps, spec.scenario.dt
-    record, values = w.rec.record, ctrl.values
-    lo, hi = w.limits
-    noise, noise_std = w.noise, w.noise_std
     shape = w.q0.shape
-    who = f"controller '{spec.controller}'"
     m = 0  # steps recorded
     jit1 = jit_seconds()
     wall0 = time.perf_counter()
@@ -180,41 +142,25 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
             w.engine_log = backend.engine_log()
             return finish(w, out.steps, loop_s - (jit_seconds() - jit1), type(backend).versions(),
                           timeseries_path, jit_seconds() - jit0)  # fmt: skip
-        k = 0
+        tau = np.zeros(shape)
         for k in range(n):
             if progress is not None and k % PROGRESS_EVERY == 0:
                 progress(k / n)
-            if noise is not None:
-                s = dataclasses.replace(s, wrench=s.wrench + noise.normal(0.0, noise_std))
-            try:
-                tau = ctrl(s)
-            except Exception as exc:  # the plug-in's failure is this run's, not the suite's
-                w.status, w.reason = "failed", f"{exc_text(exc, who)} at t = {s.t:.3f} s"
+            s = sensed(w, s)
+            why, recorded = control(w, s, k, shape, tau)
+            if recorded:
+                m = k + 1
+            if why:
+                w.status, w.reason = "failed", why
                 break
-            try:
-                ok = tau.shape == shape and finite(tau)
-            except Exception:
-                ok = False
-            if not ok:  # never hand an engine a torque it cannot step (MuJoCo would reset)
-                w.status, w.reason = "failed", torque_problem(tau, shape, s.t, who)
-                if isinstance(tau, np.ndarray) and tau.shape == shape:
-                    record(k, s, tau, ctrl.des, ctrl.f_m, values())  # the torque it returned
-                    m = k + 1
-                break
-            try:
-                record(k, s, tau, ctrl.des, ctrl.f_m, values())
-            except Exception as exc:
-                w.status, w.reason = "failed", f"{exc_text(exc, who)} at t = {s.t:.3f} s"
-                break
-            m = k + 1
             try:
                 s = backend.step(tau)
             except EngineFailure as exc:
                 w.status, w.reason = "failed", f"engine failed at t={s.t + sc_dt:.3f} s: {exc}"
                 break
-            verdict, speed = safe_set(s.q, s.qd, lo, hi, runfaults.MAX_JOINT_SPEED)
-            if verdict:
-                w.status, w.reason = "failed", diverged(verdict, speed, s.t)
+            why = outside_safe_set(s, w.limits)
+            if why:
+                w.status, w.reason = "failed", why
                 break
         loop_s = time.perf_counter() - wall0
         jit_loop = jit_seconds() - jit1

@@ -1,0 +1,93 @@
+"""The stages of one control step that every stepped loop runs — the serial runner
+(:func:`gufic_bench.run.runner.run`) and the lockstep runner's per-world loop
+(:mod:`gufic_bench.run.lockstep`) — written once: the sensor (an ensemble member's noise on the
+F/T reading), the law with its torque checks and the record, and the safe-set check after the
+engine step. The compiled loops (the fused loop, lockstep's compiled batch) run the same stages
+compiled: the law's kernel, :func:`gufic_bench.maths.filters.zoh_batch`, the record of
+:data:`gufic_bench.run.recorder.STEP_RECORD` and :func:`gufic_bench.seam.runfaults.safe_set`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gufic_bench.metrics.base import exc_text
+from gufic_bench.run.recorder import Recorder
+from gufic_bench.run.spec import RunSpec
+from gufic_bench.seam import runfaults
+from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
+
+
+@dataclass
+class World:
+    """One run being simulated: its controller, its record and its start (the runner's and the
+    lockstep runner's shared state of a run)."""
+
+    spec: RunSpec
+    ctrl: Any
+    rec: Recorder
+    q0: np.ndarray
+    ik_res: float
+    p0: np.ndarray
+    R0: np.ndarray
+    noise: np.random.Generator | None
+    noise_std: np.ndarray
+    limits: tuple[np.ndarray, np.ndarray]
+    status: str = "ok"
+    reason: str = ""
+    #: What the engine reported during the run (Backend.engine_log).
+    engine_log: list = field(default_factory=list)
+
+
+def sensed(w: World, s):
+    """The snapshot the controller reads: ``s`` with world ``w``'s sensor noise on the wrench
+    (an ensemble member's or the scenario's, one draw per step), or ``s`` itself."""
+    if w.noise is None:
+        return s
+    return dataclasses.replace(s, wrench=s.wrench + w.noise.normal(0.0, w.noise_std))
+
+
+def control(w: World, s, k: int, shape: tuple, out: np.ndarray) -> tuple[str, bool]:
+    """World ``w``'s control step ``k`` on snapshot ``s``: its torque into ``out`` and its row
+    recorded. (Why the world stops instead — its controller raised or returned a torque no
+    engine may step, or empty —; whether step ``k`` was recorded.)"""
+    ctrl = w.ctrl
+    who = f"controller '{w.spec.controller}'"
+    try:
+        tau = ctrl(s)
+    except Exception as exc:  # the plug-in's failure is this run's, not the suite's
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
+    try:
+        ok = tau.shape == shape and finite(tau)
+    except Exception:
+        ok = False
+    recorded = ok or (isinstance(tau, np.ndarray) and tau.shape == shape)
+    try:
+        if recorded:  # a non-finite torque too: the record shows what the law returned
+            w.rec.record(k, s, tau, ctrl.des, ctrl.f_m, ctrl.values())
+    except Exception as exc:
+        return f"{exc_text(exc, who)} at t = {s.t:.3f} s", False
+    if not ok:  # never hand an engine a torque it cannot step (MuJoCo would reset)
+        return torque_problem(tau, shape, s.t, who), recorded
+    out[:] = tau
+    return "", True
+
+
+def outside_safe_set(s, limits: tuple[np.ndarray, np.ndarray]) -> str:
+    """Why the state after an engine step leaves the safe set (:func:`safe_set`), or ""."""
+    verdict, speed = safe_set(s.q, s.qd, limits[0], limits[1], runfaults.MAX_JOINT_SPEED)
+    return diverged(verdict, speed, s.t) if verdict else ""
+
+
+def diverged(verdict: int, speed: float, t: float) -> str:
+    """Why a state outside the safe set (:func:`safe_set`'s verdict) stopped the run."""
+    if verdict == 2:
+        return f"diverged at t={t:.3f} s: joint limit reached"
+    if not math.isfinite(speed):
+        return f"diverged at t={t:.3f} s: non-finite state"
+    return f"diverged at t={t:.3f} s: joint speed {speed:.4g} rad/s > {runfaults.MAX_JOINT_SPEED}"
