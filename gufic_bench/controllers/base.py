@@ -324,6 +324,40 @@ class Controller(ABC):
         return ()
 
 
+class PresetOptions:
+    """A controller whose presets are named option sets a scenario may override in
+    ``[controllers.<name>.options]`` (GUFIC, UFIC): :attr:`option_presets` maps each preset to
+    its options (a frozen dataclass); the configuration's ``options`` mapping overrides fields.
+    Mixed in before :class:`Controller`."""
+
+    #: preset name -> its options.
+    option_presets: ClassVar[Mapping[str, Any]] = MappingProxyType({})
+
+    @classmethod
+    def options_for(cls, config: Any, preset: str) -> Any:
+        """The preset's options with the scenario's overrides."""
+        return dataclasses.replace(cls.option_presets[preset], **dict(config.options))
+
+    @classmethod
+    def option_names(cls) -> tuple[str, ...]:
+        first = next(iter(cls.option_presets.values()))
+        return tuple(f.name for f in dataclasses.fields(first))
+
+    @classmethod
+    def describe(cls, task: Task, config: Any, preset: str) -> dict:
+        """The base class's record and the resolved options."""
+        o = cls.options_for(config, preset)
+        return super().describe(task, config, preset) | {  # type: ignore[misc]
+            "options": {f.name: getattr(o, f.name) for f in dataclasses.fields(o)}
+        }
+
+    def resolve_options(self, config: Any, preset: str | None) -> None:
+        """``self.options`` for a known preset (an unknown one is refused by Controller)."""
+        name = preset or self.presets[0]  # type: ignore[attr-defined]
+        if name in self.option_presets:
+            self.options = self.options_for(config, name)
+
+
 def plain(x: Any) -> Any:
     """Mappings, dataclasses and tuples -> JSON-friendly dicts and lists."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):

@@ -1,6 +1,7 @@
-"""The force loop GUFIC and UFIC share: the PID on the filtered wrench with the published
+"""What GUFIC and UFIC share: the force loop — the PID on the filtered wrench with the published
 implementation's integral gate and clamp (paper eq. 7), and the direction shaping ρ that fades the
-force command once the tool is past its target along the desired force. Compiled with the laws
+force command once the tool is past its target along the desired force — and the end of a step
+(the tanks, the integral and the channels). Compiled with the laws
 (:mod:`gufic_bench.maths.jit`).
 """
 
@@ -10,8 +11,22 @@ import math
 
 import numpy as np
 
+from gufic_bench.controllers.compiled import Field
 from gufic_bench.maths.jit import jit
+from gufic_bench.maths.tanks import step_state
 
+#: The force loop's and the tanks' parameters of a GUFIC or UFIC step, in its argument order.
+FORCE_LOOP_PARAMETERS = (
+    Field("force_kp"), Field("force_kd"), Field("force_ki"),
+    Field("force_tank", 3, description="(lower, margin, upper) of the force tank"),
+    Field("impedance_tank", 3, description="(lower, margin, upper) of the impedance tank"),
+    Field("gate_width"), Field("clamp"), Field("shaping_p"), Field("shaping_R"),
+    Field("cap"), Field("cap_replacement"), Field("p_on_measurement"), Field("shaping"),
+)  # fmt: skip
+#: The state of a GUFIC or UFIC step: the tank states, the PID integral and the set-point the
+#: law integrates (GUFIC's g_d', UFIC's x_d').
+TANK_STATE = (Field("x_f"), Field("x_i"), Field("integral", 6), Field("g_p", 3),
+              Field("g_R", (3, 3)))  # fmt: skip
 
 @jit
 def force_pid(
@@ -65,3 +80,21 @@ def direction_shaping(e: np.ndarray, F_d: np.ndarray, width_p: float, width_r: f
         r = 0.5 * (1.0 + math.cos(math.pi * n / width_r)) if n >= width_r else 0.0
         rho[3:] = r
     return rho
+
+
+@jit
+def end_of_step(
+    x_f, x_i, rate_f, rate_i, dt, by_energy, integral, new_integral, g_p, g_R,
+    p_set, R_set, tank_f, tank_i,
+) -> None:  # fmt: skip
+    """The end of a GUFIC or UFIC step: both tanks stepped with their rates Ṫ (explicit Euler on
+    the state x, or on the energy, ``by_energy``), the PID integral kept, and the channels of the
+    set-point and of the tanks' energies T = ½x² written after the update."""
+    energy = by_energy > 0.5
+    x_f[0] = step_state(x_f[0], rate_f, dt, energy)
+    x_i[0] = step_state(x_i[0], rate_i, dt, energy)
+    integral[:] = new_integral
+    p_set[:] = g_p
+    R_set[:, :] = g_R
+    tank_f[0] = 0.5 * x_f[0] * x_f[0]
+    tank_i[0] = 0.5 * x_i[0] * x_i[0]

@@ -8,7 +8,6 @@ audit needs (storage, booked dissipation, unmetered power).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -20,8 +19,9 @@ import numpy as np
 from gufic_bench.base.schema import Reader
 from gufic_bench.config.task import Task
 from gufic_bench.controllers import gufic_law as law
-from gufic_bench.controllers.base import Channel, read_options
+from gufic_bench.controllers.base import Channel, PresetOptions, read_options
 from gufic_bench.controllers.compiled import CompiledController, Field
+from gufic_bench.controllers.force_loop import FORCE_LOOP_PARAMETERS, TANK_STATE
 from gufic_bench.controllers.gufic_options import CHOICES, PRESETS, GUFICOptions
 from gufic_bench.maths.filters import PAPER_FILTER
 from gufic_bench.maths.linalg import NULL_DAMPING
@@ -47,11 +47,12 @@ class GUFICConfig:
     options: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
 
-class GUFIC(CompiledController):
+class GUFIC(PresetOptions, CompiledController):
     """GUFIC with the options of :class:`GUFICOptions` (preset ``published`` by default)."""
 
     name = "gufic"
     presets = tuple(PRESETS)
+    option_presets = MappingProxyType(PRESETS)
     claims_passivity = True
     null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.maths.linalg.task_torque)
     left_invariant = True
@@ -60,18 +61,13 @@ class GUFIC(CompiledController):
     parameters = (
         Field("K_p", 3), Field("K_R", 3), Field("K_d", 6),
         Field("field_gain", description="±ζ, the velocity field's gain (option field_sign)"),
-        Field("force_kp"), Field("force_kd"), Field("force_ki"),
-        Field("force_tank", 3, description="(lower, margin, upper) of the force tank"),
-        Field("impedance_tank", 3, description="(lower, margin, upper) of the impedance tank"),
-        Field("gate_width"), Field("clamp"), Field("shaping_p"), Field("shaping_R"),
-        Field("cap"), Field("cap_replacement"),
-        Field("p_on_measurement"), Field("shaping"), Field("exact"), Field("scale_rate"),
+        *FORCE_LOOP_PARAMETERS,
+        Field("exact"), Field("scale_rate"),
         Field("transport"), Field("by_energy"),
         Field("D_null", description="null-space damping of a redundant arm"),
     )  # fmt: skip
     #: The law's state: the tank states, the PID integral, the integrated set-point g_d'.
-    state = (Field("x_f"), Field("x_i"), Field("integral", 6), Field("g_p", 3),
-             Field("g_R", (3, 3)))  # fmt: skip
+    state = TANK_STATE
     channels = (
         Channel(
             "p_set",
@@ -104,16 +100,11 @@ class GUFIC(CompiledController):
             options=MappingProxyType(read_options(r.table("options", {}), GUFICOptions(), CHOICES)),
         )
 
-    @classmethod
-    def option_names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in dataclasses.fields(GUFICOptions))
-
     def __init__(
         self, task: Task, config: GUFICConfig, dt: float, preset: str | None = None
     ) -> None:
         self.gains = config
-        if (preset or self.presets[0]) in PRESETS:  # an unknown one: refused by the base class
-            self.options = self.options_for(config, preset or self.presets[0])
+        self.resolve_options(config, preset)
         super().__init__(task, config, dt, preset)
         g = config
         self.bounds = {"tank_f": (g.force_tank.lower, g.force_tank.upper),
@@ -166,19 +157,6 @@ class GUFIC(CompiledController):
     def reads_coriolis(cls, config: GUFICConfig, preset: str) -> bool:
         """Option torque_bias = exact_coriolis: eq. 18 exactly, with C̃ and J̇_b."""
         return cls.options_for(config, preset).torque_bias == "exact_coriolis"
-
-    @classmethod
-    def options_for(cls, config: GUFICConfig, preset: str) -> GUFICOptions:
-        """The preset's options with the scenario's overrides."""
-        return dataclasses.replace(PRESETS[preset], **dict(config.options))
-
-    @classmethod
-    def describe(cls, task: Task, config: GUFICConfig, preset: str) -> dict:
-        """The base class's record and the resolved options."""
-        o = cls.options_for(config, preset)
-        return super().describe(task, config, preset) | {
-            "options": {f.name: getattr(o, f.name) for f in dataclasses.fields(o)}
-        }
 
 
 def law_parameters(g: GUFICConfig, o: GUFICOptions, d_null: float = NULL_DAMPING) -> dict[str, Any]:

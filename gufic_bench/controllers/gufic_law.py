@@ -25,12 +25,12 @@ GUFIC`'s declaration order.
 
 from __future__ import annotations
 
-from gufic_bench.controllers.force_loop import direction_shaping, force_pid
+from gufic_bench.controllers.force_loop import direction_shaping, end_of_step, force_pid
 from gufic_bench.maths.fields import transported_wrench, velocity_field
 from gufic_bench.maths.jit import jit
 from gufic_bench.maths.linalg import dot, matvec, task_factor, task_solve, task_torque
 from gufic_bench.maths.se3 import Ad_inv_relative, exp_se3, f_G, mul, mvec
-from gufic_bench.maths.tanks import alpha_slope, force_port, impedance_port, step_state
+from gufic_bench.maths.tanks import alpha_slope, force_port, impedance_port
 
 
 @jit
@@ -110,13 +110,6 @@ def step(
     g_R[:, :] = mul(R_sp, dR)
 
     # 8. tanks and the integral
-    energy = by_energy > 0.5
-    x_f[0] = step_state(xf, rate_f, dt, energy)
-    x_i[0] = step_state(xi, rate_i, dt, energy)
-    integral[:] = new_integral
-    # the channels after the step: the set-point and the tanks' energies T = ½x²
-    p_set[:] = g_p
-    R_set[:, :] = g_R
-    tank_f[0] = 0.5 * x_f[0] * x_f[0]
-    tank_i[0] = 0.5 * x_i[0] * x_i[0]
+    end_of_step(x_f, x_i, rate_f, rate_i, dt, by_energy, integral, new_integral, g_p, g_R,
+                p_set, R_set, tank_f, tank_i)  # fmt: skip
     return tau

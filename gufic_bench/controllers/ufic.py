@@ -28,7 +28,6 @@ The law, one step (world frame W, the TCP's pose g = (p, R), V^b = J_b q̇):
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -40,8 +39,9 @@ import numpy as np
 from gufic_bench.base.schema import Reader
 from gufic_bench.config.task import Task
 from gufic_bench.controllers import ufic_law as law
-from gufic_bench.controllers.base import Channel, read_options
+from gufic_bench.controllers.base import Channel, PresetOptions, read_options
 from gufic_bench.controllers.compiled import CompiledController, Field
+from gufic_bench.controllers.force_loop import FORCE_LOOP_PARAMETERS, TANK_STATE
 from gufic_bench.maths.filters import PAPER_FILTER
 from gufic_bench.maths.linalg import NULL_DAMPING
 from gufic_bench.maths.passivity import kinetic_error_energy, reference_power
@@ -96,11 +96,12 @@ class UFICConfig:
     options: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
 
-class UFIC(CompiledController):
+class UFIC(PresetOptions, CompiledController):
     """UFIC with Cartesian (world-frame) errors and an integrated modified trajectory."""
 
     name = "ufic"
     presets = tuple(PRESETS)
+    option_presets = MappingProxyType(PRESETS)
     claims_passivity = True
     null_damping = NULL_DAMPING  # D_null of a redundant arm (gufic_bench.maths.linalg.task_torque)
     channels = (
@@ -125,17 +126,12 @@ class UFIC(CompiledController):
     parameters = (
         Field("K", 6, description="(K_p, K_R), the Cartesian stiffness"),
         Field("D", 6, description="K_d, the Cartesian damping"),
-        Field("force_kp"), Field("force_kd"), Field("force_ki"),
-        Field("force_tank", 3, description="(lower, margin, upper) of the force tank"),
-        Field("impedance_tank", 3, description="(lower, margin, upper) of the impedance tank"),
-        Field("gate_width"), Field("clamp"), Field("shaping_p"), Field("shaping_R"),
-        Field("cap"), Field("cap_replacement"), Field("p_on_measurement"), Field("shaping"),
+        *FORCE_LOOP_PARAMETERS,
         Field("by_energy"), Field("desired_frame"),
         Field("D_null", description="null-space damping of a redundant arm"),
     )  # fmt: skip
     #: The law's state: the tank states, the PID integral, the modified trajectory x_d'.
-    state = (Field("x_f"), Field("x_i"), Field("integral", 6), Field("g_p", 3),
-             Field("g_R", (3, 3)))  # fmt: skip
+    state = TANK_STATE
     step = law.step
 
     @classmethod
@@ -152,16 +148,11 @@ class UFIC(CompiledController):
             options=MappingProxyType(read_options(r.table("options", {}), UFICOptions(), CHOICES)),
         )
 
-    @classmethod
-    def option_names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in dataclasses.fields(UFICOptions))
-
     def __init__(
         self, task: Task, config: UFICConfig, dt: float, preset: str | None = None
     ) -> None:
         self.gains = g = config
-        if (preset or self.presets[0]) in PRESETS:  # an unknown one: refused by the base class
-            self.options = self.options_for(config, preset or self.presets[0])
+        self.resolve_options(config, preset)
         self.K = np.array([*g.K_p, *g.K_R])
         super().__init__(task, config, dt, preset)
         self.bounds = {
@@ -225,16 +216,3 @@ class UFIC(CompiledController):
     def booked_power(self, log) -> np.ndarray:
         """D_law per step, as GUFIC's (gufic_bench/controllers/gufic.py)."""
         return log.channels["D_law"]
-
-    @classmethod
-    def options_for(cls, config: UFICConfig, preset: str) -> UFICOptions:
-        """The preset's options with the scenario's overrides."""
-        return dataclasses.replace(PRESETS[preset], **dict(config.options))
-
-    @classmethod
-    def describe(cls, task: Task, config: UFICConfig, preset: str) -> dict:
-        """The base class's record and the resolved options."""
-        o = cls.options_for(config, preset)
-        return super().describe(task, config, preset) | {
-            "options": {f.name: getattr(o, f.name) for f in dataclasses.fields(o)}
-        }
