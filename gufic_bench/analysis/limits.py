@@ -32,6 +32,7 @@ from gufic_bench.base.schema import Reader, read_toml, words
 from gufic_bench.config.contact import ALL, DEFAULT, RENAMED, RENAMED_ENGINE
 from gufic_bench.controllers import is_default_preset
 from gufic_bench.metrics import all_metrics
+from gufic_bench.run.spec import row_run_id, run_id
 
 KEYS = ("scenario", "controller", "backend", "contact_model")
 
@@ -59,15 +60,15 @@ class Limits:
 
     @property
     def run_id(self) -> str:
-        base = f"{self.scenario}__{self.controller}__{self.backend}__{self.contact_model}"
-        return base if is_default_preset(self.controller, self.preset) else f"{base}__{self.preset}"
+        """The id of the run these limits hold (gufic_bench.run.spec.run_id), the id every
+        member of an ensemble of it shares."""
+        return run_id(self.scenario, self.controller, self.backend, self.contact_model,
+                      self.preset)  # fmt: skip
 
 
 def row_id(row: Mapping) -> str:
-    """The run id of a summary row (as :attr:`Limits.run_id` names it)."""
-    base = "__".join(str(row[k]) for k in KEYS)
-    preset = row.get("preset")
-    return base if is_default_preset(str(row["controller"]), preset) else f"{base}__{preset}"
+    """The run id of a summary row as :attr:`Limits.run_id` names it: without the member."""
+    return row_run_id(row, member=False)
 
 
 def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
@@ -184,8 +185,9 @@ def judge(limits: Iterable[Limits], rows: Mapping[str, Mapping | list[Mapping]])
             out.append(Verdict(lim.run_id, "run missing", math.nan, math.nan, "missing", False))
             continue
         for row in found if isinstance(found, list) else [found]:
-            rid = lim.run_id if _float(row.get("member")) != _float(row.get("member")) else (
-                f"{lim.run_id}__m{int(_float(row['member'])):03d}")  # fmt: skip
+            m = _float(row.get("member"))
+            rid = run_id(lim.scenario, lim.controller, lim.backend, lim.contact_model,
+                         lim.preset, None if math.isnan(m) else int(m))  # fmt: skip
             if row["status"] != "ok":
                 out.append(Verdict(rid, f"status ({row.get('reason')})", math.nan, math.nan,
                                    "status", False))  # fmt: skip
@@ -206,16 +208,16 @@ def _float(x) -> float:
 
 
 def format_verdicts(verdicts: list[Verdict]) -> str:
-    w = max([46, *(len(v.run_id) + 2 for v in verdicts)])
-    head = f"{'run':<{w}}{'metric':<30}{'value':>12}{'limit':>14}  result"
-    lines = [head, "-" * len(head)]
+    """The verdicts as a table (run, metric, value, limit, result), each column as wide as its
+    widest cell, two spaces between columns (gufic_bench.analysis.table.grid)."""
+    from gufic_bench.analysis.table import grid
+
+    rows = [["run", "metric", "value", "limit", "result"]]
     for v in verdicts:
         op = "<=" if v.kind == "max" else ">="
         limit = f"{op} {v.limit:.6g}" if v.kind in ("max", "min") else ""
-        lines.append(
-            f"{v.run_id:<{w}}{v.metric:<30}{v.value:>12.6g}{limit:>14}  {'ok' if v.ok else 'BREACH'}"
-        )
-    return "\n".join(lines)
+        rows.append([v.run_id, v.metric, f"{v.value:.6g}", limit, "ok" if v.ok else "BREACH"])
+    return "\n".join(grid(rows, right=(2, 3)))
 
 
 def _round(x: float, up: bool, digits: int = 4) -> float:
@@ -255,7 +257,7 @@ def new_limits(
     for row in rows:
         if row["status"] != "ok":
             raise BenchError(
-                f"check --update: {row_id(row)} {row['status']} ({row.get('reason')}); no limits "
+                f"check --update: {row_run_id(row)} {row['status']} ({row.get('reason')}); no limits "
                 "written (--skip-failed leaves such runs out)"
             )
         groups.setdefault(row_id(row), []).append(row)

@@ -17,6 +17,7 @@ from gufic_bench.analysis.table import preset_comparison, presets_differ
 from gufic_bench.base.errors import BenchError
 from gufic_bench.metrics import all_metrics
 from gufic_bench.run.ensemble import cell_columns, fmt_interval, is_ensemble, summarize
+from gufic_bench.run.spec import row_run_id
 
 _EMPTY = "—"
 
@@ -48,16 +49,20 @@ def _cell(value, fmt: str | None) -> str:
 
 def ensemble_markdown(summary: pd.DataFrame) -> str:
     """Per cell of an ensemble, every table metric as mean ± the half-width of its 95%
-    interval of the mean (gufic_bench/run/ensemble.py), as a Markdown table."""
+    interval of the mean over the members that finished (ok or suspect; a column of the suspect
+    members when there are any, gufic_bench/run/ensemble.py), as a Markdown table."""
     metrics = [m for m in all_metrics() if m.header]
     stats = summarize(summary, [m.name for m in metrics])
     keys = [c for c in cell_columns(summary) if c in stats]
-    head = "| " + " | ".join([*keys, "ok/n", *(m.name for m in metrics)]) + " |"
-    align = "|" + "|".join([":---"] * (len(keys) + 1) + ["---:"] * len(metrics)) + "|"
+    suspect = "suspect" in stats and bool((stats["suspect"] > 0).any())
+    counts = ["ok/n", *(["suspect"] if suspect else [])]
+    head = "| " + " | ".join([*keys, *counts, *(m.name for m in metrics)]) + " |"
+    align = "|" + "|".join([":---"] * (len(keys) + len(counts)) + ["---:"] * len(metrics)) + "|"
     rows = []
     for _, g in stats.groupby(keys, dropna=False, sort=False):
         by, r = g.set_index("metric"), g.iloc[0]
         cells = [_cell(r[k], None) for k in keys] + [f"{int(r['ok'])}/{int(r['members'])}"]
+        cells += [str(int(r["suspect"]))] if suspect else []
         for m in metrics:
             ok = m.name in by.index
             cells.append(
@@ -65,9 +70,9 @@ def ensemble_markdown(summary: pd.DataFrame) -> str:
                 if ok else _EMPTY
             )  # fmt: skip
         rows.append("| " + " | ".join(cells) + " |")
-    note = ("Each cell: the mean of its members that finished ok ± the half-width of the 95% "
-            "confidence interval of the mean (Student's t); every member is a row of the summary "
-            "below and of `ensemble.csv`.")  # fmt: skip
+    note = ("Each cell: the mean of its members that finished (ok, or suspect: counted apart "
+            "where there are any) ± the half-width of the 95% confidence interval of the mean "
+            "(Student's t); every member is a row of the summary below and of `ensemble.csv`.")  # fmt: skip
     return "\n".join([note, "", head, align, *rows])
 
 
@@ -233,13 +238,14 @@ def audit_markdown(summary: pd.DataFrame, manifest: dict) -> list[str]:
 
 
 def _failures(summary: pd.DataFrame) -> list[str]:
-    """One bullet per failed run, with its reason."""
+    """One bullet per run that is not ok (failed or suspect): its whole id
+    (gufic_bench.run.spec.run_id: the preset and member too), its status and its reason."""
     if "status" not in summary:
         return []
     bad = summary[summary["status"] != "ok"]
     return [
-        f"- {r.scenario}/{r.controller}/{r.backend}/{r.contact_model}: {_cell(getattr(r, 'reason', None), None)}"
-        for r in bad.itertuples()
+        f"- `{row_run_id(r)}` {r['status']}: {_cell(r.get('reason'), None)}"
+        for r in bad.to_dict("records")
     ]
 
 
@@ -319,7 +325,7 @@ def write_report(result_dir: Path, figures: list[Path]) -> Path:
                   "1 s window, `created_steady_w` the mean rate over the second half of the run.",
                   "", side_by_side, ""]  # fmt: skip
     if failures := _failures(summary):
-        lines += ["Failed runs:", "", *failures, ""]
+        lines += ["Failed or suspect runs:", "", *failures, ""]
     lines += audit_markdown(summary, manifest)
     scenarios = dict.fromkeys(r["scenario"] for r in manifest["runs"])
     for sc in scenarios:

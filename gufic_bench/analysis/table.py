@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 
 import pandas as pd
 
@@ -37,32 +38,46 @@ def _identity_widths(df: pd.DataFrame, scenario_min: int) -> tuple[int, int, int
             _width(df["backend"], 9), _width(df["contact_model"], 10), _width(presets, 10))  # fmt: skip
 
 
+def grid(rows: list[list[str]], right: Collection[int] = (), gap: int = 2) -> list[str]:
+    """``rows`` of cells (the first the header) as lines: each column as wide as its widest
+    cell, ``gap`` spaces between two columns, the columns whose index is in ``right``
+    right-aligned, the others left-aligned; a dashed rule under the header. No two cells ever
+    touch, whatever their length."""
+    if not rows:
+        return []
+    n = max(len(r) for r in rows)
+    rows = [[*r, *[""] * (n - len(r))] for r in rows]
+    widths = [max(len(r[i]) for r in rows) for i in range(n)]
+    sep = " " * gap
+    lines = [
+        sep.join(c.rjust(w) if i in right else c.ljust(w)
+                 for i, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip()
+        for r in rows
+    ]  # fmt: skip
+    return [lines[0], "-" * max(len(ln) for ln in lines), *lines[1:]]
+
+
 def summary_table(df: pd.DataFrame) -> str:
     """A Table-1-style table, one row per run: identity (the preset too when the rows have
-    several), every metric with a table header (gufic_bench.metrics), and steps per second.
-    The identity columns are as wide as their widest value."""
+    several), every metric with a table header (gufic_bench.metrics), and steps per second;
+    each column as wide as its widest cell, two spaces between columns. A run that is not ok
+    has its reason on the line below its row."""
     metrics = [m for m in all_metrics() if m.header]
-    widths = [max(len(m.header) + 1, 9) for m in metrics]
-    w, wc, wb, wm, wp = _identity_widths(df, 17)
     presets = presets_differ(df)
-    head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
-    head += f"{'preset':<{wp}}" if presets else ""
-    head += f"{'status':<7}"
-    head += "".join(f"{m.header:>{w}}" for m, w in zip(metrics, widths, strict=True))
-    head += f"{'steps/s':>9}"
-    lines = [head, "-" * len(head)]
+    ident = ["scenario", "ctrl", "backend", "contact", *(["preset"] if presets else []), "status"]
+    head = [*ident, *(m.header for m in metrics), "steps/s"]
+    rows, reasons = [head], []
     for r in df.to_dict("records"):
-        line = (f"{r['scenario']:<{w}}{r['controller']:<{wc}}{r['backend']:<{wb}}"
-                f"{r['contact_model']:<{wm}}")  # fmt: skip
-        line += f"{_preset(r):<{wp}}" if presets else ""
-        line += f"{r['status']:<7}"
-        line += "".join(
-            f"{_fmt(r.get(m.name), m.fmt):>{w}}" for m, w in zip(metrics, widths, strict=True)
-        )
-        line += f"{_fmt(r.get('steps_per_s'), ',.0f'):>9}"
-        lines.append(line)
-        if r["status"] != "ok":
-            lines.append(f"    reason: {r['reason']}")
+        cells = [str(r["scenario"]), str(r["controller"]), str(r["backend"]),
+                 str(r["contact_model"]), *([_preset(r)] if presets else []), str(r["status"])]  # fmt: skip
+        cells += [_fmt(r.get(m.name), m.fmt) for m in metrics]
+        cells.append(_fmt(r.get("steps_per_s"), ",.0f"))
+        rows.append(cells)
+        reasons.append(None if r["status"] == "ok" else f"    reason: {r['reason']}")
+    table = grid(rows, right=range(len(ident), len(head)))
+    lines = table[:2]
+    for line, reason in zip(table[2:], reasons, strict=True):
+        lines += [line, *([reason] if reason else [])]
     return "\n".join(lines)
 
 
@@ -165,7 +180,9 @@ def preset_comparison(df: pd.DataFrame, base: str = "published", other: str = "p
 
 def ensemble_table(df: pd.DataFrame) -> str:
     """One row per cell of an ensemble summary ``df`` (gufic_bench/run/ensemble.py): the members ok
-    of all, and every metric with a table header as mean ± the half-width of its 95% interval."""
+    of all (and, when some member is suspect, a column of the suspect members), and every metric
+    with a table header as mean ± the half-width of its 95% interval over the members that
+    finished (ok or suspect). A cell with suspect members has their reasons on the line below."""
     from gufic_bench.run.ensemble import cell_columns, fmt_interval, summarize
 
     metrics = [m for m in all_metrics() if m.header]
@@ -181,14 +198,19 @@ def ensemble_table(df: pd.DataFrame) -> str:
             fmt_interval(by.loc[m.name, "mean"], by.loc[m.name, "half_width"], m.fmt)
             if m.name in by.index else "-" for m in metrics
         ]  # fmt: skip
+    suspects = _suspect_reasons(df, keys)
     # each column as wide as its widest cell and one space: no two cells ever touch
     widths = [max(len(m.header), *(len(c[i]) for c in cells.values())) + 1
               for i, m in enumerate(metrics)]  # fmt: skip
+    counts = [f"{int(r['ok'])}/{int(r['members'])}" for r in stats.to_dict("records")]
+    wn = max(7, *(len(c) + 1 for c in counts))
+    ws = max(9, *(len(str(int(x))) + 1 for x in stats["suspect"])) if suspects else 0
     w, wc, wb, wm, wp = _identity_widths(df, 17)
     wm = max(wm, 12)
     head = f"{'scenario':<{w}}{'ctrl':<{wc}}{'backend':<{wb}}{'contact':<{wm}}"
     head += f"{'preset':<{wp}}" if presets else ""
-    head += f"{'ok/n':<7}" + "".join(f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True))
+    head += f"{'ok/n':<{wn}}" + (f"{'suspect':<{ws}}" if ws else "")
+    head += "".join(f"{m.header:>{x}}" for m, x in zip(metrics, widths, strict=True))
     lines = [f"ensemble: mean ± half-width of the {95}% interval of the mean per cell", head,
              "-" * len(head)]  # fmt: skip
     for cell, g in stats.groupby(keys, dropna=False, sort=False):
@@ -196,10 +218,29 @@ def ensemble_table(df: pd.DataFrame) -> str:
         line = (f"{r['scenario']:<{w}}{r['controller']:<{wc}}{r['backend']:<{wb}}"
                 f"{r['contact_model']:<{wm}}")  # fmt: skip
         line += f"{_preset(r.to_dict()):<{wp}}" if presets else ""
-        line += f"{int(r['ok'])}/{int(r['members'])}".ljust(7)
+        line += f"{int(r['ok'])}/{int(r['members'])}".ljust(wn)
+        line += f"{int(r['suspect'])}".ljust(ws) if ws else ""
         line += "".join(f"{c:>{x}}" for c, x in zip(cells[cell], widths, strict=True))
         lines.append(line)
+        why = suspects.get(cell if isinstance(cell, tuple) else (cell,))
+        if why:
+            lines.append(f"    suspect ({int(r['suspect'])} of {int(r['members'])}): {why}")
     return "\n".join(lines)
+
+
+def _suspect_reasons(df: pd.DataFrame, keys: list[str], shown: int = 2) -> dict[tuple, str]:
+    """Per cell (its values of ``keys``) with suspect members: their distinct reasons, the first
+    ``shown`` of them and how many more."""
+    if "status" not in df or not (df["status"] == "suspect").any():
+        return {}
+    out = {}
+    for cell, g in df[df["status"] == "suspect"].groupby(keys, dropna=False, sort=False):
+        reasons = list(dict.fromkeys(str(x) for x in g.get("reason", pd.Series(dtype=str))))
+        text = " | ".join(reasons[:shown])
+        if len(reasons) > shown:
+            text += f" | and {len(reasons) - shown} other reasons"
+        out[cell if isinstance(cell, tuple) else (cell,)] = text
+    return out
 
 
 def cell_means(df: pd.DataFrame) -> pd.DataFrame:

@@ -32,6 +32,7 @@ from gufic_bench.analysis.attribution import (
     left_out,
     verdicts,
 )
+from gufic_bench.analysis.table import grid
 from gufic_bench.base.atomic import atomic_write
 from gufic_bench.base.errors import BenchError
 from gufic_bench.base.registry import one_line
@@ -126,7 +127,11 @@ def _declared_of_doc(doc: dict, file: str, run: dict) -> dict:
         return {}
     sc = parse_scenario(copy.deepcopy(doc), file)
     cm = sc.scene.contact.get(run.get("backend"))
-    return cm.declared(run.get("contact_model")) if cm and run.get("contact_model") in cm.models else {}
+    return (
+        cm.declared(run.get("contact_model"))
+        if cm and run.get("contact_model") in cm.models
+        else {}
+    )
 
 
 def _sweep_base(name: str, manifest: dict, where: Path) -> tuple[dict, str]:
@@ -146,8 +151,10 @@ def _sweep_base(name: str, manifest: dict, where: Path) -> tuple[dict, str]:
     except BenchError as exc:
         raise BenchError(f"{where}: the sweep's scenario '{name}' ({file}) cannot be read to "
                          f"know its contact models and tank bounds: {one_line(exc)}") from None  # fmt: skip
-    note(f"{where}: the sweep's scenario file {file} is not here; its declared contact criteria "
-         f"and tank bounds are read from the built-in scenario '{name}' ({sc.file})")
+    note(
+        f"{where}: the sweep's scenario file {file} is not here; its declared contact criteria "
+        f"and tank bounds are read from the built-in scenario '{name}' ({sc.file})"
+    )
     return copy.deepcopy(dict(sc.raw)), str(sc.file)
 
 
@@ -175,7 +182,9 @@ def _sweep_context(df: pd.DataFrame, manifest: dict, where: Path) -> list[tuple[
         fixed = fixed_of(file, data.get("set", {}) or {}, controllers)
         axes = axes_of(file, data.get("axis"), controllers) if data.get("axis") else ()
     except BenchError as exc:
-        raise BenchError(f"{where}: the sweep's recorded axes cannot be read: {one_line(exc)}") from None
+        raise BenchError(
+            f"{where}: the sweep's recorded axes cannot be read: {one_line(exc)}"
+        ) from None
     bases: dict[str, tuple[dict, str]] = {}
     scenes: dict[tuple, object] = {}
     bounds: dict[tuple, dict] = {}
@@ -242,20 +251,19 @@ def split_table(split: pd.DataFrame, title: str | None = None) -> str:
     wide = split.pivot_table(index=["scenario", "where", "metric"], columns="factor",
                              values="share", aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
     cols = [c for c in ORDER if c in wide]
-    cols += [c for c in wide.columns if c not in cols and c not in ("members", "other interactions")]
+    cols += [
+        c for c in wide.columns if c not in cols and c not in ("members", "other interactions")
+    ]
     cols += [c for c in ("other interactions",) if c in wide] + ["members"]
     wide = wide.reindex(columns=cols, fill_value=0.0)
     labels = [SHORT.get(c, c) for c in cols]
-    widths = [max(len(lab), 7) + 2 for lab in labels]
-    wlen = max([0, *(len(w) + 2 for w in split["where"] if w)])
-    head = f"{'scenario':<17}{'at':<{wlen}}{'metric':<32}" if wlen else f"{'scenario':<17}{'metric':<32}"
-    head += "".join(f"{lab:>{w}}" for lab, w in zip(labels, widths, strict=True))
-    lines = [title, head, "-" * len(head)]
-    for (sc, at, m), r in wide.iterrows():
-        lead = f"{sc:<17}{at:<{wlen}}{m:<32}" if wlen else f"{sc:<17}{m:<32}"
-        lines.append(lead + "".join(
-            f"{100 * r[c]:>{w - 1}.{_decimals(r[c])}f}%" for c, w in zip(cols, widths, strict=True)))  # fmt: skip
-    return "\n".join(lines)
+    at = any(split["where"])
+    lead = ["scenario", *(["at"] if at else []), "metric"]
+    rows = [[*lead, *labels]]
+    for (sc, w, m), r in wide.iterrows():
+        rows.append([str(sc), *([w or "-"] if at else []), str(m),
+                     *(f"{100 * r[c]:.{_decimals(r[c])}f}%" for c in cols)])  # fmt: skip
+    return "\n".join([title, *grid(rows, right=range(len(lead), len(lead) + len(cols)))])
 
 
 def _decimals(share: float) -> int:
@@ -273,7 +281,9 @@ def headline_lines(split: pd.DataFrame, v: pd.DataFrame) -> list[str]:
         force = g[g["metric"].str.startswith("force_")]
         if force.empty:
             continue
-        wide = force.pivot_table(index="metric", columns="factor", values="share", aggfunc="sum").fillna(0.0)
+        wide = force.pivot_table(
+            index="metric", columns="factor", values="share", aggfunc="sum"
+        ).fillna(0.0)
         ctrl = wide.get("controller", pd.Series(0.0, index=wide.index))
         sim = sum(wide.get(c, 0.0) for c in ("engine", "contact model within engine"))
         inter = wide.get("controller x contact model", pd.Series(0.0, index=wide.index))
@@ -298,13 +308,14 @@ def _pct(x: float) -> str:
 def verdict_table(v: pd.DataFrame) -> str:
     if v.empty:
         return "(no claim can be judged: no physically valid model with both controllers)"
-    w = max(6, *(len(str(x)) + 1 for x in v["where"]))
-    lines = [f"{'scenario':<17}{'at':<{w}}{'claim':<44}{'verdict':<20}{'effect (range over models)':>28}"
-             f"{'holds/fails/unresolved in':>27}", "-" * (136 + w)]  # fmt: skip
+    rows = [["scenario", "at", "claim", "verdict", "effect (range over models)",
+             "holds/fails/unresolved in"]]  # fmt: skip
     for r in v.itertuples():
         n = f"{r.holds_in}/{r.fails_in}/{r.unresolved_in} of {r.models}"
         eff = f"{r.effect_min:.3f}–{r.effect_max:.3f}"
-        lines.append(f"{r.scenario:<17}{r.where or '-':<{w}}{r.claim:<44}{r.verdict:<20}{eff:>28}{n:>27}")
+        at = r.where if isinstance(r.where, str) and r.where else "-"
+        rows.append([str(r.scenario), at, str(r.claim), str(r.verdict), eff, n])
+    lines = grid(rows, right=(4, 5))
     if not v["time_step_assessed"].all():
         lines.append("(intervals without a time-step error where no convergence study gives one "
                      "at the runs' time step)")  # fmt: skip
@@ -333,7 +344,9 @@ def main_attribute(argv: list[str]) -> int:
         "claims: controller, simulator or not resolved.",
     )
     ap.add_argument("dir", type=Path, help="a result directory or a sweep directory")
-    ap.add_argument("--metric", action="append", help=f"metric to split (default: {', '.join(METRICS)})")
+    ap.add_argument(
+        "--metric", action="append", help=f"metric to split (default: {', '.join(METRICS)})"
+    )
     ap.add_argument("--convergence", type=Path, action="append", default=None,
                     help="a convergence study's directory: its time-step errors widen the "
                     "intervals of the runs at its nominal time step (repeatable)")  # fmt: skip
@@ -354,7 +367,11 @@ def main_attribute(argv: list[str]) -> int:
     print(split_table(head, "GUFIC against GIC over the physically valid contact models (the "
                       "paper's comparison): % of each metric's variance"))  # fmt: skip
     print()
-    print("\n".join(headline_lines(split, v) or ["(no GUFIC-against-GIC comparison in this directory)"]))
+    print(
+        "\n".join(
+            headline_lines(split, v) or ["(no GUFIC-against-GIC comparison in this directory)"]
+        )
+    )
     print()
     print(verdict_table(v))
     if lines := left_out_lines(out):
@@ -365,8 +382,9 @@ def main_attribute(argv: list[str]) -> int:
                         (ALL_RUNS, "shown apart: every run (every controller, UFIC included; "
                          "every contact model)")):  # fmt: skip
         part = split[split["comparison"] == name]
-        if name == PAIR_ALL and (part["models"].to_numpy().tolist()
-                                 == head["models"].to_numpy().tolist()):  # every model valid
+        if name == PAIR_ALL and (
+            part["models"].to_numpy().tolist() == head["models"].to_numpy().tolist()
+        ):  # every model valid
             continue
         print()
         print(split_table(part, title))

@@ -40,7 +40,7 @@ from gufic_bench.base.streams import out as out_
 from gufic_bench.base.streams import say
 from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
 from gufic_bench.orchestration.suite import Progress, default_jobs, run_all
-from gufic_bench.run.spec import RunSpec
+from gufic_bench.run.spec import RunSpec, row_run_id
 from gufic_bench.seam.backend import installed_backends, load_backend
 from gufic_bench.store.results import package_versions
 
@@ -337,7 +337,7 @@ def main_check(argv: list[str]) -> int:
         if args.skip_failed:
             for r in rows:
                 if r["status"] != "ok":
-                    out_(f"not covered: {row_id(r)} {r['status']} ({r.get('reason')})")
+                    out_(f"not covered: {row_run_id(r)} {r['status']} ({r.get('reason')})")
                     skipped.add(row_id(r))
             rows = [r for r in rows if r["status"] == "ok"]
         files = _scenario_files(args.result_dir, args.thresholds) if args.result_dir else {}
@@ -381,7 +381,9 @@ def main_check(argv: list[str]) -> int:
         for lim in limits:
             if lim.run_id not in by_id:
                 continue
-            why = {id(r): _content_mismatch(r, lim, args.thresholds, docs) for r in by_id[lim.run_id]}
+            why = {
+                id(r): _content_mismatch(r, lim, args.thresholds, docs) for r in by_id[lim.run_id]
+            }
             kept = [r for r in by_id[lim.run_id] if not why[id(r)]]
             if len(kept) < len(by_id[lim.run_id]):
                 first = next(w for w in why.values() if w)

@@ -302,9 +302,10 @@ def main_run(argv: list[str]) -> int:
              "the workers; column compile_s); the next command loads them from numba's cache")  # fmt: skip
     if args.plot:
         out_(f"figures: {out}/figures/, report: {out / 'report.md'}")
-    bad = [r for r in df.to_dict("records") if r["status"] != "ok"]
-    for r in bad:
-        say(f"{r['status']}: {_run_id(r)}: {r['reason']}")
+    bad = [(sp, r) for sp, r in zip(specs, df.to_dict("records"), strict=True)
+           if r["status"] != "ok"]  # fmt: skip
+    for sp, r in bad:  # the run's whole id: its preset and member too
+        say(f"{r['status']}: {sp.run_id}: {r['reason']}")
     return 1 if bad else 0
 
 
@@ -371,10 +372,6 @@ def _keep_partial(rd, specs: list, records: dict, argv: list[str], args, why: st
         f"{why}: {done} and are kept in {out}/ (its manifest is marked partial); "
         f"run {again} to run the other {len(missing)}"
     ) from None
-
-
-def _run_id(row: dict) -> str:
-    return f"{row['scenario']}__{row['controller']}__{row['backend']}__{row['contact_model']}"
 
 
 def _write(rd, specs: list, records: dict, argv: list[str], missing: list[str]) -> dict[str, str]:

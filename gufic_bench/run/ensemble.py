@@ -11,8 +11,9 @@ far one run predicts another (docs/design.md, "Ensembles").
 
 Members are plain runs (the runner, lockstep and sweeps do not change); summary.csv keeps every
 member with its ``member`` column, and :func:`summarize` gives per cell and metric the number of
-members that finished ok, the mean, the standard deviation and the 95% confidence interval of
-the mean (Student's t with n − 1 degrees of freedom, scipy.stats).
+members ok and suspect and, over the members that finished (ok or suspect), the mean, the
+standard deviation and the 95% confidence interval of the mean (Student's t with n − 1 degrees
+of freedom, scipy.stats).
 """
 
 from __future__ import annotations
@@ -83,19 +84,23 @@ def interval(x: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def summarize(df: pd.DataFrame, metrics: list[str]) -> pd.DataFrame:
-    """Per cell and metric of the summary ``df`` (members of failed runs left out): members, the
-    members ok, mean, std, the 95% interval of the mean and its half-width."""
+    """Per cell and metric of the summary ``df``: the members, those ok, those suspect (they
+    finished, and are physically implausible: gufic_bench/run/plausibility.py), and the mean,
+    std, the 95% interval of the mean and its half-width over the members that finished (ok and
+    suspect; a failed run's figures are not results)."""
     keys = cell_columns(df, metrics)
     rows = []
     for cell, g in df.groupby(keys, dropna=False, sort=False):
-        ok = g[g["status"] == "ok"] if "status" in g else g
+        status = g["status"] if "status" in g else pd.Series("ok", index=g.index)
+        done = g[status.isin(("ok", "suspect"))]
+        ok, suspect = int((status == "ok").sum()), int((status == "suspect").sum())
         base = dict(zip(keys, cell if isinstance(cell, tuple) else (cell,), strict=True))
         for m in metrics:
             if m not in g:
                 continue
-            mean, sd, lo, hi = interval(ok[m].to_numpy(dtype=float))
-            rows.append(base | {"metric": m, "members": len(g), "ok": len(ok), "mean": mean,
-                                "std": sd, "ci_low": lo, "ci_high": hi,
+            mean, sd, lo, hi = interval(done[m].to_numpy(dtype=float))
+            rows.append(base | {"metric": m, "members": len(g), "ok": ok, "suspect": suspect,
+                                "mean": mean, "std": sd, "ci_low": lo, "ci_high": hi,
                                 "half_width": (hi - lo) / 2})  # fmt: skip
     return pd.DataFrame(rows)
 

@@ -44,11 +44,14 @@ def contact_breaches(metrics: Mapping[str, float]) -> dict[str, str]:
         )
     far = metrics.get("force_at_distance_n", math.nan)
     deep = metrics.get("penetration_max_m", math.nan)
+    signorini = []
     if far > DISTANT_FORCE_N:
         gap = metrics.get("contact_gap_max_m", math.nan)
-        out["signorini"] = f"force at a distance: {far:.4g} N from up to {gap * 1e3:.3g} mm away"
-    elif deep > PENETRATION_M:
-        out["signorini"] = f"penetration {deep * 1e3:.3g} mm into the environment"
+        signorini.append(f"force at a distance: {far:.4g} N from up to {gap * 1e3:.3g} mm away")
+    if deep > PENETRATION_M:
+        signorini.append(f"penetration {deep * 1e3:.3g} mm into the environment")
+    if signorini:
+        out["signorini"] = "; ".join(signorini)
     work = metrics.get("friction_work_frac", math.nan)
     if work > FRICTION_WORK_SHARE:
         out["dissipation"] = f"friction did positive work in {work:.0%} of sliding steps"
@@ -58,15 +61,14 @@ def contact_breaches(metrics: Mapping[str, float]) -> dict[str, str]:
 def suspicion(
     metrics: Mapping[str, float], claims_passivity: bool, declared: Collection[str] = ()
 ) -> str | None:
-    """Why a finished run is suspect, or None. ``declared``: the criteria its contact model
-    breaks on purpose (not suspect)."""
-    breaches = [why for c, why in contact_breaches(metrics).items() if c not in declared]
-    if breaches:
-        return "; ".join(breaches)
+    """Why a finished run is suspect, or None: every criterion it breaks, "; "-separated (each
+    contact criterion not in ``declared``, the criteria its contact model breaks on purpose,
+    then the energy a controller that claims passivity created)."""
+    why = [text for c, text in contact_breaches(metrics).items() if c not in declared]
     made = metrics.get("energy_created_j", math.nan)
     if claims_passivity and made > ENERGY_CREATED_J:
-        return (
+        why.append(
             f"the controller claims passivity but created {made:.4g} J "
             f"(more than {ENERGY_CREATED_J:g} J)"
         )
-    return None
+    return "; ".join(why) or None

@@ -5,6 +5,7 @@ the records every layer above the runner passes around."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from gufic_bench.config.scenario import Scenario
@@ -36,12 +37,39 @@ class RunSpec:
 
     @property
     def run_id(self) -> str:
-        """A file-name-safe identifier: scenario__controller__backend__contact[__preset][__mK],
-        the preset only when it is not the controller's default (its first)."""
-        cm = self.contact_model or "default"
-        suffix = "" if is_default_preset(self.controller, self.preset) else f"__{self.preset}"
-        member = "" if self.member is None else f"__m{self.member:03d}"
-        return f"{self.scenario.name}__{self.controller}__{self.backend}__{cm}{suffix}{member}"
+        """A file-name-safe identifier (:func:`run_id`)."""
+        return run_id(self.scenario.name, self.controller, self.backend, self.contact_model,
+                      self.preset, self.member)  # fmt: skip
+
+
+def run_id(
+    scenario: str,
+    controller: str,
+    backend: str,
+    contact_model: str | None,
+    preset: str | None = None,
+    member: int | None = None,
+) -> str:
+    """A run's identifier: scenario__controller__backend__contact[__preset][__mK], the contact
+    model "default" when None, the preset only when it is not the controller's default (its
+    first), the member k of an ensemble as ``__m`` and three digits."""
+    cm = contact_model or "default"
+    suffix = "" if is_default_preset(controller, preset) else f"__{preset}"
+    m = "" if member is None else f"__m{member:03d}"
+    return f"{scenario}__{controller}__{backend}__{cm}{suffix}{m}"
+
+
+def _missing(x) -> bool:
+    return x is None or (isinstance(x, float) and math.isnan(x)) or x == ""
+
+
+def row_run_id(row: Mapping, member: bool = True) -> str:
+    """The :func:`run_id` of a summary row (summary.csv, RunResult.summary_row), its member
+    too unless ``member`` is False (then the id the members of a cell share)."""
+    preset = None if _missing(row.get("preset")) else str(row["preset"])
+    k = None if not member or _missing(row.get("member")) else int(float(row["member"]))
+    return run_id(str(row["scenario"]), str(row["controller"]), str(row["backend"]),
+                  str(row["contact_model"]), preset, k)  # fmt: skip
 
 
 @dataclass(frozen=True)
