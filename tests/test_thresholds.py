@@ -134,5 +134,7 @@ def test_update_from_a_directory_with_failed_runs_refuses_unless_told_to_skip(tm
     failed = [ln for ln in printed.splitlines() if ln.startswith("not covered: ")]
     assert failed and all(" failed (" in ln or " suspect (" in ln for ln in failed)
     ids = {l.run_id for l in load_thresholds(out)[1]}
-    assert not any(ln.split()[2] in ids for ln in failed)
+    # a not-covered line names the whole run (preset and member); its cell has no limit
+    cells = {re.sub(r"__m\d{3}$", "", ln.split()[2]) for ln in failed}
+    assert cells and not cells & ids
     assert main(["check", str(d), "--thresholds", str(out)]) == 0  # the rest within its limits
