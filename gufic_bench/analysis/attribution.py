@@ -11,6 +11,14 @@ least-squares fits); what no factor explains is the members' spread (ensemble me
 sweep axis ending in ``seed``). A factor with one level is left out. For a balanced design
 (every controller on every model with as many members) the shares do not depend on the order.
 
+**Robots**: where the runs hold a ``robot`` column with more than one robot
+(gufic_bench/commands/attribute.py gives one to a result directory of several robots), the
+robot is the first factor and controller × robot follows controller × contact model; the time
+step is a factor only where it varies within a robot (a robot run at its own ``max_dt`` has
+that step as part of the robot). The splits pool the robots; a model is valid per robot. The
+claims are judged per robot (``where`` starts with ``robot=<name>``). With one robot nothing
+changes.
+
 **The headline split** (:func:`headline_split`): the comparison the paper claims, GUFIC against
 GIC, over the contact models that are physically valid, per scenario and per value of what a
 claim is judged at (time step, preset, sweep axes); the same pair over every model, and every
@@ -48,10 +56,12 @@ import pandas as pd
 
 #: The factors of the split, in their order, with how they read in a table.
 FACTORS = {
+    "robot": "robot",
     "engine": "engine",
     "model": "contact model within engine",
     "controller": "controller",
     "controller_model": "controller x contact model",
+    "controller_robot": "controller x robot",
     "preset": "preset",
     "controller_preset": "controller x preset",
     "dt": "time step",
@@ -103,13 +113,17 @@ def _formula_data(rows: pd.DataFrame, metric: str, axes: list[str]) -> tuple[lis
     d["preset"] = _text(rows["preset"]) if "preset" in rows else ""
     d["controller_preset"] = d["controller"] + "@" + d["preset"]
     d["dt"] = _text(rows["dt"]) if "dt" in rows else ""
+    d["robot"] = _text(rows["robot"]) if "robot" in rows else ""
+    d["controller_robot"] = d["controller"] + "@" + d["robot"]
+    d["robot_dt"] = d["robot"] + "@" + d["dt"]
     for i, a in enumerate(axes):
         d[f"axis{i}"] = _text(rows[a])
-    d["cell"] = d[["controller_model", "preset", "dt", *(f"axis{i}" for i in range(len(axes)))]
-                  ].agg("|".join, axis=1)  # fmt: skip
+    robots = d["robot"].nunique() > 1
+    d["cell"] = d[["controller_model", "preset", "dt", *(f"axis{i}" for i in range(len(axes))),
+                   *(["robot"] if robots else [])]].agg("|".join, axis=1)  # fmt: skip
     # patsy codes each term full-rank given the terms before it: the contact model nested in
     # the engine, the interactions given their factors
-    terms = []
+    terms = ["C(robot)"] if robots else []
     if d["engine"].nunique() > 1:
         terms.append("C(engine)")
     if d["model"].nunique() > d["engine"].nunique():
@@ -118,11 +132,13 @@ def _formula_data(rows: pd.DataFrame, metric: str, axes: list[str]) -> tuple[lis
         terms.append("C(controller)")
     if d["controller_model"].nunique() > max(d["model"].nunique(), d["controller"].nunique()):
         terms.append("C(controller):C(engine):C(cm)")
+    if robots and d["controller_robot"].nunique() > max(d["controller"].nunique(), d["robot"].nunique()):
+        terms.append("C(controller):C(robot)")
     if d["preset"].nunique() > 1:
         terms.append("C(preset)")
         if d["controller_preset"].nunique() > max(d["controller"].nunique(), d["preset"].nunique()):
             terms.append("C(controller):C(preset)")
-    if d["dt"].nunique() > 1:
+    if d["robot_dt"].nunique() > d["robot"].nunique():  # the time step varies within a robot
         terms.append("C(dt)")
     terms += [f"C(axis{i})" for i in range(len(axes)) if d[f"axis{i}"].nunique() > 1]
     if len(terms) > 1:  # what the terms above leave of the cells' differences
@@ -134,7 +150,8 @@ def _term_name(term: str, axes: list[str]) -> str:
     named = {"C(engine)": "engine", "C(engine):C(cm)": "model", "C(cm)": "model",
              "C(controller)": "controller", "C(controller):C(engine):C(cm)": "controller_model",
              "C(preset)": "preset", "C(controller):C(preset)": "controller_preset",
-             "C(dt)": "dt", "C(cell)": "cell"}  # fmt: skip
+             "C(dt)": "dt", "C(cell)": "cell", "C(robot)": "robot",
+             "C(controller):C(robot)": "controller_robot"}  # fmt: skip
     if term in named:
         return FACTORS[named[term]]
     return axes[int(term[6:-1])]  # C(axisN)
@@ -218,19 +235,35 @@ def run_lower(df: pd.DataFrame, channel: str, bounds: Mapping | None = None) -> 
     return pd.Series([one(sc) for sc in df["scenario"]], index=df.index, dtype=float)
 
 
-def judged_at(df: pd.DataFrame, axes: list[str] | None = None) -> list[str]:
-    """The columns a claim is judged at, each value apart: the time step, the preset and the
-    sweep's axes, where they take more than one value."""
-    return [c for c in ["dt", "preset", *(axes or [])] if c in df and df[c].nunique() > 1]
+def several_robots(df: pd.DataFrame) -> bool:
+    """Whether ``df`` holds runs of more than one robot (its ``robot`` column)."""
+    return "robot" in df and df["robot"].nunique() > 1
+
+
+def _varies(df: pd.DataFrame, c: str) -> bool:
+    """Whether column ``c`` takes more than one value; the time step: within one robot (each
+    robot may run at its own step, which is then part of the robot)."""
+    if c == "dt" and several_robots(df):
+        return bool(df.groupby("robot")["dt"].nunique().max() > 1)
+    return df[c].nunique() > 1
+
+
+def judged_at(df: pd.DataFrame, axes: list[str] | None = None, robots: bool = True) -> list[str]:
+    """The columns a claim is judged at, each value apart: the robot (where ``df`` holds more
+    than one and ``robots``), the time step (where it varies within a robot), the preset and
+    the sweep's axes, where they take more than one value."""
+    lead = ["robot"] if robots and several_robots(df) else []
+    return lead + [c for c in ["dt", "preset", *(axes or [])] if c in df and _varies(df, c)]
 
 
 def _where(at: list[str], values) -> str:
     return ", ".join(f"{c}={v}" for c, v in zip(at, values, strict=True))
 
 
-def _groups(df: pd.DataFrame, axes: list[str] | None):
-    """(scenario, where, rows) per scenario and value of what claims are judged at."""
-    at = judged_at(df, axes)
+def _groups(df: pd.DataFrame, axes: list[str] | None, robots: bool = True):
+    """(scenario, where, rows) per scenario and value of what claims are judged at (each
+    robot apart unless not ``robots``)."""
+    at = judged_at(df, axes, robots)
     for key, g in df.groupby(["scenario", *at], sort=False, dropna=False):
         key = key if isinstance(key, tuple) else (key,)
         yield key[0], _where(at, key[1:]), g
@@ -250,6 +283,22 @@ def model_reasons(g: pd.DataFrame, declared: Mapping | None = None) -> dict[tupl
         if crit:
             why.append(f"declared non-physical ({'; '.join(crit)})")
         out[(str(b), str(m))] = ", ".join(why)
+    return out
+
+
+def _robot_of(g: pd.DataFrame) -> pd.Series:
+    """Per row: its robot ("" where ``g`` has no robot column)."""
+    if "robot" in g:
+        return g["robot"].astype(str)
+    return pd.Series("", index=g.index, dtype=object)
+
+
+def robot_model_reasons(g: pd.DataFrame, declared: Mapping | None = None) -> dict[tuple[str, str, str], str]:
+    """(robot, backend, contact model) -> why it is not physically valid in the runs ``g`` on
+    that robot (:func:`model_reasons` per robot; the robot "" where ``g`` names none)."""
+    out = {}
+    for r, x in g.groupby(_robot_of(g), sort=False):
+        out |= {(str(r), b, m): why for (b, m), why in model_reasons(x, declared).items()}
     return out
 
 
@@ -274,14 +323,18 @@ def left_out(df: pd.DataFrame, declared: Mapping | None = None,
 def headline_split(df: pd.DataFrame, metrics=METRICS, declared: Mapping | None = None,
                    axes: list[str] | None = None) -> pd.DataFrame:  # fmt: skip
     """The variance split of the paper's comparison and of the wider ones (module docstring):
-    rows of :data:`SPLIT_COLUMNS`, the comparison :data:`HEADLINE` first."""
+    rows of :data:`SPLIT_COLUMNS`, the comparison :data:`HEADLINE` first. Runs of several
+    robots are split together, the robot a factor; a model is valid, and counted in
+    ``models``, per robot."""
     parts = []
-    for _, where, g in _groups(df, axes):
-        reasons = model_reasons(g, declared)
+    for _, where, g in _groups(df, axes, robots=False):
+        reasons = robot_model_reasons(g, declared)
         pair = g[g["controller"].isin(CLAIMED)]
-        both = {k for k, x in pair.groupby(["backend", "contact_model"])
+        robot = _robot_of(pair)
+        both = {(str(r), str(b), str(m)) for (r, b, m), x
+                in pair.groupby([robot, "backend", "contact_model"])
                 if set(x["controller"]) >= set(CLAIMED)}  # fmt: skip
-        keys = list(zip(pair["backend"].astype(str), pair["contact_model"].astype(str),
+        keys = list(zip(robot, pair["backend"].astype(str), pair["contact_model"].astype(str),
                         strict=True))  # fmt: skip
         for name, chosen in ((HEADLINE, {k for k in both if not reasons.get(k)}),
                              (PAIR_ALL, both)):  # fmt: skip
@@ -289,7 +342,8 @@ def headline_split(df: pd.DataFrame, metrics=METRICS, declared: Mapping | None =
             split = variance_split(rows, metrics)
             parts.append(split.assign(comparison=name, where=where, models=len(chosen)))
     every = variance_split(df, metrics, axes)
-    n = df.groupby("scenario")[["backend", "contact_model"]].apply(
+    cells = ["robot", "backend", "contact_model"] if several_robots(df) else ["backend", "contact_model"]
+    n = df.groupby("scenario")[cells].apply(
         lambda x: len(x.drop_duplicates())) if len(df) else pd.Series(dtype=int)  # fmt: skip
     parts.append(every.assign(comparison=ALL_RUNS, where="",
                               models=[int(n.get(s, 0)) for s in every["scenario"]]))  # fmt: skip
@@ -354,10 +408,15 @@ def _preset(g: pd.DataFrame, controller: str) -> str:
 
 
 def _dt_error(dt_errors: Mapping, sc, controller, g: pd.DataFrame, b, m, metric) -> float:
-    """The time-step error of one cell's value at the runs' own time step; NaN: not known."""
+    """The time-step error of one cell's value at the runs' own time step; NaN: not known.
+    The runs' own scenario name (``run_scenario``, where the rows have one: a scenario put on
+    another robot is named ``<scenario>.<robot>``) is the key, so that a study of one robot
+    does not widen another robot's intervals."""
     dt = dt_key(g["dt"].dropna().iloc[0]) if "dt" in g and g["dt"].notna().any() else None
     if dt is None:
         return math.nan
+    if "run_scenario" in g and len(g):
+        sc = str(g["run_scenario"].iloc[0])
     return abs(dt_errors.get((sc, controller, _preset(g, controller), b, m, metric, dt), math.nan))
 
 

@@ -30,6 +30,7 @@ from gufic_bench.analysis.attribution import (
     claims,
     headline_split,
     left_out,
+    several_robots,
     verdicts,
 )
 from gufic_bench.base.atomic import atomic_write
@@ -40,6 +41,9 @@ from gufic_bench.base.registry import one_line
 TANK_LOWER_J = 0.5
 #: The tank channels a claim is judged on.
 CHANNELS = tuple(ch for _, ch in TANK_CLAIM)
+#: The robot of a run whose manifest entry records none (every run before robots were a
+#: registry was the paper's Indy7).
+DEFAULT_ROBOT = "indy7"
 
 
 def load(result_dir: Path) -> tuple[pd.DataFrame, dict, list[str]]:
@@ -67,13 +71,46 @@ def annotate(df: pd.DataFrame, manifest: dict, kind: str, where: Path) -> pd.Dat
     breaks, "" for none) and ``lower_<channel>`` (its tanks' lower bounds, NaN where it has no
     such tank)."""
     df = df.copy()
-    if kind == "result":
-        rows = [_result_context(r) for r in _manifest_runs(df, manifest, where)]
-    else:
-        rows = _sweep_context(df, manifest, where)
+    runs = _manifest_runs(df, manifest, where) if kind == "result" else []
+    rows = [_result_context(r) for r in runs] if kind == "result" else _sweep_context(df, manifest, where)
     df["declared"] = [r[0] for r in rows]
     for ch in CHANNELS:
         df[f"lower_{ch}"] = [r[1].get(ch, math.nan) for r in rows]
+    return with_robots(df, [robot_name(r) for r in runs]) if kind == "result" else df
+
+
+def robot_name(run: dict) -> str:
+    """The robot of one run, from the scenario its manifest entry records: a registered
+    robot's name, the name in the robot.toml of a folder given by path (the folder's name
+    where it cannot be read), :data:`DEFAULT_ROBOT` where the entry records none."""
+    doc = run.get("scenario_config")
+    value = doc.get("robot") if isinstance(doc, dict) else None
+    if not isinstance(value, str) or not value:
+        return DEFAULT_ROBOT
+    if "/" not in value and "\\" not in value:
+        return value
+    from gufic_bench.config.robot import load_robot
+
+    try:
+        return load_robot(Path(value)).name
+    except (BenchError, OSError):
+        return Path(value).name
+
+
+def with_robots(df: pd.DataFrame, robots: list[str]) -> pd.DataFrame:
+    """``df`` as it is where its runs (``robots``: each row's robot) are of one robot; else
+    with a ``robot`` column, and each row's ``scenario`` without the ``.<robot>`` that names a
+    scenario put on another robot than its own (``--robot``), so that a scenario's runs on
+    every robot are split and judged together; the run's own name is kept as
+    ``run_scenario``."""
+    if len(set(robots)) < 2:
+        return df
+    df = df.copy()
+    own = df["scenario"].astype(str).tolist()
+    df["run_scenario"] = own
+    df["scenario"] = [s[: -len(r) - 1] if s.endswith(f".{r}") else s
+                      for s, r in zip(own, robots, strict=True)]  # fmt: skip
+    df["robot"] = robots
     return df
 
 
@@ -227,9 +264,9 @@ def _sweep_context(df: pd.DataFrame, manifest: dict, where: Path) -> list[tuple[
 #: The factors' names as the table's headers print them.
 SHORT = {"contact model within engine": "model in engine", "controller x contact model":
          "controller x model", "controller x preset": "ctrl x preset",
-         "other interactions": "other inter."}  # fmt: skip
-ORDER = ("engine", "contact model within engine", "controller", "controller x contact model",
-         "preset", "controller x preset", "time step")  # fmt: skip
+         "other interactions": "other inter.", "controller x robot": "ctrl x robot"}  # fmt: skip
+ORDER = ("robot", "engine", "contact model within engine", "controller", "controller x contact model",
+         "controller x robot", "preset", "controller x preset", "time step")  # fmt: skip
 
 
 def split_table(split: pd.DataFrame, title: str | None = None) -> str:
@@ -263,10 +300,30 @@ def _decimals(share: float) -> int:
     return 2 if (0 < share < 0.01) or (0.99 < share < 1) else 1
 
 
-def headline_lines(split: pd.DataFrame, v: pd.DataFrame) -> list[str]:
+def robot_of_where(where) -> tuple[str, str]:
+    """(the robot, the rest) of a verdict's ``where``: ``robot=panda, dt=0.001`` gives
+    ("panda", "dt=0.001"); a ``where`` that names no robot gives ("", where)."""
+    where = where if isinstance(where, str) else ""
+    if not where.startswith("robot="):
+        return "", where
+    head, _, rest = where.partition(", ")
+    return head[len("robot=") :], rest
+
+
+def _claim_line(r, lead: str) -> str:
+    unit = "J" if "tank" in r.claim else "N"
+    return (f"{lead}{r.effect_min:.3f}–{r.effect_max:.3f} {unit} over {r.models} models (95% "
+            f"intervals within [{r.interval_low:.3f}, {r.interval_high:.3f}]): {r.verdict}")  # fmt: skip
+
+
+def headline_lines(split: pd.DataFrame, v: pd.DataFrame, robots: list[str] | None = None) -> list[str]:
     """The headline in words: per scenario (and where), over how many valid models the
     controller explains what share of every force metric, the engine and contact model
-    together at most what, the interaction at most what; and each claim's effect as a range."""
+    together at most what, the interaction at most what; and each claim's effect as a range.
+    With ``robots`` (a directory of several robots): the robot's share and the controller x
+    robot interaction's too, and each claim's effect and verdict per robot."""
+    if robots:
+        return _robot_headline_lines(split, v, robots)
     h = split[split["comparison"] == HEADLINE]
     lines = []
     for (sc, at), g in h.groupby(["scenario", "where"], sort=False, dropna=False):
@@ -288,6 +345,47 @@ def headline_lines(split: pd.DataFrame, v: pd.DataFrame) -> list[str]:
             lines.append(f"  {r.claim}: {r.effect_min:.3f}–{r.effect_max:.3f} {unit} over "
                          f"{r.models} models (95% intervals within [{r.interval_low:.3f}, "
                          f"{r.interval_high:.3f}]): {r.verdict}")  # fmt: skip
+    return lines
+
+
+def _share(wide: pd.DataFrame, *factors: str) -> pd.Series:
+    """Per metric: the shares of ``factors`` together (0 for a factor the split has not)."""
+    zero = pd.Series(0.0, index=wide.index)
+    return sum((wide.get(f, zero) for f in factors), zero)
+
+
+def _robot_headline_lines(split: pd.DataFrame, v: pd.DataFrame, robots: list[str]) -> list[str]:
+    h = split[split["comparison"] == HEADLINE]
+    lines = []
+    for (sc, at), g in h.groupby(["scenario", "where"], sort=False, dropna=False):
+        at = at if isinstance(at, str) else ""
+        force = g[g["metric"].str.startswith("force_")]
+        if force.empty:
+            continue
+        wide = force.pivot_table(index="metric", columns="factor", values="share", aggfunc="sum").fillna(0.0)
+        ctrl, robot = _share(wide, "controller"), _share(wide, "robot")
+        sim = _share(wide, "engine", "contact model within engine")
+        inter = _share(wide, "controller x contact model")
+        inter_robot = _share(wide, "controller x robot")
+        n = int(g["models"].iloc[0])
+        lines.append(f"{sc}{f' ({at})' if at else ''}, GUFIC against GIC over {n} physically valid "
+                     f"robot and contact model pairs on {len(robots)} robots ({', '.join(robots)}): "
+                     f"the controller explains {_pct(ctrl.min())}–{_pct(ctrl.max())} of every force "
+                     f"metric's variance, the robot {_pct(robot.min())}–{_pct(robot.max())}, engine "
+                     f"and contact model together at most {_pct(sim.max())}, the controller x model "
+                     f"interaction at most {_pct(inter.max())}, the controller x robot interaction "
+                     f"at most {_pct(inter_robot.max())}")  # fmt: skip
+        mine: dict[str, dict[str, object]] = {}
+        for r in v[v["scenario"] == sc].itertuples():
+            name, rest = robot_of_where(r.where)
+            if rest == at:
+                mine.setdefault(r.claim, {})[name] = r
+        for claim, per in mine.items():
+            lines.append(f"  {claim}, per robot:")
+            for name in robots:
+                lead = f"    {name}: "
+                lines.append(_claim_line(per[name], lead) if name in per
+                             else f"{lead}no physically valid model with both controllers")  # fmt: skip
     return lines
 
 
@@ -354,7 +452,9 @@ def main_attribute(argv: list[str]) -> int:
     print(split_table(head, "GUFIC against GIC over the physically valid contact models (the "
                       "paper's comparison): % of each metric's variance"))  # fmt: skip
     print()
-    print("\n".join(headline_lines(split, v) or ["(no GUFIC-against-GIC comparison in this directory)"]))
+    robots = list(dict.fromkeys(df["robot"].astype(str))) if several_robots(df) else None
+    print("\n".join(headline_lines(split, v, robots)
+                    or ["(no GUFIC-against-GIC comparison in this directory)"]))  # fmt: skip
     print()
     print(verdict_table(v))
     if lines := left_out_lines(out):
