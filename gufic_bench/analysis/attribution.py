@@ -99,7 +99,9 @@ def _text(col: pd.Series) -> np.ndarray:
     return col.astype(object).where(col.notna(), "").astype(str).to_numpy()
 
 
-def _formula_data(rows: pd.DataFrame, metric: str, axes: list[str]) -> tuple[list[str], pd.DataFrame]:
+def _formula_data(
+    rows: pd.DataFrame, metric: str, axes: list[str]
+) -> tuple[list[str], pd.DataFrame]:
     """The terms of the OLS formula, in order, and its data frame for one scenario's rows
     (factors with one level are left out)."""
     d = pd.DataFrame({
@@ -132,7 +134,9 @@ def _formula_data(rows: pd.DataFrame, metric: str, axes: list[str]) -> tuple[lis
         terms.append("C(controller)")
     if d["controller_model"].nunique() > max(d["model"].nunique(), d["controller"].nunique()):
         terms.append("C(controller):C(engine):C(cm)")
-    if robots and d["controller_robot"].nunique() > max(d["controller"].nunique(), d["robot"].nunique()):
+    if robots and d["controller_robot"].nunique() > max(
+        d["controller"].nunique(), d["robot"].nunique()
+    ):
         terms.append("C(controller):C(robot)")
     if d["preset"].nunique() > 1:
         terms.append("C(preset)")
@@ -157,7 +161,9 @@ def _term_name(term: str, axes: list[str]) -> str:
     return axes[int(term[6:-1])]  # C(axisN)
 
 
-def variance_split(df: pd.DataFrame, metrics=METRICS, axes: list[str] | None = None) -> pd.DataFrame:
+def variance_split(
+    df: pd.DataFrame, metrics=METRICS, axes: list[str] | None = None
+) -> pd.DataFrame:
     """Per scenario and metric: each factor's share of the variance (module docstring), and
     the members' (the residual). Rows: scenario, metric, factor, share, sum_sq, df, runs."""
     import statsmodels.formula.api as smf
@@ -192,7 +198,9 @@ def variance_split(df: pd.DataFrame, metrics=METRICS, axes: list[str] | None = N
             resid = float(fits[-1].ssr)
             out.append((scenario, metric, "members", resid / total, resid,
                         float(fits[-1].df_resid), len(r)))  # fmt: skip
-    return pd.DataFrame(out, columns=["scenario", "metric", "factor", "share", "sum_sq", "df", "runs"])
+    return pd.DataFrame(
+        out, columns=["scenario", "metric", "factor", "share", "sum_sq", "df", "runs"]
+    )
 
 
 # --- what each run says of itself: declared criteria, tank bounds --------------------------------
@@ -293,7 +301,9 @@ def _robot_of(g: pd.DataFrame) -> pd.Series:
     return pd.Series("", index=g.index, dtype=object)
 
 
-def robot_model_reasons(g: pd.DataFrame, declared: Mapping | None = None) -> dict[tuple[str, str, str], str]:
+def robot_model_reasons(
+    g: pd.DataFrame, declared: Mapping | None = None
+) -> dict[tuple[str, str, str], str]:
     """(robot, backend, contact model) -> why it is not physically valid in the runs ``g`` on
     that robot (:func:`model_reasons` per robot; the robot "" where ``g`` names none)."""
     out = {}
@@ -342,7 +352,11 @@ def headline_split(df: pd.DataFrame, metrics=METRICS, declared: Mapping | None =
             split = variance_split(rows, metrics)
             parts.append(split.assign(comparison=name, where=where, models=len(chosen)))
     every = variance_split(df, metrics, axes)
-    cells = ["robot", "backend", "contact_model"] if several_robots(df) else ["backend", "contact_model"]
+    cells = (
+        ["robot", "backend", "contact_model"]
+        if several_robots(df)
+        else ["backend", "contact_model"]
+    )
     n = df.groupby("scenario")[cells].apply(
         lambda x: len(x.drop_duplicates())) if len(df) else pd.Series(dtype=int)  # fmt: skip
     parts.append(every.assign(comparison=ALL_RUNS, where="",

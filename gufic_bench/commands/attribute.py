@@ -72,7 +72,11 @@ def annotate(df: pd.DataFrame, manifest: dict, kind: str, where: Path) -> pd.Dat
     such tank)."""
     df = df.copy()
     runs = _manifest_runs(df, manifest, where) if kind == "result" else []
-    rows = [_result_context(r) for r in runs] if kind == "result" else _sweep_context(df, manifest, where)
+    rows = (
+        [_result_context(r) for r in runs]
+        if kind == "result"
+        else _sweep_context(df, manifest, where)
+    )
     df["declared"] = [r[0] for r in rows]
     for ch in CHANNELS:
         df[f"lower_{ch}"] = [r[1].get(ch, math.nan) for r in rows]
@@ -163,7 +167,11 @@ def _declared_of_doc(doc: dict, file: str, run: dict) -> dict:
         return {}
     sc = parse_scenario(copy.deepcopy(doc), file)
     cm = sc.scene.contact.get(run.get("backend"))
-    return cm.declared(run.get("contact_model")) if cm and run.get("contact_model") in cm.models else {}
+    return (
+        cm.declared(run.get("contact_model"))
+        if cm and run.get("contact_model") in cm.models
+        else {}
+    )
 
 
 def _sweep_base(name: str, manifest: dict, where: Path) -> tuple[dict, str]:
@@ -183,8 +191,10 @@ def _sweep_base(name: str, manifest: dict, where: Path) -> tuple[dict, str]:
     except BenchError as exc:
         raise BenchError(f"{where}: the sweep's scenario '{name}' ({file}) cannot be read to "
                          f"know its contact models and tank bounds: {one_line(exc)}") from None  # fmt: skip
-    note(f"{where}: the sweep's scenario file {file} is not here; its declared contact criteria "
-         f"and tank bounds are read from the built-in scenario '{name}' ({sc.file})")
+    note(
+        f"{where}: the sweep's scenario file {file} is not here; its declared contact criteria "
+        f"and tank bounds are read from the built-in scenario '{name}' ({sc.file})"
+    )
     return copy.deepcopy(dict(sc.raw)), str(sc.file)
 
 
@@ -212,7 +222,9 @@ def _sweep_context(df: pd.DataFrame, manifest: dict, where: Path) -> list[tuple[
         fixed = fixed_of(file, data.get("set", {}) or {}, controllers)
         axes = axes_of(file, data.get("axis"), controllers) if data.get("axis") else ()
     except BenchError as exc:
-        raise BenchError(f"{where}: the sweep's recorded axes cannot be read: {one_line(exc)}") from None
+        raise BenchError(
+            f"{where}: the sweep's recorded axes cannot be read: {one_line(exc)}"
+        ) from None
     bases: dict[str, tuple[dict, str]] = {}
     scenes: dict[tuple, object] = {}
     bounds: dict[tuple, dict] = {}
@@ -279,13 +291,19 @@ def split_table(split: pd.DataFrame, title: str | None = None) -> str:
     wide = split.pivot_table(index=["scenario", "where", "metric"], columns="factor",
                              values="share", aggfunc="sum", sort=False).fillna(0.0)  # fmt: skip
     cols = [c for c in ORDER if c in wide]
-    cols += [c for c in wide.columns if c not in cols and c not in ("members", "other interactions")]
+    cols += [
+        c for c in wide.columns if c not in cols and c not in ("members", "other interactions")
+    ]
     cols += [c for c in ("other interactions",) if c in wide] + ["members"]
     wide = wide.reindex(columns=cols, fill_value=0.0)
     labels = [SHORT.get(c, c) for c in cols]
     widths = [max(len(lab), 7) + 2 for lab in labels]
     wlen = max([0, *(len(w) + 2 for w in split["where"] if w)])
-    head = f"{'scenario':<17}{'at':<{wlen}}{'metric':<32}" if wlen else f"{'scenario':<17}{'metric':<32}"
+    head = (
+        f"{'scenario':<17}{'at':<{wlen}}{'metric':<32}"
+        if wlen
+        else f"{'scenario':<17}{'metric':<32}"
+    )
     head += "".join(f"{lab:>{w}}" for lab, w in zip(labels, widths, strict=True))
     lines = [title, head, "-" * len(head)]
     for (sc, at, m), r in wide.iterrows():
@@ -316,7 +334,9 @@ def _claim_line(r, lead: str) -> str:
             f"intervals within [{r.interval_low:.3f}, {r.interval_high:.3f}]): {r.verdict}")  # fmt: skip
 
 
-def headline_lines(split: pd.DataFrame, v: pd.DataFrame, robots: list[str] | None = None) -> list[str]:
+def headline_lines(
+    split: pd.DataFrame, v: pd.DataFrame, robots: list[str] | None = None
+) -> list[str]:
     """The headline in words: per scenario (and where), over how many valid models the
     controller explains what share of every force metric, the engine and contact model
     together at most what, the interaction at most what; and each claim's effect as a range.
@@ -330,7 +350,9 @@ def headline_lines(split: pd.DataFrame, v: pd.DataFrame, robots: list[str] | Non
         force = g[g["metric"].str.startswith("force_")]
         if force.empty:
             continue
-        wide = force.pivot_table(index="metric", columns="factor", values="share", aggfunc="sum").fillna(0.0)
+        wide = force.pivot_table(
+            index="metric", columns="factor", values="share", aggfunc="sum"
+        ).fillna(0.0)
         ctrl = wide.get("controller", pd.Series(0.0, index=wide.index))
         sim = sum(wide.get(c, 0.0) for c in ("engine", "contact model within engine"))
         inter = wide.get("controller x contact model", pd.Series(0.0, index=wide.index))
@@ -362,7 +384,9 @@ def _robot_headline_lines(split: pd.DataFrame, v: pd.DataFrame, robots: list[str
         force = g[g["metric"].str.startswith("force_")]
         if force.empty:
             continue
-        wide = force.pivot_table(index="metric", columns="factor", values="share", aggfunc="sum").fillna(0.0)
+        wide = force.pivot_table(
+            index="metric", columns="factor", values="share", aggfunc="sum"
+        ).fillna(0.0)
         ctrl, robot = _share(wide, "controller"), _share(wide, "robot")
         sim = _share(wide, "engine", "contact model within engine")
         inter = _share(wide, "controller x contact model")
@@ -402,7 +426,9 @@ def verdict_table(v: pd.DataFrame) -> str:
     for r in v.itertuples():
         n = f"{r.holds_in}/{r.fails_in}/{r.unresolved_in} of {r.models}"
         eff = f"{r.effect_min:.3f}–{r.effect_max:.3f}"
-        lines.append(f"{r.scenario:<17}{r.where or '-':<{w}}{r.claim:<44}{r.verdict:<20}{eff:>28}{n:>27}")
+        lines.append(
+            f"{r.scenario:<17}{r.where or '-':<{w}}{r.claim:<44}{r.verdict:<20}{eff:>28}{n:>27}"
+        )
     if not v["time_step_assessed"].all():
         lines.append("(intervals without a time-step error where no convergence study gives one "
                      "at the runs' time step)")  # fmt: skip
@@ -431,7 +457,9 @@ def main_attribute(argv: list[str]) -> int:
         "claims: controller, simulator or not resolved.",
     )
     ap.add_argument("dir", type=Path, help="a result directory or a sweep directory")
-    ap.add_argument("--metric", action="append", help=f"metric to split (default: {', '.join(METRICS)})")
+    ap.add_argument(
+        "--metric", action="append", help=f"metric to split (default: {', '.join(METRICS)})"
+    )
     ap.add_argument("--convergence", type=Path, action="append", default=None,
                     help="a convergence study's directory: its time-step errors widen the "
                     "intervals of the runs at its nominal time step (repeatable)")  # fmt: skip
@@ -465,8 +493,9 @@ def main_attribute(argv: list[str]) -> int:
                         (ALL_RUNS, "shown apart: every run (every controller, UFIC included; "
                          "every contact model)")):  # fmt: skip
         part = split[split["comparison"] == name]
-        if name == PAIR_ALL and (part["models"].to_numpy().tolist()
-                                 == head["models"].to_numpy().tolist()):  # every model valid
+        if name == PAIR_ALL and (
+            part["models"].to_numpy().tolist() == head["models"].to_numpy().tolist()
+        ):  # every model valid
             continue
         print()
         print(split_table(part, title))
