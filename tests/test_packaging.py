@@ -105,6 +105,18 @@ def test_the_wheel_has_one_top_level_name_and_its_data(wheel):
     assert "gufic_bench.backends.mujoco.backend:MujocoBackend" in entry_points
     assert "ur10 = gufic_bench.robots.ur10" in entry_points
     assert "gufic-bench = gufic_bench.commands.cli:main" in entry_points
+    # every module of the package's own tree is in the wheel (a subpackage missing from
+    # pyproject's list would leave its entry points, e.g. the pfc example, unloadable)
+    source = REPO_ROOT / "gufic_bench"
+    missing = [str(f.relative_to(REPO_ROOT)) for f in source.rglob("*.py")
+               if "__pycache__" not in f.parts
+               and f"gufic_bench/{f.relative_to(source).as_posix()}" not in names]  # fmt: skip
+    assert not missing, missing
+    for line in entry_points.splitlines():  # every registered object's module is shipped
+        if " = " in line:
+            module = line.split(" = ", 1)[1].split(":")[0]
+            path = module.replace(".", "/")
+            assert f"{path}.py" in names or f"{path}/__init__.py" in names, line
 
 
 def test_the_installed_wheel_runs_from_an_empty_directory(installed, tmp_path):
