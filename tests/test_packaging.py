@@ -227,3 +227,25 @@ def test_the_dirty_flag_counts_inputs_and_not_committed_results(tmp_path, monkey
     assert got["dirty"] is True and got["changed"] == ["results/thresholds.toml"]
     (repo / "pkg" / "code.py").write_text("x = 2\n")
     assert set(results.git_commit()["changed"]) == {"pkg/code.py", "results/thresholds.toml"}
+
+
+def test_the_dirty_flag_ignores_a_commands_own_lock_file(tmp_path, monkeypatch):
+    """A command writing results/NAME holds results/.NAME.lock while it runs: the lock is not a
+    change to what produces the result (a committed manifest said dirty because of it)."""
+    import subprocess
+
+    from gufic_bench.store import results
+
+    repo = tmp_path / "repo"
+    (repo / "results").mkdir(parents=True)
+    (repo / "code.py").write_text("x = 1\n")
+    run = lambda *a: subprocess.run(["git", *a], cwd=repo, check=True, capture_output=True)  # noqa: E731
+    run("init", "-q")
+    run("-c", "user.email=a@b", "-c", "user.name=a", "add", ".")
+    run("-c", "user.email=a@b", "-c", "user.name=a", "commit", "-qm", "x")
+    monkeypatch.setattr(results, "REPO_ROOT", repo)
+    (repo / "results" / ".robots.lock").write_text("123\n")
+    assert results.git_commit()["dirty"] is False
+    (repo / "results" / "notes.txt").write_text("a file that is not a lock\n")
+    assert results.git_commit()["dirty"] is True
+

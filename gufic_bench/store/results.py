@@ -71,7 +71,8 @@ def git_commit(exclude: Path | list[Path] | None = None) -> dict:
     """The commit of the working tree and whether it had uncommitted changes in what produces a
     result — code, scenarios, sweeps, robots, constraints, the thresholds file — not counting the
     result directory ``exclude`` being written nor the committed result directories under
-    ``results/`` (outputs, which a sequence of regenerations changes one after the other). When
+    ``results/`` (outputs, which a sequence of regenerations changes one after the other) and
+    their commands' lock files. When
     dirty, ``changed`` lists the first changed paths."""
 
     def _git(*args: str) -> str:
@@ -79,7 +80,9 @@ def git_commit(exclude: Path | list[Path] | None = None) -> dict:
             ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, check=True, timeout=10
         ).stdout.strip()
 
-    status = ["status", "--porcelain", "--", ".", ":(glob,exclude)results/*/**"]
+    # the result directories and the commands' own lock files beside them (.<name>.lock)
+    status = ["status", "--porcelain", "--", ".", ":(glob,exclude)results/*/**",
+              ":(glob,exclude)results/.*.lock"]  # fmt: skip
     for path in [exclude] if isinstance(exclude, Path) else (exclude or []):
         try:
             rel = Path(path).resolve().relative_to(REPO_ROOT)
