@@ -338,19 +338,11 @@ def headline_lines(
     robot interaction's too, and each claim's effect and verdict per robot."""
     if robots:
         return _robot_headline_lines(split, v, robots)
-    h = split[split["comparison"] == HEADLINE]
     lines = []
-    for (sc, at), g in h.groupby(["scenario", "where"], sort=False, dropna=False):
-        force = g[g["metric"].str.startswith("force_")]
-        if force.empty:
-            continue
-        wide = force.pivot_table(
-            index="metric", columns="factor", values="share", aggfunc="sum"
-        ).fillna(0.0)
-        ctrl = wide.get("controller", pd.Series(0.0, index=wide.index))
-        sim = sum(wide.get(c, 0.0) for c in ("engine", "contact model within engine"))
-        inter = wide.get("controller x contact model", pd.Series(0.0, index=wide.index))
-        sim = sim if isinstance(sim, pd.Series) else pd.Series(sim, index=wide.index)
+    for sc, at, g, wide in _force_shares(split):
+        ctrl = _share(wide, "controller")
+        sim = _share(wide, "engine", "contact model within engine")
+        inter = _share(wide, "controller x contact model")
         n = int(g["models"].iloc[0])
         lines.append(f"{sc}{f' ({at})' if at else ''}, GUFIC against GIC over {n} physically valid "
                      f"models: the controller explains {_pct(ctrl.min())}–{_pct(ctrl.max())} of every "
@@ -364,6 +356,19 @@ def headline_lines(
     return lines
 
 
+def _force_shares(split: pd.DataFrame):
+    """For each (scenario, where) of the headline split with force metrics: (scenario, where,
+    its rows, the force metrics' shares by factor as a metric x factor table)."""
+    h = split[split["comparison"] == HEADLINE]
+    for (sc, at), g in h.groupby(["scenario", "where"], sort=False, dropna=False):
+        force = g[g["metric"].str.startswith("force_")]
+        if not force.empty:
+            wide = force.pivot_table(
+                index="metric", columns="factor", values="share", aggfunc="sum"
+            ).fillna(0.0)
+            yield sc, at, g, wide
+
+
 def _share(wide: pd.DataFrame, *factors: str) -> pd.Series:
     """Per metric: the shares of ``factors`` together (0 for a factor the split has not)."""
     zero = pd.Series(0.0, index=wide.index)
@@ -371,16 +376,9 @@ def _share(wide: pd.DataFrame, *factors: str) -> pd.Series:
 
 
 def _robot_headline_lines(split: pd.DataFrame, v: pd.DataFrame, robots: list[str]) -> list[str]:
-    h = split[split["comparison"] == HEADLINE]
     lines = []
-    for (sc, at), g in h.groupby(["scenario", "where"], sort=False, dropna=False):
+    for sc, at, g, wide in _force_shares(split):
         at = at if isinstance(at, str) else ""
-        force = g[g["metric"].str.startswith("force_")]
-        if force.empty:
-            continue
-        wide = force.pivot_table(
-            index="metric", columns="factor", values="share", aggfunc="sum"
-        ).fillna(0.0)
         ctrl, robot = _share(wide, "controller"), _share(wide, "robot")
         sim = _share(wide, "engine", "contact model within engine")
         inter = _share(wide, "controller x contact model")
