@@ -51,6 +51,7 @@ from gufic_bench.maths.linalg import wrench_of_torque
 from gufic_bench.maths.se3 import cross
 from gufic_bench.seam import contact_summary
 from gufic_bench.seam.backend import Backend, RobotState
+from gufic_bench.seam.passive import passive_torque
 
 from ..robot_model import RobotDescription, load_robot
 from . import scene as drake_scene
@@ -108,6 +109,7 @@ class DrakeBackend(Backend):
         self._damping = np.array(
             [plant.GetJointByName(j).default_damping() for j in self.robot.joints]
         )
+        self._neg_damping = -self._damping
         self._lower = np.array(self._urdf_limits()[0])
         self._upper = np.array(self._urdf_limits()[1])
         self._act = plant.get_actuation_input_port()
@@ -188,7 +190,8 @@ class DrakeBackend(Backend):
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise EngineFailure(first.split(". ")[0]) from exc
         qd = self.plant.GetVelocities(self.ctx)
-        self._passive = -self._damping * (qd if self.contact.implicit_damping else last.qd)
+        damped = qd if self.contact.implicit_damping else last.qd
+        self._passive = passive_torque(self._neg_damping, damped, np.empty(len(damped)))
         if self._pushed:
             self._contact_wrench = contact_wrench(
                 last.M, last.bias, last.J_b, last.qd, qd, tau, self._passive, self._inv_dt

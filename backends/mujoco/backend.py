@@ -41,6 +41,7 @@ from gufic_bench.config.scene import Scene
 from gufic_bench.maths.se3 import cross
 from gufic_bench.seam.backend import Backend, RobotState
 from gufic_bench.seam.contact_summary import in_contact
+from gufic_bench.seam.passive import passive_torque
 
 from ..robot_model import RobotDescription, load_robot
 from . import scene
@@ -234,7 +235,8 @@ class MujocoBackend(Backend):
             t=d.time, q=q, qd=qd, p=p, R=R, J_b=J_b, M=M, bias=self._bias.copy(),
             wrench=self._wrench, in_contact=bool(in_contact(record)),
             contact_wrench=self._contact_wrench, C=C, J_b_dot=J_dot,
-            passive_torque=self._neg_damping * qd, contact=record,
+            passive_torque=passive_torque(self._neg_damping, qd, np.empty(len(qd))),
+            contact=record,
         )
 
     def enable_coriolis(self) -> None:

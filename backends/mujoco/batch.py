@@ -20,6 +20,7 @@ import numpy as np
 from gufic_bench.maths.jit import jit
 from gufic_bench.seam.batch import BatchState, Worlds
 from gufic_bench.seam.contact_summary import SIZE, in_contact
+from gufic_bench.seam.passive import passive_torque
 
 from . import scene
 from .engine_log import RESET_WARNING, WARNINGS, take_warnings
@@ -152,9 +153,9 @@ def snapshot(
         J[i] = body_jacobian(cdof[i], chain, site_xpos[i, site], subtree_com[i, root], R[i])
         M[i] = full_inertia(M_csr[i], rowadr, rownnz, colind)
         wrench[i] = sensordata[i, w0 : w0 + 6]
+        passive_torque(neg_damping, qd[i], passive[i])
         pushed = False
         for j in range(nv):
-            passive[i, j] = neg_damping[j] * qd[i, j]
             if qfrc_constraint[i, j] != 0.0:
                 pushed = True
         if pushed:

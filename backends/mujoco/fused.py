@@ -30,6 +30,7 @@ from numba.extending import intrinsic
 from gufic_bench.maths.jit import jit
 from gufic_bench.seam.backend import FusedEngine
 from gufic_bench.seam.contact_summary import in_contact
+from gufic_bench.seam.passive import passive_torque
 
 from . import scene
 from .snapshot import (
@@ -120,9 +121,9 @@ def engine_step(E, tau, cur, timing):
         q[0, i] = qpos[i]
         qd[0, i] = qvel[i]
         bias[0, i] = qfrc_bias[i]
-        passive[0, i] = neg_damping[i] * qvel[i]
         for j in range(nv):
             M[0, i, j] = Mk[i, j]
+    passive_torque(neg_damping, qvel, passive[0])
     rec = contact_record(sensors, cs_adr, cs_mu, SLOTS, SLOT, p[0], Rk, Jk, qd[0])
     for i in range(rec.shape[0]):
         record[0, i] = rec[i]

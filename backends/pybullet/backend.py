@@ -53,6 +53,7 @@ from gufic_bench.config.scene import Scene
 from gufic_bench.maths.linalg import wrench_of_torque
 from gufic_bench.seam import contact_summary
 from gufic_bench.seam.backend import Backend, RobotState
+from gufic_bench.seam.passive import passive_torque
 
 from ..pinocchio_model import PinocchioModel
 from ..robot_model import RobotDescription, load_robot
@@ -114,6 +115,7 @@ class PybulletBackend(Backend):
         self._plant = PinocchioModel(self.robot, scene.gravity, armature=a_eff)
         self._A_eff = a_eff
         self.D = self.pin.damping.copy()  # −Dq̇ is applied in step(), Bullet's damping is off
+        self._neg_D = -self.D
         self.A = self.pin.armature.copy()
         model = self.pin.model
         # Bullet link i - 1 is Pinocchio joint i; the TCP is rigidly attached to one of them.
@@ -259,7 +261,8 @@ class PybulletBackend(Backend):
         points = self._points()
         self._rows = point_rows(points) if points else None
         # the damping the step realised: −Dq̇_k in u, plus −dt·D q̈* through A_eff if implicit
-        self._passive = -self.D * (self._qd if self.implicit_damping else qd)
+        damped = self._qd if self.implicit_damping else qd
+        self._passive = passive_torque(self._neg_D, damped, np.empty(len(damped)))
         self._measure(q, qd, tau_pb)
         return self._state()
 

@@ -14,7 +14,7 @@ A run whose three parts each offer a compiled kernel runs its loop compiled, in 
   the lockstep runner loops over a batch, here over a batch of one world;
 * the **trajectory** (:meth:`gufic_bench.trajectories.base.Trajectory.batch_kernel`).
 
-The loop's body is the serial runner's step (:func:`gufic_bench.run.runner._run`) with the F/T
+The loop's body is the stepped loop's step (:func:`gufic_bench.run.loop.step_worlds`) with the F/T
 filter (:func:`gufic_bench.maths.filters.zoh_batch`), the record (written straight into the run's
 :class:`~gufic_bench.run.recorder.Recorder`) and the safe-set check (:func:`gufic_bench.seam.runfaults.
 safe_set`) compiled beside them; the law's state and output rows of each step are kept, and

@@ -108,7 +108,20 @@ def plugin_modules(spec: RunSpec) -> list[str]:
 
 def identity(spec: RunSpec) -> dict[str, str]:
     """The hash of each part of what produces ``spec``'s run, and ``"sha256"``, the hash of
-    them all."""
+    them all: computed once per spec and kept on it (the command's resume check and the run's
+    record read the same dictionary; a spec sent to a worker process carries it along)."""
+    kept = spec.__dict__.get(_KEPT)
+    if kept is None:
+        kept = _identity(spec)
+        object.__setattr__(spec, _KEPT, kept)  # not a field: equality and replace ignore it
+    return dict(kept)
+
+
+#: The attribute of a RunSpec that keeps its identity (:func:`identity`).
+_KEPT = "_identity"
+
+
+def _identity(spec: RunSpec) -> dict[str, str]:
     sc = spec.scenario
     name, params = sc.scene.contact_params(spec.backend, spec.contact_model)
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))

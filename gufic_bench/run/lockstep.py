@@ -11,7 +11,6 @@ Each run's wall time is its share of the batch's (the batch's loop over its N wo
 from __future__ import annotations
 
 import dataclasses
-import gc
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,10 +20,11 @@ import numpy as np
 from gufic_bench.base.errors import BenchError, is_storage_full
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.maths.jit import jit, jit_seconds
+from gufic_bench.run.loop import BatchWorlds, collector_paused, step_worlds
 from gufic_bench.run.recorder import CHUNK, STEP_RECORD, Recorder, stacked_arrays
 from gufic_bench.run.runner import finish, prepare
 from gufic_bench.run.spec import RunResult, RunSpec
-from gufic_bench.run.stages import World, control, diverged, sensed
+from gufic_bench.run.stages import World, diverged
 from gufic_bench.seam import runfaults
 from gufic_bench.seam.backend import load_backend
 from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
@@ -189,63 +189,16 @@ def compiled_law(ws: list[World]) -> bool:
 
 
 def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
-    """Step every world until it ends or diverges, calling each world's controller; (the
-    loop's wall time, steps per world)."""
-    n = len(ws)
-    lengths = [w.spec.scenario.steps for w in ws]
-    lo, hi = worlds.joint_limits
-    nq = len(ws[0].q0)
-    taus = np.zeros((n, nq))
-    steps = [0] * n
+    """Every world's controller called in turn, the worlds stepped together: the stepped loop
+    (:func:`gufic_bench.run.loop.step_worlds`) on the batch; (the loop's wall time, steps per
+    world)."""
     wall0 = time.perf_counter()
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with collector_paused():
         st = worlds.reset(np.array([w.q0 for w in ws]))
-        states = [st.world(i) for i in range(n)]
+        states = [st.world(i) for i in range(len(ws))]
         for w, s in zip(ws, states, strict=True):
             w.ctrl.reset(s)
-        active = list(range(n))
-        shape = ws[0].q0.shape
-        k = 0
-        while active:
-            stopped = []
-            for i in active:
-                w = ws[i]
-                s = sensed(w, states[i])
-                why, recorded = control(w, s, k, shape, taus[i])
-                if recorded:
-                    steps[i] = k + 1
-                if why:
-                    w.status, w.reason = "failed", why
-                    stopped.append(i)
-            if stopped:  # these worlds end here: no engine steps a torque it cannot take
-                for i in stopped:
-                    ws[i].rec.close_chunk(steps[i])
-                active = [i for i in active if i not in stopped]
-                if not active:
-                    break
-            ids = np.array(active)
-            st = worlds.step(taus, ids)
-            broken = worlds.failures()
-            still = []
-            for i in active:
-                s = states[i] = st.world(i)
-                steps[i] = k + 1
-                verdict, speed = safe_set(s.q, s.qd, lo, hi, runfaults.MAX_JOINT_SPEED)
-                if i in broken:
-                    ws[i].status, ws[i].reason = "failed", f"engine failed at t={s.t:.3f} s: {broken[i]}"
-                elif verdict:
-                    ws[i].status, ws[i].reason = "failed", diverged(verdict, speed, s.t)
-                elif k + 1 < lengths[i]:
-                    still.append(i)
-            for i in set(active) - set(still):
-                ws[i].rec.close_chunk(k + 1)
-            active = still
-            k += 1
-    finally:
-        if gc_was_enabled:
-            gc.enable()
+        steps = step_worlds(BatchWorlds(worlds), ws, states)
     return time.perf_counter() - wall0, steps
 
 
@@ -267,9 +220,7 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
     wall0 = time.perf_counter()
     for x in A.values():  # the pages, once, now: faulting them in step by step costs 3-5x more
         x.fill(0)
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with collector_paused():
         st = worlds.reset(np.array([w.q0 for w in ws]))
         for i, w in enumerate(ws):
             w.ctrl.reset(st.world(i))
@@ -337,9 +288,6 @@ def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
                     w.rec.close_chunk(k + 1)
                 active = active[~stop]
             k += 1
-    finally:
-        if gc_was_enabled:
-            gc.enable()
     return time.perf_counter() - wall0, steps.tolist()
 
 

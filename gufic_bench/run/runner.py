@@ -8,7 +8,6 @@ controller's own failure check and storage function and to every registered metr
 
 from __future__ import annotations
 
-import gc
 import math
 import time
 from collections.abc import Callable
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gufic_bench.base.errors import BenchError, EngineFailure
+from gufic_bench.base.errors import BenchError
 from gufic_bench.config.ik import solve_ik, start_pose
 from gufic_bench.config.scenario import Scenario
 from gufic_bench.config.task import scene_guess
@@ -27,17 +26,17 @@ from gufic_bench.metrics import compute
 from gufic_bench.metrics.base import exc_text
 from gufic_bench.run import fused
 from gufic_bench.run.ensemble import perturb
+from gufic_bench.run.identity import identity
+from gufic_bench.run.loop import OneWorld, collector_paused, step_worlds
 from gufic_bench.run.plausibility import suspicion
 from gufic_bench.run.recorder import Recorder, write_timeseries
 from gufic_bench.run.spec import RunResult, RunSpec
-from gufic_bench.run.stages import World, control, diverged, outside_safe_set, sensed
+from gufic_bench.run.stages import World, diverged
 from gufic_bench.seam.backend import load_backend
 
 #: The deepest penetration of a tool geometry into the environment a start pose may have (m):
 #: a start in light contact is allowed, a start inside a surface is refused before anything runs.
 START_PENETRATION_M = 0.001
-#: Steps between calls of a run's progress callback.
-PROGRESS_EVERY = 500
 
 
 def preflight(spec: RunSpec) -> None:
@@ -86,8 +85,8 @@ def run(
     limit) stops early with ``status="failed"`` and a reason; a run the controller's own check
     fails (e.g. a tank below its lower bound) fails too. Bad input raises :class:`BenchError`
     before anything runs. ``progress``, if given, is called with the fraction of simulated time
-    done every ``PROGRESS_EVERY`` steps. With ``timeseries_path`` the run writes its time series
-    there (gufic_bench/run/recorder.py).
+    done every :data:`gufic_bench.run.loop.PROGRESS_EVERY` steps. With ``timeseries_path`` the
+    run writes its time series there (gufic_bench/run/recorder.py).
     """
     backend = load_backend(spec.backend)(spec.scenario.scene, spec.contact_model)
     try:
@@ -116,61 +115,30 @@ def prepare(spec: RunSpec, backend) -> World:
 
 
 def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
+    """The run on ``backend``: fused where the controller and the engine allow
+    (:mod:`gufic_bench.run.fused`), else the stepped loop's one-world case
+    (:func:`gufic_bench.run.loop.step_worlds`)."""
     jit0 = jit_seconds()
     w = prepare(spec, backend)
-    ctrl, n, sc_dt = w.ctrl, spec.scenario.steps, spec.scenario.dt
-    shape = w.q0.shape
-    m = 0  # steps recorded
     jit1 = jit_seconds()
     wall0 = time.perf_counter()
-    # The loop creates no reference cycles: the cyclic collector would only walk the growing
-    # logs (about 1.5% of a PyBullet step, perf), so it is off while the loop runs.
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with collector_paused():
         s = backend.reset(w.q0)
-        ctrl.reset(s)
-        engine = backend.fused_engine() if fused.qualifies(ctrl) else None
-        if engine is not None:  # the whole loop compiled (gufic_bench/run/fused.py)
+        w.ctrl.reset(s)
+        engine = backend.fused_engine() if fused.qualifies(w.ctrl) else None
+        if engine is not None:  # the whole loop compiled
             out = fused.run_fused(w, engine, s, progress)
             if out.failure:
                 w.status, w.reason = "failed", f"engine failed at t={out.t:.3f} s: {out.failure}"
             elif out.verdict:
                 w.status, w.reason = "failed", diverged(out.verdict, out.speed, out.t)
             w.rec.close_chunk(out.steps)
-            loop_s = time.perf_counter() - wall0
-            w.engine_log = backend.engine_log()
-            return finish(w, out.steps, loop_s - (jit_seconds() - jit1), type(backend).versions(),
-                          timeseries_path, jit_seconds() - jit0)  # fmt: skip
-        tau = np.zeros(shape)
-        for k in range(n):
-            if progress is not None and k % PROGRESS_EVERY == 0:
-                progress(k / n)
-            s = sensed(w, s)
-            why, recorded = control(w, s, k, shape, tau)
-            if recorded:
-                m = k + 1
-            if why:
-                w.status, w.reason = "failed", why
-                break
-            try:
-                s = backend.step(tau)
-            except EngineFailure as exc:
-                w.status, w.reason = "failed", f"engine failed at t={s.t + sc_dt:.3f} s: {exc}"
-                break
-            why = outside_safe_set(s, w.limits)
-            if why:
-                w.status, w.reason = "failed", why
-                break
-        loop_s = time.perf_counter() - wall0
-        jit_loop = jit_seconds() - jit1
-        w.rec.close_chunk(m)  # the steps recorded: 0..m-1
-    finally:
-        if gc_was_enabled:
-            gc.enable()
+            m = out.steps
+        else:
+            (m,) = step_worlds(OneWorld(backend, spec.scenario.dt), [w], [s], progress)
+        loop_s = time.perf_counter() - wall0 - (jit_seconds() - jit1)
     w.engine_log = backend.engine_log()
-    return finish(w, m, loop_s - jit_loop, type(backend).versions(), timeseries_path,
-                  jit_seconds() - jit0)  # fmt: skip
+    return finish(w, m, loop_s, type(backend).versions(), timeseries_path, jit_seconds() - jit0)
 
 
 def finish(
@@ -181,8 +149,6 @@ def finish(
     seconds (numba's compile time left out, ``compile_s`` beside it): the controller's own
     failure check, the metrics, the plausibility check, the time series. The run's wall time is
     the loop's and its log's (the audit computed)."""
-    from gufic_bench.run.identity import identity
-
     spec, ctrl, sc = w.spec, w.ctrl, w.spec.scenario
     status, reason = w.status, w.reason
     contact_name, contact_params = sc.scene.contact_params(spec.backend, spec.contact_model)
