@@ -153,6 +153,8 @@ PAD = '<collision name="finger_left_pad">'
         ('lower="-3.05432619" upper="3.05432619"', 'lower="1.0" upper="-1.0"', "joint joint1 limit"),
         ('<box size="0.019000000000000003 0.0335 0.0853"/></geometry>\n    </collision>',
          '<mesh filename="pad.stl"/></geometry>\n    </collision>', "link finger_left collision"),
+        # a packaged URDF's Coulomb friction (xArm7's is 1 N·m): MuJoCo would apply it, Drake not
+        ('damping="1.0" friction="0.0"', 'damping="1.0" friction="1.0"', "joint joint1 dynamics friction"),
     ],
 )  # fmt: skip
 def test_urdf_physics_refused_naming_the_link(tmp_path, old, new, what):

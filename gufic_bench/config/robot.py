@@ -14,8 +14,10 @@ callable returning the folder), or a path to a folder holding a ``robot.toml``.
 :func:`check_urdf` refuses, before anything runs, what an engine would silently get wrong: a
 link without ``<inertial>`` (PyBullet gives it 1 kg), a negative mass, an inertia that is not
 positive definite or breaks the triangle inequality of its principal moments, a massless link
-with a non-zero inertia, joint limits with lower >= upper, tool collision geometry that is not a
-box, sphere or cylinder, and ``package://`` file names (nothing is resolved or downloaded).
+with a non-zero inertia, joint limits with lower >= upper, a non-zero joint ``friction`` (MuJoCo
+makes it a friction loss, Drake and Pinocchio's dynamics leave it out), tool collision geometry
+that is not a box, sphere or cylinder, and ``package://`` file names (nothing is resolved or
+downloaded).
 """
 
 from __future__ import annotations
@@ -196,6 +198,19 @@ def check_urdf(robot: RobotDescription) -> None:
             raise ScenarioError(
                 where, f"joint {j} limit", "lower < upper", f"lower={lo}, upper={hi}"
             )
+    for j in robot.joints:
+        dyn = joints[j].find("dynamics")
+        friction = dyn.get("friction", "0") if dyn is not None else "0"
+        try:
+            nonzero = float(friction) != 0.0
+        except ValueError:
+            nonzero = True
+        if nonzero:
+            raise ScenarioError(
+                where, f"joint {j} dynamics friction",
+                "0 or absent: MuJoCo would make it a friction loss, Drake and the PyBullet "
+                "backend (Pinocchio's dynamics) leave it out; keep the damping only", friction,
+            )  # fmt: skip
     for link in robot.tool_collision_links:
         cols = links[link].findall("collision")
         if not cols:
