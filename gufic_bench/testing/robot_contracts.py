@@ -22,7 +22,7 @@ import numpy as np
 
 from gufic_bench.base.paths import scenario_files
 from gufic_bench.base.schema import read_toml
-from gufic_bench.config.robot import load_robot, robot_folder, tool_mass
+from gufic_bench.config.robot import load_robot, resolve_robot, tool_mass
 from gufic_bench.config.scenario import (
     Scenario,
     load_scenario,
@@ -67,7 +67,9 @@ def _rel(a, b) -> float:
 
 
 def check_robot_description(robot: str) -> None:
-    r = load_robot(robot_folder(robot))
+    """robot.toml and its URDF valid: ``robot`` a name or, as ``--robot`` takes it, a path to a
+    folder (with a "/" in it)."""
+    r = load_robot(resolve_robot("--robot", "robot", str(robot), None))
     assert r.nq == len(r.armature) >= 6, (r.nq, r.armature)
     assert r.q_reference is None or len(r.q_reference) == r.nq
 
