@@ -95,7 +95,7 @@ def joint_damping(robot_dir: Path) -> np.ndarray:
     robot = load_robot(robot_dir)
     root = ET.parse(robot.urdf_path).getroot()
     found = {}
-    for j in root.iter("joint"):
+    for j in root.findall("joint"):
         dyn = j.find("dynamics")
         found[j.get("name")] = float(dyn.get("damping", 0.0)) if dyn is not None else 0.0
     return np.array([found.get(n, 0.0) for n in robot.joints])

@@ -155,6 +155,16 @@ PAD = '<collision name="finger_left_pad">'
          '<mesh filename="pad.stl"/></geometry>\n    </collision>', "link finger_left collision"),
         # a packaged URDF's Coulomb friction (xArm7's is 1 N·m): MuJoCo would apply it, Drake not
         ('damping="1.0" friction="0.0"', 'damping="1.0" friction="1.0"', "joint joint1 dynamics friction"),
+        # what a packaged URDF brings and docs/plugins.md says to drop: refused by name, and a
+        # <transmission>'s own <joint name="joint1"> is not taken for the arm's joint1
+        ("</robot>", '<transmission name="t1"><joint name="joint1"/></transmission></robot>',
+         "<transmission>"),
+        ("</robot>", '<link name="world"/><joint name="w" type="fixed"><parent link="world"/>'
+         '<child link="link0"/></joint></robot>', "link world"),
+        ("</robot>", '<link name="f"><inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" '
+         'iyy="0" iyz="0" izz="0"/></inertial></link><joint name="grip" type="prismatic">'
+         '<parent link="link6"/><child link="f"/><limit lower="0" upper="0.04"/></joint></robot>',
+         "joint grip"),
     ],
 )  # fmt: skip
 def test_urdf_physics_refused_naming_the_link(tmp_path, old, new, what):

@@ -145,7 +145,7 @@ class DrakeBackend(Backend):
 
         root = ET.parse(self.robot.urdf_path).getroot()
         limits = {}
-        for j in root.iter("joint"):
+        for j in root.findall("joint"):
             lim = j.find("limit")
             if lim is not None:
                 limits[j.get("name")] = (float(lim.get("lower")), float(lim.get("upper")))

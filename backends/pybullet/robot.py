@@ -51,7 +51,7 @@ def tool_collision_shapes(robot: RobotDescription, model: pin.Model) -> list[Col
     """The ``<collision>`` elements of the robot's tool links, in their joint's frame."""
     root = ET.parse(robot.urdf_path).getroot()
     shapes = []
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         name = link.get("name")
         if name not in robot.tool_collision_links:
             continue

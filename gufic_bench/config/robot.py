@@ -15,9 +15,11 @@ callable returning the folder), or a path to a folder holding a ``robot.toml``.
 link without ``<inertial>`` (PyBullet gives it 1 kg), a negative mass, an inertia that is not
 positive definite or breaks the triangle inequality of its principal moments, a massless link
 with a non-zero inertia, joint limits with lower >= upper, a non-zero joint ``friction`` (MuJoCo
-makes it a friction loss, Drake and Pinocchio's dynamics leave it out), tool collision geometry
-that is not a box, sphere or cylinder, and ``package://`` file names (nothing is resolved or
-downloaded).
+makes it a friction loss, Drake and Pinocchio's dynamics leave it out), a moving joint that is
+not one of robot.toml's joints, a link named ``world`` and ``<transmission>`` elements (Drake
+refuses the one and makes actuators of the other), tool collision geometry that is not a box,
+sphere or cylinder, and ``package://`` file names (nothing is resolved or downloaded). Links and
+joints are the ``<robot>`` element's own children (a ``<transmission>``'s ``<joint>`` is not one).
 """
 
 from __future__ import annotations
@@ -171,8 +173,8 @@ def check_urdf(robot: RobotDescription) -> None:
         root = ET.parse(urdf).getroot()
     except ET.ParseError as exc:
         raise ScenarioError(where, "<syntax>", f"well-formed URDF XML ({exc})") from exc
-    links = {e.get("name"): e for e in root.iter("link")}
-    joints = {e.get("name"): e for e in root.iter("joint")}
+    links = {e.get("name"): e for e in root.findall("link")}
+    joints = {e.get("name"): e for e in root.findall("joint")}
     for j in robot.joints:
         if j not in joints or joints[j].get("type") not in ("revolute", "continuous"):
             raise ScenarioError(robot.file, "joints", f"revolute joints of {urdf.name}", j)
@@ -182,6 +184,26 @@ def check_urdf(robot: RobotDescription) -> None:
     for link in robot.tool_collision_links:
         if link not in links:
             raise ScenarioError(robot.file, "tool_collision_links", f"links of {urdf.name}", link)
+    for name, el in joints.items():
+        if el.get("type") in ("revolute", "continuous", "prismatic") and name not in robot.joints:
+            raise ScenarioError(
+                where, f"joint {name}",
+                "a fixed joint or one of robot.toml's joints: every engine would make it a "
+                "degree of freedom the laws do not drive (a packaged gripper's: remove it)",
+                el.get("type"),
+            )  # fmt: skip
+    if "world" in links:
+        raise ScenarioError(
+            where, "link world",
+            "no link named world: Drake has its own world and refuses a second; drop it and its "
+            "joint (base_link is welded to the world)",
+        )  # fmt: skip
+    if root.find("transmission") is not None:
+        raise ScenarioError(
+            where, "<transmission>",
+            "no transmission elements: Drake makes an actuator of each, beside the robot's own "
+            "(ROS-only: drop them)",
+        )  # fmt: skip
     for name, el in links.items():
         _check_inertial(where, str(name), el.find("inertial"))
     for j in robot.joints:
@@ -337,12 +359,12 @@ def tool_mass(robot: RobotDescription) -> float:
     frame, pads) in the URDF — a static press reads the contact force less its weight."""
     root = ET.parse(robot.urdf_path).getroot()
     children: dict[str, list[str]] = {}
-    for j in root.iter("joint"):
+    for j in root.findall("joint"):
         parent, child = j.find("parent"), j.find("child")
         if parent is not None and child is not None:
             children.setdefault(str(parent.get("link")), []).append(str(child.get("link")))
     mass = {}
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         m = link.find("inertial/mass")
         mass[str(link.get("name"))] = float(m.get("value", "0")) if m is not None else 0.0
     total, todo = 0.0, [robot.sensor_body]
