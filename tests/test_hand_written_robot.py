@@ -50,6 +50,15 @@ def test_the_folder_loads_by_path_and_keeps_its_step(arm):
         load_scenario("plane_circle", str(arm.parent / "no_such_arm"))
 
 
+def test_a_bare_folder_name_is_a_name_and_the_refusal_says_so(arm, monkeypatch):
+    """``--robot xarm7`` from the folder's parent is a robot's name, refused; the refusal
+    points at ``./xarm7``, which runs."""
+    monkeypatch.chdir(arm.parent)
+    with pytest.raises(ScenarioError, match=r"a path has a '/', \./xarm7"):
+        load_scenario("plane_circle", "xarm7")
+    assert load_scenario("plane_circle", "./xarm7").name == "plane_circle.xarm7"
+
+
 def test_its_source_is_the_installed_package_file(arm):
     """robot.toml's [source] names the file it was written from; where example-robot-data is
     installed (the test and robots extras), the sha256 is that file's."""

@@ -345,10 +345,16 @@ def resolve_robot(file: str, key: str, value: str, relative_to: Path | None) -> 
             raise ScenarioError(file, key, f"a folder with a {ROBOT_FILE} (looked in {d})", value)
         return d
     if not schema.SAFE_NAME.fullmatch(value) or value not in robot_names():
+        local = (relative_to or Path.cwd()) / value
+        hint = (
+            f" (a folder {value} with a {ROBOT_FILE} is here: a path has a '/', ./{value})"
+            if (local / ROBOT_FILE).is_file()
+            else ""
+        )
         raise ScenarioError(
             file, key,
             f"the name of a robot (known: {words(robot_names())}), or a path to a folder with "
-            f"a {ROBOT_FILE}",
+            f"a {ROBOT_FILE}{hint}",
             value,
         )  # fmt: skip
     return robot_folder(value)
