@@ -14,8 +14,12 @@ callable returning the folder), or a path to a folder holding a ``robot.toml``.
 :func:`check_urdf` refuses, before anything runs, what an engine would silently get wrong: a
 link without ``<inertial>`` (PyBullet gives it 1 kg), a negative mass, an inertia that is not
 positive definite or breaks the triangle inequality of its principal moments, a massless link
-with a non-zero inertia, joint limits with lower >= upper, tool collision geometry that is not a
-box, sphere or cylinder, and ``package://`` file names (nothing is resolved or downloaded).
+with a non-zero inertia, joint limits with lower >= upper, a non-zero joint ``friction`` (MuJoCo
+makes it a friction loss, Drake and Pinocchio's dynamics leave it out), a moving joint that is
+not one of robot.toml's joints, a link named ``world`` and ``<transmission>`` elements (Drake
+refuses the one and makes actuators of the other), tool collision geometry that is not a box,
+sphere or cylinder, and ``package://`` file names (nothing is resolved or downloaded). Links and
+joints are the ``<robot>`` element's own children (a ``<transmission>``'s ``<joint>`` is not one).
 """
 
 from __future__ import annotations
@@ -169,8 +173,8 @@ def check_urdf(robot: RobotDescription) -> None:
         root = ET.parse(urdf).getroot()
     except ET.ParseError as exc:
         raise ScenarioError(where, "<syntax>", f"well-formed URDF XML ({exc})") from exc
-    links = {e.get("name"): e for e in root.iter("link")}
-    joints = {e.get("name"): e for e in root.iter("joint")}
+    links = {e.get("name"): e for e in root.findall("link")}
+    joints = {e.get("name"): e for e in root.findall("joint")}
     for j in robot.joints:
         if j not in joints or joints[j].get("type") not in ("revolute", "continuous"):
             raise ScenarioError(robot.file, "joints", f"revolute joints of {urdf.name}", j)
@@ -180,6 +184,26 @@ def check_urdf(robot: RobotDescription) -> None:
     for link in robot.tool_collision_links:
         if link not in links:
             raise ScenarioError(robot.file, "tool_collision_links", f"links of {urdf.name}", link)
+    for name, el in joints.items():
+        if el.get("type") in ("revolute", "continuous", "prismatic") and name not in robot.joints:
+            raise ScenarioError(
+                where, f"joint {name}",
+                "a fixed joint or one of robot.toml's joints: every engine would make it a "
+                "degree of freedom the laws do not drive (a packaged gripper's: remove it)",
+                el.get("type"),
+            )  # fmt: skip
+    if "world" in links:
+        raise ScenarioError(
+            where, "link world",
+            "no link named world: Drake has its own world and refuses a second; drop it and its "
+            "joint (base_link is welded to the world)",
+        )  # fmt: skip
+    if root.find("transmission") is not None:
+        raise ScenarioError(
+            where, "<transmission>",
+            "no transmission elements: Drake makes an actuator of each, beside the robot's own "
+            "(ROS-only: drop them)",
+        )  # fmt: skip
     for name, el in links.items():
         _check_inertial(where, str(name), el.find("inertial"))
     for j in robot.joints:
@@ -196,6 +220,19 @@ def check_urdf(robot: RobotDescription) -> None:
             raise ScenarioError(
                 where, f"joint {j} limit", "lower < upper", f"lower={lo}, upper={hi}"
             )
+    for j in robot.joints:
+        dyn = joints[j].find("dynamics")
+        friction = dyn.get("friction", "0") if dyn is not None else "0"
+        try:
+            nonzero = float(friction) != 0.0
+        except ValueError:
+            nonzero = True
+        if nonzero:
+            raise ScenarioError(
+                where, f"joint {j} dynamics friction",
+                "0 or absent: MuJoCo would make it a friction loss, Drake and the PyBullet "
+                "backend (Pinocchio's dynamics) leave it out; keep the damping only", friction,
+            )  # fmt: skip
     for link in robot.tool_collision_links:
         cols = links[link].findall("collision")
         if not cols:
@@ -308,10 +345,16 @@ def resolve_robot(file: str, key: str, value: str, relative_to: Path | None) -> 
             raise ScenarioError(file, key, f"a folder with a {ROBOT_FILE} (looked in {d})", value)
         return d
     if not schema.SAFE_NAME.fullmatch(value) or value not in robot_names():
+        local = (relative_to or Path.cwd()) / value
+        hint = (
+            f" (a folder {value} with a {ROBOT_FILE} is here: a path has a '/', ./{value})"
+            if (local / ROBOT_FILE).is_file()
+            else ""
+        )
         raise ScenarioError(
             file, key,
             f"the name of a robot (known: {words(robot_names())}), or a path to a folder with "
-            f"a {ROBOT_FILE}",
+            f"a {ROBOT_FILE}{hint}",
             value,
         )  # fmt: skip
     return robot_folder(value)
@@ -322,12 +365,12 @@ def tool_mass(robot: RobotDescription) -> float:
     frame, pads) in the URDF — a static press reads the contact force less its weight."""
     root = ET.parse(robot.urdf_path).getroot()
     children: dict[str, list[str]] = {}
-    for j in root.iter("joint"):
+    for j in root.findall("joint"):
         parent, child = j.find("parent"), j.find("child")
         if parent is not None and child is not None:
             children.setdefault(str(parent.get("link")), []).append(str(child.get("link")))
     mass = {}
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         m = link.find("inertial/mass")
         mass[str(link.get("name"))] = float(m.get("value", "0")) if m is not None else 0.0
     total, todo = 0.0, [robot.sensor_body]
