@@ -133,16 +133,41 @@ def _members_mean(d: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _unfinished(d: pd.DataFrame, keys: list[str]) -> dict[tuple, list[str]]:
+    """The cells of ``d`` (grouped by ``keys``) none of whose runs finished (every one failed:
+    diverged, or raised), each with its runs' whole ids and reasons."""
+    from gufic_bench.run.spec import row_run_id
+
+    out = {}
+    for cell, g in d.groupby(keys, sort=False):
+        if (g["status"] == "failed").all():
+            out[cell] = [
+                f"`{row_run_id(r)}`"
+                + (f" ({r['reason']})" if isinstance(r.get("reason"), str) and r["reason"] else "")
+                for r in g.to_dict("records")
+            ]
+    return out
+
+
+#: What a claim cell of the preset comparison says when the runs it would compare all failed.
+NOT_DRAWN = "cannot be drawn"
+
+
 def preset_comparison(df: pd.DataFrame, base: str = "published", other: str = "paper") -> str:
     """A Markdown table of Table 1's figures under two presets side by side, per scenario,
     controller, backend and contact model, with the energy created per second (booked audit)
     and whether the paper's two claims hold under each: GUFIC's force RMSE below GIC's, and
     GUFIC's tanks above their lower bounds (no failed run). An ensemble's cells show their
-    members' means. Empty if the rows lack either preset."""
+    members' means. A cell every run of which failed shows ``failed`` for its figures, and a
+    claim that would read it is not drawn (:data:`NOT_DRAWN`): the runs are named below the
+    claims, with their reasons. Empty if the rows lack either preset."""
     d = df.assign(preset=[_preset(r) for r in df.to_dict("records")])
+    if "reason" not in d:
+        d = d.assign(reason="")
     if not {base, other} <= set(d["preset"]):
         return ""
     key = ["scenario", "controller", "backend", "contact_model"]
+    unfinished = _unfinished(d, [*key, "preset"])
     if d.duplicated([*key, "preset"]).any():  # an ensemble: each cell's members' mean
         d = _members_mean(d, [*key, "preset"])
     a = d[d.preset == base].set_index(key)
@@ -157,24 +182,39 @@ def preset_comparison(df: pd.DataFrame, base: str = "published", other: str = "p
         + " |"
     )
     lines = [head, "|" + ":---|" * 4 + "---:|" * len(cols)]
+
+    def shown(idx: tuple, preset: str, x, f: str) -> str:
+        return "failed" if (*idx, preset) in unfinished else _fmt(x, f)
+
     for idx, r in both.iterrows():
-        cells = [f"{_fmt(r[c + '_a'], f)} / {_fmt(r[c + '_b'], f)}" for c, f in cols]
+        cells = [f"{shown(idx, base, r.get(c + '_a'), f)} / {shown(idx, other, r.get(c + '_b'), f)}"
+                 for c, f in cols]  # fmt: skip
         lines.append("| " + " | ".join([*map(str, idx), *cells]) + " |")
-    claims = []
+    claims, notes = [], []
     for (sc, be, cm), grp in both.reset_index().groupby(["scenario", "backend", "contact_model"]):
         by = grp.set_index("controller")
         if not {"gufic", "gic"} <= set(by.index):
             continue
         for suffix, name in (("_a", base), ("_b", other)):
+            lost = [c for c in ("gufic", "gic") if (sc, c, be, cm, name) in unfinished]
+            if lost:  # no verdict from runs that never finished: say so, and name them
+                ids = [i for c in lost for i in unfinished[(sc, c, be, cm, name)]]
+                who = " and ".join(c.upper() for c in lost)
+                notes.append(f"- {sc} {be} {cm} under `{name}`: the comparison cannot be drawn, "
+                             f"every run of {who} failed: {', '.join(ids)}")  # fmt: skip
             lower = (
                 by.loc["gufic", f"force_rmse_n{suffix}"] < by.loc["gic", f"force_rmse_n{suffix}"]
             )
             tanks = by.loc["gufic", f"status{suffix}"] != "failed"  # suspect: its contact
-            claims.append(f"| {sc} | {be} | {cm} | {name} | {'yes' if lower else 'no'} | "
-                          f"{'yes' if tanks else 'no'} |")  # fmt: skip
+            force_cell = NOT_DRAWN if lost else ("yes" if lower else "no")
+            tanks_cell = NOT_DRAWN if "gufic" in lost else ("yes" if tanks else "no")
+            claims.append(f"| {sc} | {be} | {cm} | {name} | {force_cell} | {tanks_cell} |")
     if claims:
         lines += ["", "| scenario | backend | contact | preset | GUFIC force RMSE < GIC's | "
                   "GUFIC tanks above bounds |", "|:---|:---|:---|:---|:---:|:---:|", *claims]  # fmt: skip
+    if notes:
+        lines += ["", "Not drawn (a claim needs runs that finished; these all failed):", "",
+                  *notes]  # fmt: skip
     return "\n".join(lines)
 
 
