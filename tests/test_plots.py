@@ -202,3 +202,176 @@ def test_a_variant_drawn_later_is_thinner_so_agreeing_engines_stay_visible(small
     first = next(r for r in runs if r.variant[0] == "mujoco")
     later = next(r for r in runs if r.variant[0] == "otherengine")
     assert styles.line(first)["linewidth"] > styles.line(later)["linewidth"]
+
+
+# --- figures that read at a glance (issue 29) ----------------------------------------------------
+
+#: The models of results/paper_law: 13 (engine, contact model), each under two presets.
+PAPER_LAW_MODELS = [("drake", c) for c in ("point_tamsi", "point_sap", "hydroelastic",
+                                          "hydroelastic_sap", "matched")] + \
+                   [("mujoco", c) for c in ("published", "elliptic", "soft", "stock", "matched")] + \
+                   [("pybullet", c) for c in ("rigid", "compliant", "matched")]  # fmt: skip
+
+
+def members_of(runs, models=(("mujoco", "published"),), presets=("published",), members=2):
+    """``runs`` (one scenario's) as an ensemble of ``members`` per cell on ``models`` under
+    ``presets``: every member a copy of the run, as the figures receive them."""
+    from dataclasses import replace
+
+    out = []
+    for (backend, contact), preset, r, k in [(m, p, r, k) for m in models for p in presets
+                                             for r in runs for k in range(members)]:  # fmt: skip
+        entry = r.entry | {"backend": backend, "contact_model": contact, "preset": preset,
+                           "member": k, "run_id": f"{r.entry['run_id']}__{backend}_{contact}_{preset}_m{k}"}  # fmt: skip
+        out.append(replace(r, entry=entry))
+    return out
+
+
+def figures_of(runs):
+    """Every figure plot_results draws for these runs of one scenario, unsaved: (name, Figure)."""
+    from gufic_bench.analysis import plots
+    from gufic_bench.analysis.channel_figures import figure_channels
+
+    styles = plots.Styles.of_runs(runs)
+    sc, duration = runs[0].scenario, plots._duration(runs)
+    figs = [("position", plots.figure_position(sc, runs, styles)),
+            ("force", plots.figure_force(sc, runs, styles)),
+            ("passivity", plots.figure_passivity(sc, runs, styles)),
+            ("tanks", plots.figure_tanks(sc, [r for r in runs if r.tank_channels()], styles))]  # fmt: skip
+    for c in dict.fromkeys(r.controller for r in runs):
+        fig = figure_channels(sc, c, [r for r in runs if r.controller == c], styles.line,
+                              lambda f, axes, title: plots._finish(f, axes, title, duration, styles))  # fmt: skip
+        if fig is not None:
+            figs.append((f"channels_{c}", fig))
+    return figs
+
+
+def legend_texts(fig) -> list[str]:
+    (legend,) = fig.legends
+    return [t.get_text() for t in legend.get_texts()]
+
+
+@pytest.fixture
+def one_scenario(small):
+    runs = load_runs(small, load_manifest(small))
+    sc = runs[0].scenario
+    return [r for r in runs if r.scenario == sc and r.entry["backend"] == "mujoco"]
+
+
+def test_an_ensemble_has_one_legend_entry_per_cell_its_members_drawn_alike(one_scenario):
+    import matplotlib.pyplot as plt
+
+    runs = members_of(one_scenario, members=3)
+    for name, fig in figures_of(runs):
+        texts = legend_texts(fig)
+        cells = [t for t in texts if t.startswith("mujoco/")]
+        assert len(cells) == len(set(cells)), (name, texts)  # no member repeated
+        drawn = {r.controller for r in runs if name != "tanks" or r.tank_channels()}
+        if not name.startswith("channels_"):  # a channels figure is one controller's
+            assert sorted(cells) == sorted(f"mujoco/published/{c.upper()}" for c in drawn), (name, texts)
+        assert fig.legends[0].get_title().get_text() == "3 members per cell, drawn alike", name
+        for ax in fig.axes:  # the members of a cell: one colour, one line style
+            by_label = {}
+            for line in ax.get_lines():
+                by_label.setdefault(line.get_label(), set()).add((line.get_color(), line.get_linestyle()))
+            assert all(len(v) == 1 for k, v in by_label.items() if k.startswith("mujoco/")), name
+        plt.close(fig)
+
+
+def _inside(box, fig_box, tol: float = 1.0) -> bool:
+    return (box.x0 >= fig_box.x0 - tol and box.y0 >= fig_box.y0 - tol
+            and box.x1 <= fig_box.x1 + tol and box.y1 <= fig_box.y1 + tol)  # fmt: skip
+
+
+def test_labels_and_legend_of_a_paper_law_sized_directory_fit_the_figure(one_scenario):
+    """results/paper_law's size (13 models x 2 presets x 2 controllers x 4 members): every
+    y-label, tick label and the legend inside the figure (the passivity panel's y-label was
+    cut off by a legend of every member, wider and taller than the figure)."""
+    import matplotlib.pyplot as plt
+
+    base = [r for r in one_scenario if r.controller in ("gufic", "gic")]
+    runs = members_of(base, PAPER_LAW_MODELS, ("published", "paper"), members=4)
+    for name, fig in figures_of(runs):
+        fig.canvas.draw()
+        renderer, box = fig.canvas.get_renderer(), fig.bbox
+        (legend,) = fig.legends
+        assert _inside(legend.get_window_extent(renderer), box), name
+        assert len(legend.get_texts()) <= 2 * 13 + 2 + 3, name  # a colour per variant, a style per law
+        for ax in fig.axes:
+            label = ax.yaxis.label
+            assert label.get_text() and _inside(label.get_window_extent(renderer), box), (name, label.get_text())
+            assert _inside(ax.get_window_extent(renderer), box), name
+            assert not ax.get_window_extent(renderer).overlaps(legend.get_window_extent(renderer)), name
+        colours = {line.get_color() for line in fig.axes[0].get_lines() if line.get_label().startswith(("drake", "mujoco", "pybullet"))}
+        assert len(colours) == 26, name  # no two variants share a colour
+        plt.close(fig)
+
+
+def test_a_spike_at_t0_does_not_flatten_the_d_law_panel(fresh):
+    """GUFIC's D_law is ~10 kW at t = 0 and below a few hundred W after: the panel's y-axis
+    spans the bulk, and says what it left off."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    runs = [r for r in load_runs(fresh, load_manifest(fresh)) if r.controller == "gufic"]
+    runs = [r for r in runs if r.scenario == runs[0].scenario]
+    (fig,) = [f for n, f in figures_of(runs) if n == "channels_gufic"]
+    (ax,) = [a for a in fig.axes if a.get_ylabel().startswith("D_law")]
+    peak = max(float(np.nanmax(r.data["D_law"])) for r in runs)
+    assert peak > 5_000
+    lo, hi = ax.get_ylim()
+    assert hi < 0.2 * peak and lo < 1.0, (lo, hi, peak)
+    note = ax.get_title(loc="right")
+    assert note.startswith("y: 0.5–99.5th percentiles; off the axis: max ") and "at t = 0 s" in note, note
+    assert f"{peak:.3g} W" in note
+    for other in fig.axes:  # panels without an extreme keep every value in view
+        if other is not ax:
+            assert other.get_title(loc="right") == ""
+    plt.close(fig)
+
+
+def test_robust_limits_clip_only_an_extreme():
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from gufic_bench.analysis.channel_figures import robust_limits
+
+    t = np.linspace(0.0, 6.0, 1201)
+    fig, ax = plt.subplots()
+    assert robust_limits(ax, t, np.sin(t)) is None  # an ordinary signal: nothing clipped
+    y = np.sin(t)
+    y[600] = -1e4
+    note = robust_limits(ax, t, y, "W")
+    assert note == "y: 0.5–99.5th percentiles; off the axis: min -1e+04 W at t = 3 s"
+    assert ax.get_ylim()[0] > -2 and ax.get_ylim()[1] >= 1.0
+    plt.close(fig)
+
+
+def test_a_png_only_replot_removes_its_own_svgs_and_nothing_else(small, capsys):
+    assert main_plot([str(small), "--format", "png,svg"]) == 0
+    figures = small / "figures"
+    svgs = sorted(figures.glob("*.svg"))
+    assert svgs
+    keep = [figures / "my_sketch.svg", figures / "notes.txt", small / "mine.svg"]
+    for f in keep:
+        f.write_text("mine")
+    assert main_plot([str(small), "--format", "png"]) == 0
+    assert not any(f.exists() for f in svgs)
+    assert all(f.read_text() == "mine" for f in keep)
+    assert {f.with_suffix(".png") for f in svgs} <= set(figures.glob("*.png"))
+    report = (small / "report.md").read_text()
+    assert ".svg" not in report
+
+
+def test_a_scenario_name_with_a_dot_keeps_its_own_figure_files(small):
+    """results/robots names the Panda's runs plane_circle.panda: its figures are
+    plane_circle.panda_<kind>.png, never plane_circle.png (each overwriting the last)."""
+    m = json.loads((small / "manifest.json").read_text())
+    for run in m["runs"]:
+        run["scenario"] = run["scenario"] + ".panda"
+    (small / "manifest.json").write_text(json.dumps(m))
+    written = plot_results(small, ("png",))
+    names = [f.name for f in written]
+    assert len(names) == len(set(names))
+    sc = m["runs"][0]["scenario"]
+    assert f"{sc}_position.png" in names and all(n.startswith(tuple({r["scenario"] for r in m["runs"]})) for n in names)

@@ -34,6 +34,37 @@ COMPONENT_STYLES = ("-", "--", ":", "-.", (0, (5, 1, 1, 1)), (0, (1, 3)))
 MAX_COMPONENTS = len(COMPONENT_STYLES)
 #: Names a controller's own figures may have (they become file names).
 FIGURE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+#: A panel's y-axis spans these percentiles of its values when an extreme lies more than
+#: :data:`CLIP_FACTOR` times their spread beyond them (a 10 kW spike at t = 0 would flatten the
+#: rest of the run to a line); the axis then says so and names the extreme.
+CLIP_PERCENTILES, CLIP_FACTOR = (0.5, 99.5), 3.0
+
+
+def robust_limits(ax, t: np.ndarray, y: np.ndarray, unit: str = "") -> str | None:
+    """Set ``ax``'s y-limits to the :data:`CLIP_PERCENTILES` of the values ``y`` (at times
+    ``t``) when an extreme would flatten the rest (:data:`CLIP_FACTOR`), and say above the
+    axis (its right-hand title) what was clipped: the extreme, its time and the percentiles. Returns that note, or
+    None when every value is shown."""
+    ok = np.isfinite(y)
+    t, y = np.asarray(t)[ok], np.asarray(y)[ok]
+    if y.size < 10:
+        return None
+    lo, hi = np.percentile(y, CLIP_PERCENTILES)
+    span = hi - lo if hi > lo else max(abs(hi), 1e-12)
+    top, bottom = y.max() > hi + CLIP_FACTOR * span, y.min() < lo - CLIP_FACTOR * span
+    if not (top or bottom):
+        return None
+    pad = 0.08 * span
+    ax.set_ylim(lo - pad if bottom else min(y.min(), lo) - pad,
+                hi + pad if top else max(y.max(), hi) + pad)  # fmt: skip
+    u = f" {unit}" if unit else ""
+    extremes = [f"{'max' if up else 'min'} {y[i]:.3g}{u} at t = {t[i]:.3g} s"
+                for up, i in ((True, int(y.argmax())), (False, int(y.argmin())))
+                if (top if up else bottom)]  # fmt: skip
+    a, b = CLIP_PERCENTILES
+    note = f"y: {a:g}–{b:g}th percentiles; off the axis: {', '.join(extremes)}"
+    ax.set_title(note, loc="right", fontsize=7, color="tab:red")  # above the data and legend
+    return note
 
 
 def channel_panels(runs: list[Run]) -> list[tuple[str, dict]]:
@@ -64,6 +95,7 @@ def figure_channels(
     for ax, (name, info) in zip(axes, panels, strict=True):
         cols = list(info["columns"])
         many = len(cols) > MAX_COMPONENTS
+        drawn_t, drawn_y = [], []
         for r in runs:
             present = [c for c in cols if c in r.data]
             if not present:
@@ -71,11 +103,18 @@ def figure_channels(
             kw = line(r)
             if many:
                 x = r.data[present].to_numpy()
-                ax.plot(r.data["t"], np.linalg.norm(x - x[:1], axis=1), **kw)
+                ax.plot(r.data["t"], y := np.linalg.norm(x - x[:1], axis=1), **kw)
+                drawn_t.append(r.data["t"].to_numpy())
+                drawn_y.append(y)
                 continue
             for k, c in enumerate(present):
                 ax.plot(r.data["t"], r.data[c], **(kw | {"linestyle": COMPONENT_STYLES[k],
                                                          "label": kw["label"] if k == 0 else None}))  # fmt: skip
+                drawn_t.append(r.data["t"].to_numpy())
+                drawn_y.append(r.data[c].to_numpy(dtype=float))
+        if drawn_y:
+            robust_limits(ax, np.concatenate(drawn_t), np.concatenate(drawn_y),
+                          str(info.get("unit") or ""))  # fmt: skip
         unit = f" [{info['unit']}]" if info.get("unit") else ""
         ax.set_ylabel(f"‖{name} − {name}(0)‖{unit}" if many else f"{name}{unit}", fontsize=9)
         ax.ticklabel_format(axis="y", useOffset=False)
