@@ -96,11 +96,17 @@ def test_an_out_that_a_rename_cannot_replace_is_refused(tmp_path, capsys, monkey
     assert os.listdir(tmp_path / "cwd") == [] and sorted(os.listdir(tmp_path)) == ["cwd"]
 
 
-def test_an_empty_out_is_refused(capsys, no_runs):
-    with pytest.raises(SystemExit) as exc:
-        main(["--scenario", "plane_regulation", "--out", ""])
-    assert exc.value.code == 2
-    assert 'argument --out: expected a directory, got ""' in capsys.readouterr().err
+@pytest.mark.parametrize("out", ["", "  "])
+@pytest.mark.parametrize("command", [[], ["sweep", "sweeps/convergence.toml"]])
+def test_an_empty_out_is_refused_in_one_line(capsys, no_runs, command, out):
+    """Exit 2 and one line, never argparse's usage block (nor ``--out .``'s message: an empty
+    name is not the working directory)."""
+    assert main([*command, "--scenario", "plane_regulation", "--out", out] if not command
+                else [*command, "--out", out]) == 2  # fmt: skip
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f'gufic_bench: error: --out "{out}": expected a '
+                                         "directory to create or fill, got an empty name"]  # fmt: skip
+    assert "usage:" not in captured.out + captured.err
 
 
 def test_a_mount_point_is_refused(capsys, no_runs):

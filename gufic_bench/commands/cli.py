@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import sys
 from importlib.metadata import entry_points
-from pathlib import Path
 
 from gufic_bench import __version__
 from gufic_bench.base.errors import BenchError
@@ -23,16 +22,11 @@ from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
 from gufic_bench.orchestration.suite import DEFAULT_BATCH, default_jobs
 from gufic_bench.run.identity import identity
 from gufic_bench.seam.backend import installed_backends, load_backend
+from gufic_bench.store.outdir import out_option
 
 
 def _comma(value: str) -> list[str]:
     return [v.strip() for v in value.split(",") if v.strip()]
-
-
-def _out_path(text: str) -> Path:
-    if not text.strip():
-        raise argparse.ArgumentTypeError('expected a directory, got ""')
-    return Path(text)
 
 
 def run_parser() -> argparse.ArgumentParser:
@@ -77,7 +71,7 @@ def run_parser() -> argparse.ArgumentParser:
         "published,paper (default: each controller's first preset)",
     )
     ap.add_argument(
-        "--out", type=_out_path, default=None, help="result directory (default: runs/<time>)"
+        "--out", type=out_option, default=None, help="result directory (default: runs/<time>)"
     )
     ap.add_argument(
         "--jobs", type=int, default=None, help="parallel runs (default: the number of cores)"
@@ -297,8 +291,13 @@ def main_run(argv: list[str]) -> int:
         from gufic_bench.base.notes import note
 
         spent = sum(records[sp.run_id]["summary"].get("compile_s") or 0.0 for sp in todo)
-        note(f"compiling the control laws took {spent:.1f} s of the runs' time (summed over "
-             "the workers; column compile_s); the next command loads them from numba's cache")  # fmt: skip
+        if spent >= 0.05:
+            note(f"compiling the control laws took {spent:.1f} s of the runs' time (summed over "
+                 "the workers; column compile_s); the next command loads them from numba's cache")  # fmt: skip
+        else:  # never "0.0 s": the runs stopped before their compile was measured, or had none
+            note("the control laws were compiled, but no run measured it (every run stopped "
+                 "before it, or the compile fell outside the runs); the next command loads them "
+                 "from numba's cache")  # fmt: skip
     if args.plot:
         out_(f"figures: {out}/figures/, report: {out / 'report.md'}")
     bad = [(sp, r) for sp, r in zip(specs, df.to_dict("records"), strict=True)

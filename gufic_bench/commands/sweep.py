@@ -34,6 +34,7 @@ from gufic_bench.orchestration.suite import DEFAULT_BATCH
 from gufic_bench.run.identity import json_safe
 from gufic_bench.run.interrupts import interruptible
 from gufic_bench.store.machine import cpu_identity
+from gufic_bench.store.outdir import out_option
 from gufic_bench.store.provenance import entries_used, plugins_used
 from gufic_bench.store.results import git_commit, package_versions
 from gufic_bench.sweep import runs
@@ -69,7 +70,8 @@ def sweep_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/convergence.toml")
     ap.add_argument(
-        "--out", type=Path, default=None, help="result directory (default: runs/sweeps/<name>)"
+        "--out", type=out_option, default=None,
+        help="result directory (default: runs/sweeps/<name>)",
     )
     ap.add_argument(
         "--jobs", type=int, default=None, help="local parallel runs (default: the number of cores)"

@@ -104,9 +104,11 @@ def _timeseries(directory: Path | None, spec: RunSpec) -> Path | None:
     return None if directory is None else directory / f"{spec.run_id}.parquet"
 
 
-def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> RunResult:
+def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0,
+                 compile_s: float = 0.0) -> RunResult:  # fmt: skip
     """A run that raised before it had a record: a failed result with the error as its
-    reason and no figures (the other runs of the suite go on)."""
+    reason and no figures (the other runs of the suite go on); ``compile_s`` numba's compile
+    before it raised."""
     from gufic_bench.controllers import default_preset
     from gufic_bench.metrics import all_metrics
     from gufic_bench.metrics.base import exc_text
@@ -127,6 +129,7 @@ def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> Run
         spec=spec, status="failed", reason=f"error: {exc_text(exc, 'the run')}",
         metrics=dict.fromkeys((m.name for m in all_metrics()), math.nan), steps=0,
         sim_time_s=0.0, wall_time_s=elapsed, config=config, contact_model=model, preset=preset,
+        compile_s=compile_s,
     )  # fmt: skip
 
 
@@ -135,7 +138,9 @@ def guarded(spec: RunSpec, call: Callable[[], RunResult], where: Path | None = N
     suite goes on), except an interruption and a full disk, which stop the command: a full
     disk becomes :class:`~gufic_bench.base.errors.StorageFull` (it crosses process boundaries; a
     batch whose storage ran out keeps the worlds it wrote first, journaled)."""
-    t0 = time.perf_counter()
+    from gufic_bench.maths.jit import jit_seconds
+
+    t0, jit0 = time.perf_counter(), jit_seconds()
     try:
         return call()
     except Exception as exc:
@@ -143,7 +148,8 @@ def guarded(spec: RunSpec, call: Callable[[], RunResult], where: Path | None = N
             raise KeyboardInterrupt from None
         if is_storage_full(exc):  # ``where``: the file the run writes (pyarrow names none)
             raise storage_full(exc, str(where or "the result directory")) from None
-        return error_result(spec, exc, time.perf_counter() - t0)
+        compiled = jit_seconds() - jit0  # numba's compile before it raised: compile_s, not wall
+        return error_result(spec, exc, time.perf_counter() - t0 - compiled, compiled)
 
 
 def _journal(directory: Path | None, r: RunResult) -> None:

@@ -93,6 +93,16 @@ def resolve_link(out: Path, option: str = "--out") -> Path:
     return target
 
 
+def out_option(text: str) -> Path:
+    """An ``--out`` value as argparse reads it (``type=``): an empty one is refused in one line
+    (exit 2, :class:`BenchError`, which argparse lets through), never with argparse's usage
+    block."""
+    if not text.strip():
+        raise BenchError(f'--out "{text}": expected a directory to create or fill, got an '
+                         "empty name")  # fmt: skip
+    return Path(text)
+
+
 def check_target(out: Path, option: str = "--out") -> None:
     """Refuse a result directory that cannot be replaced by a rename: empty or ``.``, the
     working directory or one above it, a mount point, or a path that is a file."""
