@@ -7,6 +7,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from gufic_bench.base import notes as notices
 from gufic_bench.commands.cli import main
 from gufic_bench.maths import jit
 from gufic_bench.orchestration import suite
@@ -18,6 +19,7 @@ def test_every_run_failing_at_step_1_never_says_zero_seconds(tmp_path, monkeypat
 
     monkeypatch.setattr(suite, "run", raises)
     monkeypatch.setattr(jit, "compiled_now", lambda: True)  # as after a cold cache
+    monkeypatch.setattr(notices, "_said", set())  # a notice is said once per process
     out = tmp_path / "out"
     assert main(["--scenario", "plane_regulation", "--controller", "gic", "--jobs", "1",
                  "--batch", "1", "--quiet", "--out", str(out)]) == 1  # fmt: skip
