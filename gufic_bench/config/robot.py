@@ -6,6 +6,11 @@ carry the tool's collision pads, a reference configuration, where a derived robo
 Everything here is engine-free: the core reads it (the start guess, the record of a run), the
 adapters load the same description through ``backends/robot_model.py``.
 
+``robot.toml`` may also hold ``[controllers.<name>]`` tables: gains for this robot, whose keys
+override a scenario's ``[controllers.<name>]`` keys when the scenario is put on this robot by
+``--robot`` (gufic_bench.config.scenario: applied and validated there, as ``max_dt`` lowers the
+step there; a file that names the robot itself keeps its own gains).
+
 A robot is named in a scenario's ``robot`` key or by ``--robot``: a built-in robot (a folder
 ``robots/<name>/`` of this package), a robot an installed distribution registers in the entry
 point group ``gufic_bench.robots`` (the object is a module — its folder is the robot — or a
@@ -24,19 +29,21 @@ joints are the ``<robot>`` element's own children (a ``<transmission>``'s ``<joi
 
 from __future__ import annotations
 
+import copy
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType, ModuleType
+from typing import Any
 
 import numpy as np
 
 from gufic_bench.base import schema
 from gufic_bench.base.errors import BenchError, ScenarioError
 from gufic_bench.base.paths import ROBOT_DIR
-from gufic_bench.base.registry import Registry
+from gufic_bench.base.registry import CONTROLLERS, Registry
 from gufic_bench.base.schema import Reader, read_toml, words
 
 ROBOT_FILE = "robot.toml"
@@ -68,6 +75,8 @@ class RobotDescription:
     * ``max_dt`` — optional: the largest stable control step with the scenarios' gains (s).
     * ``source`` — for a robot derived from a packaged description: package, version, file
       inside the package and its sha256 (``[source]`` of robot.toml; empty otherwise).
+    * ``controllers`` — optional: controller name -> a table of gains (``[controllers.<name>]``
+      of robot.toml) overriding a scenario's keys under ``--robot``; empty otherwise.
     """
 
     name: str
@@ -85,6 +94,14 @@ class RobotDescription:
     #: (recorded in the run's scenario); a file naming this robot keeps its own ``dt``.
     max_dt: float | None = None
     source: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    #: Controller name -> the keys of its ``[controllers.<name>]`` table in robot.toml (plain
+    #: TOML values; nested tables such as ``force_tank`` as tables): merged key by key over a
+    #: scenario's table of that controller when the scenario is put on this robot by ``--robot``
+    #: (gufic_bench.config.scenario.robot_gains). The names are registered controllers; each
+    #: key is validated by the controller's own config reading when it is applied.
+    controllers: Mapping[str, Mapping[str, Any]] = field(
+        default_factory=lambda: MappingProxyType({})
+    )
 
     @property
     def nq(self) -> int:
@@ -114,6 +131,29 @@ def _source(r: Reader) -> Mapping[str, str]:
     t.done()
     if len(out["sha256"]) != 64 or any(c not in "0123456789abcdef" for c in out["sha256"]):
         raise t.fail("sha256", "64 lower-case hex digits")
+    return MappingProxyType(out)
+
+
+def _controllers(r: Reader) -> Mapping[str, Mapping[str, Any]]:
+    """``[controllers.<name>]`` tables: each name a registered controller, each a table. The
+    keys themselves are the controller's to validate, where the table is applied (over a
+    scenario's table, whose keys it may leave out)."""
+    if not r.has("controllers"):
+        return MappingProxyType({})
+    t = r.table("controllers")
+    registered = CONTROLLERS.names()
+    out: dict[str, Mapping[str, Any]] = {}
+    for name in list(t.data):
+        if name not in registered:
+            raise t.fail(
+                name,
+                f"a table of a registered controller ({words(registered)}; is the package that "
+                f"provides '{name}' installed?)",
+                None,
+            )
+        sub = t.table(name)
+        out[name] = MappingProxyType(copy.deepcopy(dict(sub.data)))
+    t.done()
     return MappingProxyType(out)
 
 
@@ -286,6 +326,7 @@ def load_robot(robot_dir: str | Path) -> RobotDescription:
         q_reference=r.vector("q_reference", len(joints)) if r.has("q_reference") else None,
         max_dt=r.number("max_dt", positive=True, hi=0.1) if r.has("max_dt") else None,
         source=_source(r),
+        controllers=_controllers(r),
     )
     r.done()
     if not schema.SAFE_NAME.fullmatch(robot.name):

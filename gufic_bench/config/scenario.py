@@ -11,6 +11,7 @@ every key.
 
 from __future__ import annotations
 
+import copy
 import copyreg
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,7 +25,7 @@ from gufic_bench.base.paths import SCENARIO_DIR, scenario_files
 from gufic_bench.base.registry import CONTROLLERS
 from gufic_bench.base.schema import Reader, read_toml, words
 from gufic_bench.config.contact import load_library, merge_contact
-from gufic_bench.config.robot import RobotDescription, load_robot, resolve_robot
+from gufic_bench.config.robot import ROBOT_FILE, RobotDescription, load_robot, resolve_robot
 from gufic_bench.config.scene import Scene
 from gufic_bench.config.task import Task, read_task
 from gufic_bench.surfaces import read_surfaces
@@ -126,6 +127,18 @@ def _controllers(r: Reader) -> dict[str, Any]:
     return out
 
 
+def _read_controllers(
+    top: Reader, from_robot: list[str], robot: RobotDescription
+) -> dict[str, Any]:
+    """The ``controllers`` tables, a refusal of a key the robot gave naming robot.toml."""
+    try:
+        return _controllers(top.table("controllers"))
+    except ScenarioError as exc:
+        if not from_robot:
+            raise
+        raise _from_robot(exc, from_robot, robot) from None
+
+
 def _robot(r: Reader) -> Path:
     """``robot``: a registered robot's name (gufic_bench.config.robot: built-in, or from an
     installed distribution), or, with a "/" in it, a path to a folder holding a robot.toml,
@@ -168,6 +181,65 @@ def _robot_step(data: dict[str, Any], robot: RobotDescription) -> dict[str, Any]
     return dict(data, dt=robot.max_dt)
 
 
+def _merge(into: dict[str, Any], over: Mapping[str, Any], path: str, paths: list[str]) -> None:
+    """``over``'s keys into ``into`` (a copy), key by key where both hold a table; ``paths``
+    collects the key path of each value taken from ``over``."""
+    for k, v in over.items():
+        where = f"{path}.{k}"
+        if isinstance(v, Mapping) and isinstance(into.get(k), Mapping):
+            sub = dict(into[k])
+            _merge(sub, v, where, paths)
+            into[k] = sub
+        else:
+            into[k] = copy.deepcopy(dict(v) if isinstance(v, Mapping) else v)
+            paths.append(where)
+
+
+def robot_gains(data: dict[str, Any], robot: RobotDescription) -> tuple[dict[str, Any], list[str]]:
+    """The document of a scenario run on another robot than its own (``--robot``) with the
+    robot's ``[controllers.<name>]`` tables (robot.toml) merged over the scenario's tables of
+    the same controllers, key by key (a nested table such as ``force_tank`` too), and the key
+    paths the robot gave. The document is the run's record, so the gains it ran with are in
+    its identity and manifest. Only the controllers the scenario configures take the robot's
+    table (it decides which controllers run); a file that names the robot itself keeps its
+    own gains, as it keeps its ``dt`` (:func:`_robot_step`)."""
+    own = data.get("controllers")
+    if not robot.controllers or not isinstance(own, Mapping):
+        return data, []
+    controllers = dict(own)
+    paths: list[str] = []
+    for name, table in robot.controllers.items():
+        if isinstance(controllers.get(name), Mapping):
+            merged = dict(controllers[name])
+            _merge(merged, table, f"controllers.{name}", paths)
+            controllers[name] = merged
+    if not paths:
+        return data, []
+    return dict(data, controllers=controllers), paths
+
+
+def _from_robot(exc: ScenarioError, paths: list[str], robot: RobotDescription) -> ScenarioError:
+    """A refusal of a controller's table as the robot's where the key came from robot.toml
+    (it names robot.toml and the key), else the scenario's, saying which keys the robot set."""
+    key = exc.key
+    table = ".".join(key.split(".")[:2])
+    scenario = Path(exc.file).name
+    if any(key == p or key.startswith((f"{p}.", f"{p}[")) for p in paths):
+        return ScenarioError(
+            robot.file, key,
+            f"{exc.expected} ({ROBOT_FILE}'s [{table}] overrides {scenario}'s under --robot)",
+            exc.got,
+        )  # fmt: skip
+    mine = [p for p in paths if p.startswith(f"{table}.")]
+    if not mine:
+        return exc
+    return ScenarioError(
+        exc.file, key,
+        f"{exc.expected} (with {', '.join(mine)} of {robot.file} applied by --robot)",
+        exc.got,
+    )  # fmt: skip
+
+
 def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) -> Scenario:
     """Validate a parsed TOML document; raise :class:`ScenarioError` on the first problem.
     ``robot`` (``--robot``) replaces the file's robot (:func:`_override`)."""
@@ -178,8 +250,10 @@ def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) ->
     top = Reader(file, data)
     robot_dir = _robot(top)
     description = load_robot(robot_dir)  # validated before anything runs
-    if not own_robot:  # the file's dt was chosen for its own robot
+    from_robot: list[str] = []
+    if not own_robot:  # the file's dt and gains were chosen for its own robot
         data = _robot_step(data, description)
+        data, from_robot = robot_gains(data, description)
     top = Reader(file, data)
     top.get("robot")
     name = top.string("name")
@@ -216,7 +290,7 @@ def parse_scenario(data: dict[str, Any], file: str, robot: str | None = None) ->
         scene=scene,
         task=read_task(top, dt),
         sensor=_sensor(top.table("sensor", default={})),
-        controllers=MappingProxyType(_controllers(top.table("controllers"))),
+        controllers=MappingProxyType(_read_controllers(top, from_robot, description)),
         raw=MappingProxyType(data),
     )
     top.done()
