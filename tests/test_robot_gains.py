@@ -124,7 +124,8 @@ def test_a_robot_key_that_breaks_a_scenario_key_says_so(tmp_path):
     with pytest.raises(ScenarioError) as info:
         load_scenario("plane_circle", str(d))
     exc = info.value
-    assert exc.file.endswith("plane_circle.toml") and exc.key == "controllers.gufic.force_tank.upper"
+    assert exc.file.endswith("plane_circle.toml")
+    assert exc.key == "controllers.gufic.force_tank.upper"
     assert "controllers.gufic.force_tank.lower" in exc.expected and str(d) in exc.expected
 
 
