@@ -21,7 +21,8 @@ folder, byte for byte — and reads only installed files (nothing is downloaded)
    robots), and the ``<mujoco>`` compiler block the Indy7's URDF has (no static-body fusion, no
    inertia from geometry);
 6. write robot.toml: joints, armature, TCP, sensor body, tool links, the reference configuration
-   and the source.
+   and the source; no ``[controllers.<name>]`` table, so the scenarios' gains run unchanged
+   (:data:`GAINS_NOTE`, robot.toml's comment, says why).
 
 The engines' own refusals and defaults this answers are listed in docs/model-reference.md
 ("Robots from a packaged description").
@@ -53,6 +54,18 @@ MOUNT_JOINT = "ft_adapter_joint"
 UNLIMITED = {"effort": "10000.0", "velocity": "100.0"}
 MUJOCO_BLOCK = (
     '<compiler fusestatic="false" discardvisual="false" inertiafromgeom="false" angle="radian"/>'
+)
+
+
+#: Why a derived robot has no ``[controllers.<name>]`` table (robot.toml's gains for this robot):
+#: the built-in scenarios' gains run on it unchanged.
+GAINS_NOTE = (
+    "# gains: no [controllers.<name>] table, so the scenarios' gains (the paper's, tuned for the\n"
+    "# Indy7) run unchanged: the same task-space stiffness and damping (N/m, N·m/rad; N·s/m,\n"
+    "# N·m·s/rad) on every arm, so the robots' Table 1 compares one controller; max_dt keeps\n"
+    "# it stable, and at max_dt the paper suite runs ok on every engine with every claim\n"
+    "# holding (results/robots): nothing measured asks for other gains\n"
+    '# (docs/model-reference.md, "Gains per robot").\n'
 )
 
 
@@ -102,7 +115,7 @@ PANDA = Recipe(
         "# max_dt: the scenarios' K_d = 500 on a rotational task inertia of 0.10 kg·m² (the\n"
         "# Indy7's: 0.48) makes dt·K_d/λ_min = 5.1 at 1 ms, past the explicit step's limit of 2\n"
         "# (every law diverges within 3 ms; 0.5 ms too); 0.2 ms gives 1.02, the Indy7's 1.05 at\n"
-        "# 1 ms, with the paper's gains unchanged (docs/model-reference.md).\n"
+        "# 1 ms, with the paper's gains unchanged (docs/model-reference.md).\n" + GAINS_NOTE
     ),
 )
 UR10 = Recipe(
@@ -144,7 +157,7 @@ UR10 = Recipe(
         "# max_dt: the scenarios' K_d = 500 on a rotational task inertia λ_min(Λ) of 0.085 kg·m²\n"
         "# at plane_circle's start makes dt·K_d/λ_min = 5.9 at 1 ms and 3.0 at 0.5 ms (every law\n"
         "# diverges within 5 ms at either); 0.175 ms gives 1.03, the Indy7's 1.05 at 1 ms, with\n"
-        "# the paper's gains unchanged (docs/model-reference.md).\n"
+        "# the paper's gains unchanged (docs/model-reference.md).\n" + GAINS_NOTE
     ),
     urdf_note=(
         "Meshes stripped, the world root link and the x-forward ee_link frame dropped; the "
