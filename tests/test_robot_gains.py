@@ -163,3 +163,24 @@ def test_the_main_command_runs_and_records_the_robots_gains(tmp_path):
     assert cfg["controllers"]["gic"]["K_d"] == K_D and cfg["dt"] == 0.000175
     assert cfg["controllers"]["gufic"]["force_tank"]["initial"] == 12.0
     assert run["controller"]["config"]["K_d"] == K_D  # what the controller ran with
+
+
+def test_a_sweeps_robot_axis_keeps_the_scenarios_gains(tmp_path):
+    """A sweep variant names its robot in the document, as a file does: the robot's table is
+    not applied (docs/sweeps.md); a sweep gives per-robot gains by an axis of its own."""
+    pytest.importorskip("mujoco", reason="the mujoco engine is not installed")
+    from gufic_bench.sweep.runs import spec_of
+    from gufic_bench.sweep.variants import load_sweep
+
+    d = _arm(tmp_path)
+    sweep = tmp_path / "robots.toml"
+    sweep.write_text(
+        'name = "robots"\nscenario = "plane_regulation"\nbackends = ["mujoco"]\n'
+        'controllers = ["gic"]\n[set]\nduration = 0.01\n'
+        f'[[axis]]\nkey = "robot"\nvalues = ["{d}"]\nzip = "robot"\n'
+        '[[axis]]\nkey = "dt"\nvalues = [0.000175]\nzip = "robot"\n'
+    )
+    (task,) = load_sweep(sweep).tasks
+    assert task.doc["controllers"]["gic"]["K_d"] == [500.0] * 6
+    sc = spec_of(task).scenario
+    assert sc.scene.own_robot and sc.controllers["gic"].K_d == (500.0,) * 6
