@@ -15,8 +15,9 @@ import pytest
 from gufic_bench.base.errors import ScenarioError
 from gufic_bench.base.paths import SCENARIO_DIR
 from gufic_bench.commands.sweep import main_sweep
+from gufic_bench.orchestration import suite
+from gufic_bench.run.identity import identity
 from gufic_bench.sweep import docpath, load_sweep
-from gufic_bench.sweep import runs as sweep_runs
 
 #: Columns a run computes (not its wall time): equal, as written text, however it was run.
 METRICS = [
@@ -114,16 +115,17 @@ def test_resume_runs_only_the_missing_runs(baseline, sweep_dir, tmp_path, monkey
     stored = sorted((baseline / "runs").glob("*.json"))
     for p in stored[2:]:  # as if a first invocation stopped after 4 of the 6 runs
         (out / "runs" / p.name).write_bytes(p.read_bytes())
-    calls: list[str] = []
-    real = sweep_runs.execute
+    calls: list[str] = []  # the identities of the runs that ran (a sweep runs through the suite)
+    real = suite.run
 
-    def counting(task):
-        calls.append(task.run_id)
-        return real(task)
+    def counting(spec, **kw):
+        calls.append(identity(spec)["sha256"])
+        return real(spec, **kw)
 
-    monkeypatch.setattr(sweep_runs, "execute", counting)
+    monkeypatch.setattr(suite, "run", counting)
     assert main_sweep(args) == 0
-    assert sorted(calls) == sorted(p.stem for p in stored[:2])
+    missing = [json.loads(p.read_text())["identity"]["sha256"] for p in stored[:2]]
+    assert sorted(calls) == sorted(missing)
     pd.testing.assert_frame_equal(_csv(out)[METRICS], _csv(baseline)[METRICS])
     assert json.loads((out / "manifest.json").read_text())["counts"]["ran_now"] == 2
     calls.clear()
@@ -139,23 +141,25 @@ def test_interrupted_sweep_keeps_finished_runs_and_resumes(
     out = tmp_path / "killed"
     args = [str(sweep_dir / "small.toml"), "--out", str(out), "--jobs", "1", "--batch", "1",
             "--quiet"]  # fmt: skip
-    real = sweep_runs.execute
+    real = suite.run
     calls: list[str] = []
 
-    def interrupted_after_two(task):
+    def interrupted_after_two(spec, **kw):
         if len(calls) == 2:
             raise KeyboardInterrupt
-        calls.append(task.run_id)
-        return real(task)
+        calls.append(identity(spec)["sha256"])
+        return real(spec, **kw)
 
-    monkeypatch.setattr(sweep_runs, "execute", interrupted_after_two)
+    monkeypatch.setattr(suite, "run", interrupted_after_two)
     assert main_sweep(args) == 2
     assert "run the same command again" in capsys.readouterr().err
     assert len(list((out / "runs").glob("*.json"))) == 2 and not (out / "sweep.csv").exists()
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no temp files
     first = list(calls)
     calls.clear()
-    monkeypatch.setattr(sweep_runs, "execute", lambda task: calls.append(task.run_id) or real(task))
+    monkeypatch.setattr(
+        suite, "run", lambda spec, **kw: calls.append(identity(spec)["sha256"]) or real(spec, **kw)
+    )
     assert main_sweep(args) == 0
     assert len(calls) == 4 and not set(calls) & set(first)
     assert len(_csv(out)) == 6
@@ -274,3 +278,33 @@ def test_a_list_of_presets_runs_every_variant_under_each(sweep_dir, tmp_path):
     path.write_text(path.read_text().replace('"paper"]', '"exact"]'))  # GIC has no "exact"
     with pytest.raises(ScenarioError, match="preset"):
         load_sweep(path)
+
+
+def test_a_run_that_raises_is_an_error_row_run_again_on_resume(sweep_dir, tmp_path, monkeypatch):
+    """A local sweep runs through the main command's suite: a run that raises there is a failed
+    row stored with ``error: true``, and the next invocation runs it again (and only it)."""
+    out = tmp_path / "raises"
+    args = [str(sweep_dir / "small.toml"), "--out", str(out), "--jobs", "1", "--batch", "1",
+            "--quiet"]  # fmt: skip
+    real = suite.run
+    calls: list[str] = []
+    raised: list[str] = []
+
+    def first_raises(spec, **kw):
+        calls.append(identity(spec)["sha256"])
+        if not raised:
+            raised.append(calls[-1])
+            raise RuntimeError("a broken plug-in")
+        return real(spec, **kw)
+
+    monkeypatch.setattr(suite, "run", first_raises)
+    assert main_sweep(args) == 1  # a failed run, as the main command
+    records = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
+    errors = [r for r in records if r["error"]]
+    assert len(records) == 6 and len(errors) == 1
+    assert errors[0]["summary"]["reason"].startswith("error: ") and "a broken plug-in" in (
+        errors[0]["summary"]["reason"]
+    )
+    calls.clear()
+    assert main_sweep(args) == 0
+    assert calls == raised

@@ -127,6 +127,7 @@ def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0) -> Run
         spec=spec, status="failed", reason=f"error: {exc_text(exc, 'the run')}",
         metrics=dict.fromkeys((m.name for m in all_metrics()), math.nan), steps=0,
         sim_time_s=0.0, wall_time_s=elapsed, config=config, contact_model=model, preset=preset,
+        raised=True,
     )  # fmt: skip
 
 

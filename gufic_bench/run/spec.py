@@ -94,6 +94,9 @@ class RunResult:
     #: Seconds numba spent compiling the control laws (or loading them from its cache) during
     #: the run: not part of ``wall_time_s``.
     compile_s: float = 0.0
+    #: The run raised before it had a record: its row is an error, not a result (a sweep runs
+    #: it again when started again).
+    raised: bool = False
 
     @property
     def steps_per_s(self) -> float:

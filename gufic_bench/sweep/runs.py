@@ -1,10 +1,10 @@
-"""Running the tasks of a sweep: one task in a worker process (or on a Dask worker), a local
-fork pool, a Dask cluster, and progress lines on stderr."""
+"""Running the tasks of a sweep: locally through the main command's suite (its pool and lockstep
+batches, :func:`gufic_bench.orchestration.suite.run_all`), one task on a Dask worker, a Dask
+cluster, and progress lines on stderr."""
 
 from __future__ import annotations
 
 import copy
-import os
 import platform
 import sys
 import time
@@ -43,27 +43,10 @@ def spec_of(task: RunTask):
     return RunSpec(sc, task.controller, task.backend, task.contact_model, task.preset, task.member)
 
 
-def execute_batch(job: tuple[list[RunTask], int]) -> list[dict[str, Any]]:
-    """The tasks of one lockstep batch (gufic_bench.run.lockstep) on ``threads`` threads, as
-    :func:`execute` would record them one by one; a batch that raises is run task by task."""
-    from gufic_bench.run.lockstep import run_lockstep
-
-    tasks, threads = job
-    if len(tasks) == 1:
-        return [execute(tasks[0])]
-    t0 = time.perf_counter()
-    try:
-        results = run_lockstep([spec_of(t) for t in tasks], None, threads)
-    except Exception:  # find which task it was: each alone records its own error
-        return [execute(t) for t in tasks]
-    share = (time.perf_counter() - t0) / len(tasks)
-    return [_record(t, r, None, share) for t, r in zip(tasks, results, strict=True)]
-
-
 def _record(task: RunTask, result, exc: Exception | None, elapsed: float) -> dict[str, Any]:
     """The stored record of ``task``: its result's summary row, or a failed row for ``exc``."""
-    if result is not None:
-        row, versions, error = result.summary_row(), dict(result.engine_versions), False
+    if result is not None:  # a run that raised is an error row, run again on resume
+        row, versions, error = result.summary_row(), dict(result.engine_versions), result.raised
     else:  # a result, not a crash of the sweep
         row = {
             "scenario": task.scenario, "controller": task.controller, "backend": task.backend,
@@ -125,43 +108,27 @@ class SweepProgress:
 def run_local(
     tasks: Sequence[RunTask], jobs: int, on_record: Callable[[dict], None], batch: int = 1
 ) -> list[str]:
-    """Run ``tasks`` serially (jobs 1) or on a fork pool, runs of one engine model in lockstep
-    batches of at most ``batch`` (gufic_bench.run.lockstep); returns the runs that were lost."""
-    from gufic_bench.orchestration.suite import default_jobs, pool_context, worker_init
+    """Run ``tasks`` as the main command runs its specs (:func:`gufic_bench.orchestration.suite.run_all`:
+    serially or on its fork pool, runs of one engine model in lockstep batches of at most
+    ``batch``); each finished run's record goes to ``on_record``. A task whose scenario document
+    does not parse is recorded as an error at once. Returns the runs that were lost (none: a
+    local run that raises is a failed row)."""
+    from gufic_bench.orchestration.suite import Progress, run_all
 
-    jobs_: list[tuple[list[RunTask], int]] = [([t], 1) for t in tasks]
-    if batch > 1:
-        from gufic_bench.run.lockstep import spread
-
-        batches = spread(_batches(tasks, batch), jobs)
-        workers = max(1, min(jobs, len(batches)))
-        threads = max(1, default_jobs() // workers)
-        jobs_ = [([tasks[i] for i in g], threads) for g in batches]
-    if jobs <= 1 or len(jobs_) <= 1:
-        for job in jobs_:
-            for rec in execute_batch(job):
-                on_record(rec)
-        return []
-    ctx = pool_context()
-    with ctx.Pool(min(jobs, len(jobs_)), initializer=worker_init, initargs=(os.getpid(),)) as pool:
-        for recs in pool.imap_unordered(execute_batch, jobs_, chunksize=1):
-            for rec in recs:
-                on_record(rec)
-    return []
-
-
-def _batches(tasks: Sequence[RunTask], cap: int) -> list[list[int]]:
-    """Task indices in lockstep batches (a task whose scenario does not parse: alone)."""
-    from gufic_bench.run.lockstep import groups
-
-    specs, alone = [], []
-    for i, t in enumerate(tasks):
+    specs, owners = [], []
+    for t in tasks:
         try:
-            specs.append((i, spec_of(t)))
-        except Exception:
-            alone.append([i])
-    found = groups([s for _, s in specs], cap)
-    return [[specs[j][0] for j in g] for g in found] + alone
+            specs.append(spec_of(t))
+        except Exception as exc:  # a result, not a crash of the sweep
+            on_record(_record(t, None, exc, 0.0))
+            continue
+        owners.append(t)
+
+    def on_result(i: int, result) -> None:
+        on_record(_record(owners[i], result, None, result.wall_time_s))
+
+    run_all(specs, jobs, Progress(len(specs), enabled=False), None, on_result, batch)
+    return []
 
 
 def dask_distributed():
