@@ -7,7 +7,11 @@ on. A limit file may cover any subset of the metrics; one that names a metric no
 a controller, engine or preset that does not exist, or one run twice is refused, naming the file
 and the key. A ``[[run]]`` may name its scenario's file
 (``scenario_file``, relative to the thresholds file) for a scenario that is not built in, and
-may carry no limits at all (``check --update`` fills them in).
+may carry no limits at all (``check --update`` fills them in). A ``[[run]]`` may name a
+``robot`` (a registered robot's name, gufic_bench/config/robot.py): the scenario run on that
+robot as ``--robot`` runs it (its runs are named ``<scenario>.<robot>``); without the key, or
+naming the scenario's own robot, the run is the scenario's own robot's, as before. An unknown
+robot is refused like an unknown controller.
 
 The file is rewritten with tomlkit (:func:`write_thresholds`): comments and the order of the
 runs already in it are kept, only the limits, the runs added and ``[meta]`` change.
@@ -57,12 +61,21 @@ class Limits:
     #: The scenario's file as the thresholds file names it (relative to that file), for a
     #: scenario that is not built in; None: the built-in scenario ``scenario``.
     scenario_file: str | None = None
+    #: The robot the scenario runs on (a registered robot's name, as ``--robot`` takes it);
+    #: None: the scenario's own robot.
+    robot: str | None = None
+
+    @property
+    def run_scenario(self) -> str:
+        """The name the runs of these limits carry: the scenario's, ``<scenario>.<robot>`` on
+        another robot than its own (gufic_bench.config.scenario, ``--robot``)."""
+        return self.scenario if self.robot is None else f"{self.scenario}.{self.robot}"
 
     @property
     def run_id(self) -> str:
         """The id of the run these limits hold (gufic_bench.run.spec.run_id), the id every
         member of an ensemble of it shares."""
-        return run_id(self.scenario, self.controller, self.backend, self.contact_model,
+        return run_id(self.run_scenario, self.controller, self.backend, self.contact_model,
                       self.preset)  # fmt: skip
 
 
@@ -93,13 +106,16 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
         ident[3] = _model_name(r, ident[2], ident[3])
         preset = r.string("preset", "") or None
         scenario_file = r.string("scenario_file", "") or None
+        robot = r.string("robot", "") if r.has("robot") else None
         upper = _limits(r.table("max", {}), allowed_max)
         lower = _limits(r.table("min", {}), allowed_min)
         r.done()
         _check_names(r, ident[1], ident[2], preset)
+        if robot is not None:
+            robot = _robot_key(r, path, ident[0], scenario_file, robot)
         if is_default_preset(ident[1], preset):
             preset = None
-        lim = Limits(*ident, upper, lower, preset, scenario_file)
+        lim = Limits(*ident, upper, lower, preset, scenario_file, robot)
         first = seen.get(lim.run_id)
         if first is not None:  # the second would silently win, or a rewrite keep the first
             raise ScenarioError(file, f"run[{i}]", f"one [[run]] per run (run[{first}] is "
@@ -124,6 +140,27 @@ def _check_names(r: Reader, controller: str, backend: str, preset: str | None) -
         if preset not in presets:
             raise r.fail("preset", f"a preset of controller '{controller}' ({words(presets)})",
                          preset)  # fmt: skip
+
+
+def _robot_key(
+    r: Reader, path: Path, scenario: str, scenario_file: str | None, robot: str
+) -> str | None:  # fmt: skip
+    """A run's ``robot``: a registered robot's name (anything else is a mistake in the file,
+    exit 2), None where it is the scenario's own robot (the same run as without the key)."""
+    from gufic_bench.base.paths import SCENARIO_DIR
+    from gufic_bench.base.schema import SAFE_NAME
+    from gufic_bench.config.robot import resolve_robot, robot_folder, robot_names
+
+    names = robot_names()
+    if not SAFE_NAME.fullmatch(robot) or robot not in names:
+        raise r.fail("robot", f"the name of a registered robot ({words(names)})", robot)
+    source = path.parent / scenario_file if scenario_file else SCENARIO_DIR / f"{scenario}.toml"
+    try:  # the scenario's own robot; a scenario that cannot be read is refused when it runs
+        own = read_toml(source, "scenario file").get("robot")
+        own_folder = resolve_robot(str(source), "robot", own, source.parent)
+    except (BenchError, OSError, TypeError, AttributeError):
+        return robot
+    return None if own_folder.resolve() == robot_folder(robot).resolve() else robot
 
 
 def _meta(r: Reader) -> dict:
@@ -186,7 +223,7 @@ def judge(limits: Iterable[Limits], rows: Mapping[str, Mapping | list[Mapping]])
             continue
         for row in found if isinstance(found, list) else [found]:
             m = _float(row.get("member"))
-            rid = run_id(lim.scenario, lim.controller, lim.backend, lim.contact_model,
+            rid = run_id(lim.run_scenario, lim.controller, lim.backend, lim.contact_model,
                          lim.preset, None if math.isnan(m) else int(m))  # fmt: skip
             if row["status"] != "ok":
                 out.append(Verdict(rid, f"status ({row.get('reason')})", math.nan, math.nan,
@@ -249,7 +286,9 @@ def new_limits(
     (scenario, controller, preset, backend, contact model, metric, time step) -> error, the
     error of a study at the runs' own time step only) and the floor. Rounded
     outward to 4 significant digits; every run must have status ok. ``scenario_files``: the
-    file to name for a scenario that is not built in (scenario name -> path)."""
+    file to name for a scenario that is not built in (scenario name -> path). A row with a
+    ``_robot`` (a scenario run on another robot than its own) gets limits with that ``robot``
+    for its scenario ``_scenario`` (the name without ``.<robot>``)."""
     files = scenario_files or {}
     out = []
     allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
@@ -263,7 +302,9 @@ def new_limits(
         groups.setdefault(row_id(row), []).append(row)
     for members in groups.values():
         row = members[0]
-        cell = tuple(str(row[k]) for k in KEYS)
+        robot = row.get("_robot") or None
+        scenario = str(row.get("_scenario") or row["scenario"]) if robot else str(row["scenario"])
+        cell = (scenario, *(str(row[k]) for k in KEYS[1:]))
         upper, lower = {}, {}
         for kind, names in (("max", allowed_max), ("min", allowed_min)):
             for k in names:
@@ -284,7 +325,7 @@ def new_limits(
         preset = row.get("preset")
         default = is_default_preset(str(row["controller"]), preset)
         out.append(Limits(*cell, upper, lower, None if default else str(preset),
-                          files.get(str(row["scenario"]))))  # fmt: skip
+                          files.get(scenario) or files.get(str(row["scenario"])), robot))  # fmt: skip
     return out
 
 
@@ -299,7 +340,8 @@ def merge(old: list[Limits], new: list[Limits]) -> list[Limits]:
 HEADER = """\
 Regression limits for `python -m gufic_bench check` (gufic_bench/analysis/limits.py, docs/plugins.md).
 Upper limits on errors, lower limits on margins (tank minima), per scenario x controller x
-backend x contact model (x preset, when not the controller's default). Rewrite from fresh runs:
+backend x contact model (x preset, when not the controller's default; x robot, when not the
+scenario's own). Rewrite from fresh runs:
 check --thresholds FILE --update; from a result directory: check DIR --thresholds FILE --update
 (its runs replace or join the ones here). Comments in this file are kept on rewrite."""
 
@@ -330,10 +372,11 @@ def _run_table(l: Limits, old: tomlkit.items.Table | None) -> tomlkit.items.Tabl
         _drop_trailing_blank_lines(t)
     for k in KEYS:
         t[k] = getattr(l, k)
-    for key, value in (("preset", l.preset), ("scenario_file", l.scenario_file)):
+    for key, value in (("preset", l.preset), ("scenario_file", l.scenario_file),
+                       ("robot", l.robot)):  # fmt: skip
         if value is not None:
             t[key] = value
-        elif key in t and key == "preset":
+        elif key in t and key in ("preset", "robot"):
             del t[key]
     for key, limits in (("max", l.upper), ("min", l.lower)):
         was = t.get(key)
@@ -379,7 +422,8 @@ def write_thresholds(
     existing = doc.get("run")
     for t in existing if isinstance(existing, tomlkit.items.AoT) else []:
         try:
-            key = Limits(*(str(t[k]) for k in KEYS), preset=t.get("preset")).run_id
+            key = Limits(*(str(t[k]) for k in KEYS), preset=t.get("preset"),
+                         robot=t.get("robot")).run_id  # fmt: skip
         except KeyError:
             continue
         old.setdefault(key, t)

@@ -1,5 +1,5 @@
 """``python -m gufic_bench check [DIR] [--thresholds PATH] [--update [--margin M]]
-[--controller NAMES] [--scenario NAMES]``.
+[--controller NAMES] [--scenario NAMES] [--contact-model NAMES]``.
 
 ``check`` runs exactly what the thresholds file covers (gufic_bench/analysis/limits.py), prints every
 metric beside its limit and exits 1 naming each breach (a failed run is a breach too).
@@ -9,7 +9,12 @@ fresh runs (``check --update``) or from DIR's rows (``check DIR --update``, whic
 adds those runs' limits and keeps the others): upper = value·(1 + margin), lower =
 value·(1 − margin). A thresholds file that does not exist yet is created by ``--update``: with
 DIR, for the runs DIR holds; without, for the runs of ``--scenario`` (default: the paper suite)
-on every engine. ``--controller`` and ``--scenario`` keep only those runs, in every mode. The
+on every engine. ``--controller``, ``--scenario`` and ``--contact-model`` (names, or
+``default``: each engine's default model of the scenario) keep only those runs, in every mode.
+A run of a scenario on another robot than its own (a ``[[run]]``'s ``robot``) is rerun on that
+robot; in DIR it is matched to limits naming that robot only (by id and by its scenario's
+document), a run of DIR without limits is named "not covered", and ``DIR --update`` writes the
+``robot`` of such runs. The
 package's own limits file is rewritten only from a checkout of the repository; an installed
 package names the file to write (``--thresholds MINE.toml``).
 """
@@ -48,11 +53,15 @@ DEFAULT_PATH = THRESHOLDS
 
 
 def specs_for(path: Path, limits: list[Limits]) -> list[RunSpec]:
-    """The runs a thresholds file covers (a run's preset, or the controller's default); a
-    ``scenario_file`` is read relative to the thresholds file."""
-    scenarios = {}
+    """The runs a thresholds file covers (a run's preset, or the controller's default; its
+    robot, or the scenario's own); a ``scenario_file`` is read relative to the thresholds
+    file."""
+    scenarios: dict = {}
     for i, l in enumerate(limits):
         where = l.scenario_file or l.scenario
+        source = path.parent / l.scenario_file if l.scenario_file else l.scenario
+        if where in scenarios and (where, l.robot) not in scenarios:
+            scenarios[where, l.robot] = load_scenario(source, robot=l.robot)
         if where not in scenarios:
             key = f"run[{i}].scenario_file" if l.scenario_file else f"run[{i}].scenario"
             source = path.parent / l.scenario_file if l.scenario_file else l.scenario
@@ -65,8 +74,11 @@ def specs_for(path: Path, limits: list[Limits]) -> list[RunSpec]:
             if sc.name != l.scenario:
                 raise ScenarioError(str(path), key, f"the file of scenario '{l.scenario}' "
                                     f"(it holds '{sc.name}')", where)  # fmt: skip
+            scenarios[where, None] = sc
+            if l.robot is not None:
+                scenarios[where, l.robot] = load_scenario(source, robot=l.robot)
     return [
-        RunSpec(scenarios[l.scenario_file or l.scenario], l.controller, l.backend,
+        RunSpec(scenarios[l.scenario_file or l.scenario, l.robot], l.controller, l.backend,
                 l.contact_model, l.preset)
         for l in limits
     ]  # fmt: skip
@@ -192,8 +204,48 @@ def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
     rows = df.to_dict("records")
     for row, run in zip(rows, manifest["runs"], strict=True):
         row["_run"] = run if isinstance(run, dict) else {}
+        row["_scenario"], row["_robot"] = _scenario_and_robot(row)
     versions = manifest.get("versions")
     return rows, versions if isinstance(versions, dict) else {}
+
+
+def _scenario_and_robot(row: dict) -> tuple[str, str | None]:
+    """A result directory's run as a thresholds file names it: (scenario, robot), the robot
+    None where the run is of its scenario's own robot. A run of a scenario put on another
+    registered robot (``--robot``, named ``<scenario>.<robot>``) is (scenario, robot); the
+    scenario's own robot is read from the file the run recorded (else the built-in's)."""
+    from gufic_bench.commands.attribute import robot_name
+    from gufic_bench.config.robot import resolve_robot, robot_folder, robot_names
+
+    name, run = str(row["scenario"]), row.get("_run") or {}
+    robot = robot_name(run)
+    if not name.endswith(f".{robot}") or robot not in robot_names():
+        return name, None
+    base = name[: -len(robot) - 1]
+    recorded = run.get("scenario_file")
+    for source in ([Path(recorded)] if recorded else []) + [SCENARIO_DIR / f"{base}.toml"]:
+        try:
+            from gufic_bench.base.schema import read_toml
+
+            own = read_toml(source, "scenario file").get("robot")
+            folder = resolve_robot(str(source), "robot", own, source.parent)
+        except (BenchError, OSError, TypeError, AttributeError):
+            continue
+        if folder.resolve() == robot_folder(robot).resolve():
+            return name, None  # a scenario whose own robot is this one, named so
+        return base, robot
+    return base, robot
+
+
+def _source(thresholds: Path, lim: Limits) -> str:
+    """The scenario file (or built-in name) of a thresholds run."""
+    return str(thresholds.parent / lim.scenario_file) if lim.scenario_file else lim.scenario
+
+
+def _row_source(row: dict) -> str:
+    """The scenario file a result directory's run recorded, else its built-in scenario."""
+    recorded = (row.get("_run") or {}).get("scenario_file")
+    return str(recorded) if recorded and Path(recorded).is_file() else str(row["_scenario"])
 
 
 def _first_difference(a, b, path: str = "") -> str | None:
@@ -228,13 +280,13 @@ def _content_mismatch(row: dict, lim: Limits, thresholds: Path, cache: dict) -> 
     if not isinstance(doc, dict):
         return None
     where = lim.scenario_file or lim.scenario
-    if where not in cache:
+    if (where, lim.robot) not in cache:
         source = thresholds.parent / lim.scenario_file if lim.scenario_file else lim.scenario
         try:
-            cache[where] = plain(dict(load_scenario(source).raw))
+            cache[where, lim.robot] = plain(dict(load_scenario(source, robot=lim.robot).raw))
         except ScenarioError:
-            cache[where] = None
-    own = cache[where]
+            cache[where, lim.robot] = None
+    own = cache[where, lim.robot]
     if own is None:  # the limits name a file that is not here: by name, as before, said once
         if where not in cache.setdefault("_noted", set()):
             cache["_noted"].add(where)
@@ -276,6 +328,9 @@ def main_check(argv: list[str]) -> int:
     )  # fmt: skip
     ap.add_argument("--controller", default=None,
                     help="comma list: only the runs of these controllers")  # fmt: skip
+    ap.add_argument("--contact-model", default=None,
+                    help="comma list of contact model names, 'default' for each engine's default "
+                    "of the scenario: only the runs on these")  # fmt: skip
     ap.add_argument("--scenario", default=None,
                     help="comma list of scenario names or files: only their runs (with --update "
                     "and no thresholds file yet: the scenarios to run)")  # fmt: skip
@@ -301,19 +356,41 @@ def main_check(argv: list[str]) -> int:
     controllers, scenarios = _names(args.controller), _names(args.scenario)
     names = _scenario_names(scenarios)
 
-    def kept(scenario: str, controller: str) -> bool:
-        return (names is None or scenario in names) and (
+    models = _names(args.contact_model)
+    defaults: dict = {}
+
+    def on_model(model: str, backend: str, source) -> bool:
+        """Selected by --contact-model ("default": the scenario's default on the engine)."""
+        if models is None or model in models:
+            return True
+        if "default" not in models:
+            return False
+        if source not in defaults:
+            try:
+                defaults[source] = load_scenario(source).scene.contact
+            except (BenchError, OSError):
+                defaults[source] = {}
+        spec = defaults[source].get(backend)
+        return spec is not None and spec.default == model
+
+    def kept(controller: str, *scenario: str) -> bool:
+        """Selected by --controller and --scenario (a scenario on another robot: by its own
+        name or as ``<scenario>.<robot>``)."""
+        return (names is None or any(s in names for s in scenario)) and (
             controllers is None or controller in controllers
         )
 
     exists = args.thresholds.exists()
     meta, limits = load_thresholds(args.thresholds) if exists or not args.update else ({}, [])
-    chosen = [l for l in limits if kept(l.scenario, l.controller)]
+    chosen = [l for l in limits if kept(l.controller, l.scenario, l.run_scenario)
+              and on_model(l.contact_model, l.backend, _source(args.thresholds, l))]  # fmt: skip
     jobs = args.jobs or default_jobs()
     specs: list[RunSpec] = []
     if args.result_dir is not None:
         rows, versions = _directory_rows(args.result_dir)
-        rows = [r for r in rows if kept(str(r["scenario"]), str(r["controller"]))]
+        rows = [r for r in rows
+                if kept(str(r["controller"]), str(r["_scenario"]), str(r["scenario"]))
+                and on_model(str(r["contact_model"]), str(r["backend"]), _row_source(r))]  # fmt: skip
         if not rows:
             raise BenchError(
                 f"{args.result_dir}: no run of it is selected by --scenario/--controller"
@@ -326,12 +403,17 @@ def main_check(argv: list[str]) -> int:
                     raise BenchError(f"{args.thresholds}: none of its engines is installed")
             specs = specs_for(args.thresholds, chosen)
         else:
-            specs = [sp for sp in default_specs(scenarios) if kept(sp.scenario.name, sp.controller)]
+            specs = [sp for sp in default_specs(scenarios) if kept(sp.controller, sp.scenario.name)
+                     and on_model(sp.contact_model, sp.backend, sp.scenario.file)]  # fmt: skip
         if not specs:
             raise BenchError(
                 f"{args.thresholds}: no run of it is selected by --scenario/--controller"
             )
         rows, versions = _fresh_rows(specs, jobs, args.quiet)
+        origin = {l.run_scenario: l for l in chosen}
+        for r in rows:  # a run on another robot than its scenario's: its limits name the robot
+            l = origin.get(str(r["scenario"]))
+            r["_scenario"], r["_robot"] = (l.scenario, l.robot) if l else (r["scenario"], None)
     if args.update:
         skipped: set[str] = set()
         if args.skip_failed:
@@ -394,6 +476,10 @@ def main_check(argv: list[str]) -> int:
             else:
                 del by_id[lim.run_id]
     covered = [l for l in limits if l.run_id in by_id] if args.result_dir is not None else limits
+    limited = {l.run_id for l in limits}
+    # a run of DIR without limits (another robot's run among them: never judged by the limits
+    # of the scenario's own robot) is named, not silently left out
+    uncovered = {i: len(rs) for i, rs in by_id.items() if i not in limited}
     if not covered:
         if unmatched:
             raise BenchError(f"{args.result_dir}: none of its runs is a run {args.thresholds} has "
@@ -410,6 +496,9 @@ def main_check(argv: list[str]) -> int:
         say(f"note: limits were set on {k} {old}; this is {k} {new}")
     for line in unmatched:
         say(f"note: not judged: {line}")
+    if uncovered:
+        say(f"note: not covered: {sum(uncovered.values())} runs of {args.result_dir} have no "
+            f"limits in {args.thresholds}: {', '.join(uncovered)}")  # fmt: skip
     if args.result_dir is not None and len(covered) < len(limits):
         say(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
             f"{args.result_dir}")  # fmt: skip
