@@ -29,6 +29,7 @@ def _limits(tmp_path, engines: tuple[str, ...]):
     head, *runs = DEFAULT_PATH.read_text().split("[[run]]")
     defaults = {"mujoco": "published", "drake": "point_tamsi"}
     mine = [r for r in runs if '"plane_circle"' in r and 'controller = "gic"' in r
+            and "robot =" not in r  # the Indy7's runs
             and any(f'backend = "{e}"' in r and f'contact_model = "{defaults[e]}"' in r
                     for e in engines)]  # fmt: skip
     assert len(mine) == len(engines)

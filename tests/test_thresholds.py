@@ -19,7 +19,9 @@ def test_committed_thresholds_pass_on_fresh_runs(tmp_path, capsys):
     """The committed limits of the plane circle's runs on MuJoCo's published model hold on a
     fresh run of them (CI's `check` step runs every committed limit)."""
     head, *runs = DEFAULT_PATH.read_text().split("[[run]]")
-    mine = [r for r in runs if '"plane_circle"' in r and '"published"' in r]
+    # the Indy7's runs (the robot cells run at a fifth of its step)
+    mine = [r for r in runs if '"plane_circle"' in r and '"published"' in r
+            and "robot =" not in r]  # fmt: skip
     assert len(mine) >= 3  # GUFIC, GIC, UFIC
     path = tmp_path / "thresholds.toml"
     path.write_text("[[run]]".join([head, *mine]))
