@@ -44,7 +44,7 @@ def test_an_engine_not_installed_is_named_and_its_cells_left_unjudged(tmp_path, 
     assert main(["check", "--thresholds", str(path), "--jobs", "1", "--quiet"]) == 0
     out, err = capsys.readouterr()
     (note,) = [line for line in err.splitlines() if "not judged" in line]
-    assert "1 runs on drake" in note and "plane_circle__gic__drake__point_tamsi" in note
+    assert "1 run on drake" in note and "plane_circle__gic__drake__point_tamsi" in note
     assert "within limits" in out and "drake" not in out.split("within limits")[0].split("\n")[-1]
 
 

@@ -96,7 +96,7 @@ def installed_only(limits: list[Limits]) -> list[Limits]:
             missing[b] = BACKENDS.install_hint(b) or one_line(exc)
     for b, hint in missing.items():
         cells = [l.run_id for l in limits if l.backend == b]
-        say(f"note: check: {len(cells)} runs on {b} not judged, its package is not installed "
+        say(f"note: check: {_runs(len(cells))} on {b} not judged, its package is not installed "
             f"({hint}): {', '.join(cells)}")  # fmt: skip
     return [l for l in limits if l.backend not in missing]
 
@@ -497,10 +497,11 @@ def main_check(argv: list[str]) -> int:
     for line in unmatched:
         say(f"note: not judged: {line}")
     if uncovered:
-        say(f"note: not covered: {sum(uncovered.values())} runs of {args.result_dir} have no "
-            f"limits in {args.thresholds}: {', '.join(uncovered)}")  # fmt: skip
+        say(f"note: not covered: {_runs(sum(uncovered.values()))} of {args.result_dir} "
+            f"{_have(sum(uncovered.values()))} no limits in {args.thresholds}: {', '.join(uncovered)}")  # fmt: skip
     if args.result_dir is not None and len(covered) < len(limits):
-        say(f"note: {len(limits) - len(covered)} runs of {args.thresholds} are not in "
+        say(f"note: {_runs(len(limits) - len(covered))} of {args.thresholds} "
+            f"{'is' if len(limits) - len(covered) == 1 else 'are'} not in "
             f"{args.result_dir}")  # fmt: skip
     breaches = [v for v in verdicts if not v.ok]
     for v in breaches:
@@ -521,3 +522,12 @@ def _check_writable(path: Path) -> None:
                          "or name a file in an existing folder")  # fmt: skip
     if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
         raise BenchError(f"--thresholds {path}: cannot be written (permission denied)")
+
+
+def _runs(n: int) -> str:
+    """``n`` runs in words: "1 run", "3 runs"."""
+    return f"{n} run" if n == 1 else f"{n} runs"
+
+
+def _have(n: int) -> str:
+    return "has" if n == 1 else "have"
