@@ -23,6 +23,7 @@ from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
 from gufic_bench.base.errors import DuplicateEntry, EntryUnavailable, UnknownEntry
+from gufic_bench.base.schema import words
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,21 @@ class Registry:
 
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and name in self.entries()
+
+    def table_names(self, r) -> list[str]:
+        """The keys of the TOML table that reader ``r`` (:class:`gufic_bench.base.schema.Reader`)
+        reads, one sub-table per registered entry (``[controllers.<name>]``); a key that names
+        no registered entry is refused naming the file and the key."""
+        registered = self.names()
+        for name in r.data:
+            if name not in registered:
+                raise r.fail(
+                    name,
+                    f"a table of a registered {self.what} ({words(registered)}; is the package that "
+                    f"provides '{name}' installed?)",
+                    None,
+                )
+        return list(r.data)
 
     def load(self, name: str) -> Any:
         """The object registered as ``name``; a :class:`BenchError` that says what to do when

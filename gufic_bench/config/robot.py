@@ -141,16 +141,8 @@ def _controllers(r: Reader) -> Mapping[str, Mapping[str, Any]]:
     if not r.has("controllers"):
         return MappingProxyType({})
     t = r.table("controllers")
-    registered = CONTROLLERS.names()
     out: dict[str, Mapping[str, Any]] = {}
-    for name in list(t.data):
-        if name not in registered:
-            raise t.fail(
-                name,
-                f"a table of a registered controller ({words(registered)}; is the package that "
-                f"provides '{name}' installed?)",
-                None,
-            )
+    for name in CONTROLLERS.table_names(t):
         sub = t.table(name)
         out[name] = MappingProxyType(copy.deepcopy(dict(sub.data)))
     t.done()

@@ -23,7 +23,7 @@ from gufic_bench.base import schema
 from gufic_bench.base.errors import ScenarioError
 from gufic_bench.base.paths import SCENARIO_DIR, scenario_files
 from gufic_bench.base.registry import CONTROLLERS
-from gufic_bench.base.schema import Reader, read_toml, words
+from gufic_bench.base.schema import Reader, read_toml
 from gufic_bench.config.contact import load_library, merge_contact
 from gufic_bench.config.robot import ROBOT_FILE, RobotDescription, load_robot, resolve_robot
 from gufic_bench.config.scene import Scene
@@ -108,16 +108,8 @@ def _sensor(r: Reader) -> SensorNoise:
 
 
 def _controllers(r: Reader) -> dict[str, Any]:
-    registered = CONTROLLERS.names()
     out: dict[str, Any] = {}
-    for name in list(r.data):
-        if name not in registered:
-            raise r.fail(
-                name,
-                f"a table of a registered controller ({words(registered)}; is the package that "
-                f"provides '{name}' installed?)",
-                None,
-            )
+    for name in CONTROLLERS.table_names(r):
         t = r.table(name)
         out[name] = CONTROLLERS.load(name).read_config(t)
         t.done()
