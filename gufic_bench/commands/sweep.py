@@ -39,7 +39,7 @@ from gufic_bench.store.provenance import entries_used, plugins_used
 from gufic_bench.store.results import git_commit, package_versions
 from gufic_bench.sweep import runs
 from gufic_bench.sweep.spec import RunTask
-from gufic_bench.sweep.store import lookup, store_record
+from gufic_bench.sweep.store import adopt, lookup, store_record
 from gufic_bench.sweep.table import sweep_frame
 from gufic_bench.sweep.variants import load_sweep
 
@@ -70,7 +70,9 @@ def sweep_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("file", type=Path, help="sweep file (TOML), e.g. sweeps/convergence.toml")
     ap.add_argument(
-        "--out", type=out_option, default=None,
+        "--out",
+        type=out_option,
+        default=None,
         help="result directory (default: runs/sweeps/<name>)",
     )
     ap.add_argument(
@@ -190,7 +192,10 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     _mark_partial(out, argv, sweep)  # until the last run is stored and the manifest rewritten
     records: dict[str, dict] = {}
     todo: list[RunTask] = []
-    stale: list[str] = []
+    adopted, stale = adopt(runs_dir, sweep.tasks)  # records stored under older ids
+    if adopted:
+        note(f"sweep {sweep.name}: {adopted} stored runs had ids of an older scheme; each is "
+             "stored under its run's id now")  # fmt: skip
     for t in sweep.tasks:
         rec, why = lookup(runs_dir, t)
         if rec is None:

@@ -5,7 +5,8 @@ A run's identity has named parts, each hashed on its own so that a mismatch can 
 changed: the scenario document as parsed, the contact model's resolved parameters, the robot
 description's files, the controller's resolved configuration and preset, every other field of
 the :class:`~gufic_bench.run.spec.RunSpec` (read generically, so a field added to it is covered
-without a change here), the package version, and the source of every plug-in module the run
+without a change here; not a sweep's ``variant``, whose values the scenario document already
+holds and which only names the run), the package version, and the source of every plug-in module the run
 uses that is not part of gufic_bench (its controller, metrics, surface kinds, trajectory kind
 and engine). Built-in code is covered by the package version.
 """
@@ -126,8 +127,10 @@ def _identity(spec: RunSpec) -> dict[str, str]:
     name, params = sc.scene.contact_params(spec.backend, spec.contact_model)
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))
     record = controller_record(spec)
-    fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name != "scenario"}
-    fields |= {"contact_model": name, "preset": record["preset"]}  # as resolved: None is the default
+    fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)
+              if f.name not in ("scenario", "variant")}  # fmt: skip
+    # as resolved: None is the default
+    fields |= {"contact_model": name, "preset": record["preset"]}
     code = {m: h for m in plugin_modules(spec) if (h := module_sha(m)) is not None}
     parts = {
         "scenario": sha(_plain(dict(sc.raw))),

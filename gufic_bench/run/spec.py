@@ -1,5 +1,5 @@
 """What one run is and what it gave: :class:`RunSpec` (scenario, controller, engine, contact
-model, preset, ensemble member) and :class:`RunResult` (status, metrics, steps, configuration),
+model, preset, ensemble member, a sweep's variant) and :class:`RunResult` (status, metrics, steps, configuration),
 the records every layer above the runner passes around."""
 
 from __future__ import annotations
@@ -7,15 +7,20 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from gufic_bench.config.scenario import Scenario
 from gufic_bench.controllers import is_default_preset
+from gufic_bench.run.identity import sha
 
 
 @dataclass(frozen=True)
 class RunSpec:
     """What to run (``preset`` None: the controller's default preset; ``member`` None: the
-    cell's own start, k: member k of an ensemble, gufic_bench/run/ensemble.py).
+    cell's own start, k: member k of an ensemble, gufic_bench/run/ensemble.py; ``variant``
+    None: a run of the main command, else the key paths a sweep set in the scenario document
+    and their values, its axes' and its ``[set]`` table's, which name the run in its id only:
+    the scenario already holds them, so the run's identity does not read them).
 
     ``contact_model`` None is resolved here, once, to the scenario's default model of the engine
     (it stays None only for an engine the scenario has no contact table for, which then picks its
@@ -28,6 +33,7 @@ class RunSpec:
     contact_model: str | None = None
     preset: str | None = None
     member: int | None = None
+    variant: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.contact_model is None:
@@ -39,7 +45,7 @@ class RunSpec:
     def run_id(self) -> str:
         """A file-name-safe identifier (:func:`run_id`)."""
         return run_id(self.scenario.name, self.controller, self.backend, self.contact_model,
-                      self.preset, self.member)  # fmt: skip
+                      self.preset, self.member, self.variant)  # fmt: skip
 
 
 def run_id(
@@ -49,14 +55,18 @@ def run_id(
     contact_model: str | None,
     preset: str | None = None,
     member: int | None = None,
+    variant: Mapping[str, Any] | None = None,
 ) -> str:
-    """A run's identifier: scenario__controller__backend__contact[__preset][__mK], the contact
-    model "default" when None, the preset only when it is not the controller's default (its
-    first), the member k of an ensemble as ``__m`` and three digits."""
+    """A run's identifier: scenario__controller__backend__contact[__preset][__mK][__variant],
+    the contact model "default" when None, the preset only when it is not the controller's
+    default (its first), the member k of an ensemble as ``__m`` and three digits, and a sweep's
+    variant (:class:`RunSpec`) as the first 12 hex digits of its
+    :func:`~gufic_bench.run.identity.sha`. A run of the main command has no variant."""
     cm = contact_model or "default"
     suffix = "" if is_default_preset(controller, preset) else f"__{preset}"
     m = "" if member is None else f"__m{member:03d}"
-    return f"{scenario}__{controller}__{backend}__{cm}{suffix}{m}"
+    v = "" if variant is None else f"__{sha(dict(variant))[:12]}"
+    return f"{scenario}__{controller}__{backend}__{cm}{suffix}{m}{v}"
 
 
 def _missing(x) -> bool:

@@ -36,11 +36,13 @@ def execute(task: RunTask) -> dict[str, Any]:
 
 
 def spec_of(task: RunTask):
-    """The task's RunSpec (its scenario parsed from the task's document)."""
+    """The task's RunSpec (its scenario parsed from the task's document): its run id is the
+    task's."""
     from gufic_bench.run.spec import RunSpec
 
     sc = parse_scenario(copy.deepcopy(task.doc), task.file)
-    return RunSpec(sc, task.controller, task.backend, task.contact_model, task.preset, task.member)
+    return RunSpec(sc, task.controller, task.backend, task.contact_model, task.preset, task.member,
+                   task.variant)  # fmt: skip
 
 
 def _record(task: RunTask, result, exc: Exception | None, elapsed: float) -> dict[str, Any]:
@@ -63,6 +65,7 @@ def _record(task: RunTask, result, exc: Exception | None, elapsed: float) -> dic
             "contact_model": task.contact_model,
             "controller": task.controller,
             "preset": task.preset,
+            "member": task.member,
             "scenario_sha256": task.scenario_sha256,
             "identity": task.identity,
             "summary": row,

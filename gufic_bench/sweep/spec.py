@@ -62,6 +62,9 @@ class RunTask:
     member: int | None = None
     #: What produces the run (gufic_bench/run/identity.py): a stored run is reused while it is equal.
     identity: dict[str, str] = field(default_factory=dict, repr=False)
+    #: The key paths the sweep sets and their values, its axes' and its ``[set]`` table's: the
+    #: RunSpec's variant, which names the run in its id (gufic_bench.run.spec.run_id).
+    variant: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)

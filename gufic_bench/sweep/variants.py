@@ -22,6 +22,8 @@ from gufic_bench.config.scenario import (
     parse_scenario,
     resolve_scenario_path,
 )
+from gufic_bench.run.identity import sha
+from gufic_bench.run.spec import run_id
 from gufic_bench.store.columns import METRIC_COLUMNS, default_figure_metrics
 from gufic_bench.sweep import docpath
 from gufic_bench.sweep.docpath import Missing, set_path
@@ -35,7 +37,6 @@ from gufic_bench.sweep.spec import (
     combinations,
     fixed_of,
 )
-from gufic_bench.sweep.store import run_id, sha
 
 #: Substrings of a loader's "expected" text that mean "this key does not exist here".
 _UNKNOWN_KEY_HINTS = ("a known key", "an option of this controller")
@@ -238,7 +239,8 @@ def load_sweep(path: str | Path) -> Sweep:
         if m not in METRIC_COLUMNS():
             raise top.fail("metrics", f"summary metrics ({', '.join(METRIC_COLUMNS())})", m)
     wall_fig = top.boolean("wall_time_figure", False)
-    members = top.integer("ensemble", 1, positive=True)  # runs per variant (gufic_bench/run/ensemble.py)
+    # runs per variant (gufic_bench/run/ensemble.py)
+    members = top.integer("ensemble", 1, positive=True)
     fixed = fixed_of(file, data.get("set", {}), controllers)
     axes = axes_of(file, data.get("axis"), controllers)
     for ax in axes:
@@ -267,7 +269,7 @@ def load_sweep(path: str | Path) -> Sweep:
             raise ScenarioError(file, "scenario", "scenarios with different names", base_sc.name)
         scenarios[base_sc.name] = base_sc.file
         models = _contact_models(file, base_sc, backends, wanted_models)
-        check_names(file, base_sc, backends, models, ctrls)
+        check_names(file, base_sc, backends, models, ctrls, presets, members)
         for key, (paths, v) in fixed.items():  # the fixed overrides, one by one
             where = f"set.{key}"
             existed = _apply(file, key, where, base, paths, v, base_sc)
@@ -319,16 +321,15 @@ def load_sweep(path: str | Path) -> Sweep:
             for pr in presets:
                 if pr is not preset:
                     _check_variant(doc, base_sc.file, {}, ctrls, pr)
+                variant = fixed_values | combo
                 for b in backends:
                     for m in models[b]:
                         for c in ctrls:
-                            named = pr or controller_class(c).presets[0]
-                            rid = run_id(base_sc.name, combo, b, m, c, named, fixed_values)
                             for k in range(members) if members > 1 else (None,):
-                                tid = rid if k is None else f"{rid}__m{k:03d}"
-                                ident = identity(RunSpec(sc, c, b, m, pr, member=k))
-                                tasks.append(RunTask(tid, base_sc.name, combo, b, m, c, pr, doc,
-                                                     base_sc.file, digest, k, ident))  # fmt: skip
+                                spec = RunSpec(sc, c, b, m, pr, k, variant)
+                                tasks.append(RunTask(spec.run_id, base_sc.name, combo, b, m, c, pr,
+                                                     doc, base_sc.file, digest, k, identity(spec),
+                                                     variant))  # fmt: skip
     ids = [t.run_id for t in tasks]
     if len(set(ids)) != len(ids):  # pragma: no cover - distinct values make distinct ids
         raise ScenarioError(file, "axis", "combinations that differ")
@@ -338,17 +339,30 @@ def load_sweep(path: str | Path) -> Sweep:
     )  # fmt: skip
 
 
-def check_names(file: str, sc: Scenario, backends, models: dict, controllers) -> None:
-    """The sweep's run ids of scenario ``sc`` fit in a file name (store.run_id)."""
+def check_names(
+    file: str,
+    sc: Scenario,
+    backends,
+    models: dict,
+    controllers,
+    presets: Sequence[str | None] = (None,),
+    members: int = 1,
+) -> None:
+    """The sweep's run ids of scenario ``sc`` fit in a file name (gufic_bench.run.spec.run_id:
+    under each preset, with the last member's suffix, and a variant's 12 hex digits, which
+    every variant has the length of)."""
     from gufic_bench.store.outdir import MAX_RUN_ID
 
+    k = members - 1 if members > 1 else None
     for b in backends:
         for m in models[b]:
             for c in controllers:
-                rid = run_id(sc.name, {}, b, m, c, "")
-                if len(rid.encode()) > MAX_RUN_ID:
-                    raise ScenarioError(file, "scenario", f"names that make run ids of at most "
-                                        f"{MAX_RUN_ID} bytes (they name files)", rid[:60] + "...")  # fmt: skip
+                for pr in presets:
+                    rid = run_id(sc.name, c, b, m, pr, k, {})
+                    if len(rid.encode()) > MAX_RUN_ID:
+                        raise ScenarioError(file, "scenario", f"names that make run ids of at "
+                                            f"most {MAX_RUN_ID} bytes (they name files)",
+                                            rid[:60] + "...")  # fmt: skip
 
 
 def _preflight(file: str, sc: Scenario, backend: str, model: str, combo: dict) -> None:
