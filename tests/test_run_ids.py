@@ -1,0 +1,170 @@
+"""One run-id scheme and one hash for the main command and ``sweep``: a sweep run's id is the
+main command's id of its spec plus ``__`` and 12 hex digits of the hash of its variant; the
+main command's ids are those of before; a sweep directory stored with the older ids resumes."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
+from gufic_bench.config.scenario import load_scenario
+from gufic_bench.orchestration import suite
+from gufic_bench.run.identity import identity, sha
+from gufic_bench.run.spec import RunSpec, row_run_id, run_id
+from gufic_bench.sweep import load_sweep, store
+from gufic_bench.sweep.runs import spec_of
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def short_scenario(d: Path) -> Path:
+    text = (SCENARIO_DIR / "plane_regulation.toml").read_text()
+    for old, new in (
+        ('name = "plane_regulation"', 'name = "reg"'),
+        ("duration = 6.0", "duration = 0.05"),
+    ):
+        assert old in text
+        text = text.replace(old, new, 1)
+    (d / "reg.toml").write_text(text)
+    return d / "reg.toml"
+
+
+SWEEP = """name = "ids"
+scenario = "reg.toml"
+controllers = ["gufic", "gic"]
+preset = ["published", "paper"]
+ensemble = 2
+
+[set]
+"start.perturb_position_m" = 0.001
+
+[[axis]]
+key = "dt"
+values = [0.001, 0.0005]
+"""
+
+
+def test_a_main_command_run_keeps_its_id():
+    sc = load_scenario("plane_circle")
+    assert RunSpec(sc, "gufic", "mujoco").run_id == "plane_circle__gufic__mujoco__published"
+    assert RunSpec(sc, "gufic", "pybullet", None, "exact", 3).run_id == (
+        "plane_circle__gufic__pybullet__rigid__exact__m003"
+    )
+    assert (
+        run_id("plane_circle", "gic", "mujoco", None, "published")
+        == "plane_circle__gic__mujoco__default"
+    )
+    row = {"scenario": "plane_circle", "controller": "gufic", "backend": "drake",
+           "contact_model": "point_tamsi", "preset": "published", "member": 7.0}  # fmt: skip
+    assert row_run_id(row) == "plane_circle__gufic__drake__point_tamsi__m007"
+
+
+def test_a_sweep_run_id_is_the_main_command_id_of_its_spec_and_its_variant(tmp_path):
+    short_scenario(tmp_path)
+    (tmp_path / "ids.toml").write_text(SWEEP)
+    sweep = load_sweep(tmp_path / "ids.toml")
+    assert len(sweep.tasks) == 2 * 2 * 2 * 2  # dt x controllers x presets x members
+    for t in sweep.tasks:
+        assert t.variant == {"start.perturb_position_m": 0.001, "dt": t.axes["dt"]}
+        spec = spec_of(t)
+        assert spec.run_id == t.run_id
+        plain = RunSpec(spec.scenario, t.controller, t.backend, t.contact_model, t.preset, t.member)
+        assert t.run_id == f"{plain.run_id}__{sha(t.variant)[:12]}"
+        assert identity(spec) == identity(plain) == t.identity  # the variant names, not identifies
+    gufic = [t.run_id for t in sweep.tasks if t.controller == "gufic" and t.axes["dt"] == 0.001]
+    hashed = sha({"dt": 0.001, "start.perturb_position_m": 0.001})[:12]
+    assert gufic == [f"reg__gufic__mujoco__published__m000__{hashed}",
+                     f"reg__gufic__mujoco__published__m001__{hashed}",
+                     f"reg__gufic__mujoco__published__paper__m000__{hashed}",
+                     f"reg__gufic__mujoco__published__paper__m001__{hashed}"]  # fmt: skip
+
+
+def test_there_is_one_hash():
+    assert store.sha is sha and not hasattr(store, "run_id")  # the store hashes with identity.sha
+    defined = [p.relative_to(REPO).as_posix() for p in sorted((REPO / "gufic_bench").rglob("*.py"))
+               if "\ndef sha(" in p.read_text()]  # fmt: skip
+    assert defined == ["gufic_bench/run/identity.py"]
+    sweep = load_sweep(REPO / "sweeps" / "causality.toml")
+    t = sweep.tasks[0]
+    assert t.scenario_sha256 == sha(t.doc)  # the sweep's hash of a variant is identity.sha
+    assert t.run_id.endswith("__" + sha(t.variant)[:12])
+
+
+def test_the_committed_sweep_tables_have_the_ids_the_code_makes():
+    sweep = load_sweep(REPO / "sweeps" / "causality.toml")
+    with open(REPO / "results" / "studies" / "causality" / "sweep.csv", newline="") as f:
+        committed = [r["run_id"] for r in csv.DictReader(f)]
+    assert sorted(committed) == sorted(t.run_id for t in sweep.tasks)
+    assert "plane_circle__gufic__mujoco__published__4181fe794496" in committed
+
+
+def test_a_sweep_whose_longest_run_id_is_too_long_for_a_file_name_is_refused(tmp_path, monkeypatch):
+    """The check before the variants are built counts the preset, the member and the variant."""
+    from gufic_bench.base.errors import ScenarioError
+    from gufic_bench.store import outdir
+
+    short_scenario(tmp_path)
+    (tmp_path / "ids.toml").write_text(SWEEP)
+    longest = max(len(t.run_id.encode()) for t in load_sweep(tmp_path / "ids.toml").tasks)
+    assert longest == len(b"reg__gufic__mujoco__published__paper__m001__0123456789ab")
+    monkeypatch.setattr(outdir, "MAX_RUN_ID", longest - 1)
+    with pytest.raises(ScenarioError, match=f"run ids of at most {longest - 1} bytes"):
+        load_sweep(tmp_path / "ids.toml")
+    monkeypatch.setattr(outdir, "MAX_RUN_ID", longest)
+    assert len(load_sweep(tmp_path / "ids.toml").tasks) == 16
+
+
+def test_a_sweep_stored_under_older_ids_is_adopted_on_resume(tmp_path, monkeypatch, capsys):
+    short_scenario(tmp_path)
+    sweep_file = tmp_path / "ids.toml"
+    sweep_file.write_text(SWEEP.replace('preset = ["published", "paper"]\nensemble = 2\n', ""))
+    out = tmp_path / "out"
+    args = ["sweep", str(sweep_file), "--out", str(out), "--jobs", "1", "--quiet"]
+    assert main(args) == 0
+    tasks = load_sweep(sweep_file).tasks
+    assert sorted(p.stem for p in (out / "runs").glob("*.json")) == sorted(t.run_id for t in tasks)
+    table = (out / "sweep.csv").read_text()
+    # As an older gufic_bench stored them: each under a hash of its parameters, without member.
+    old_ids = {}
+    for i, t in enumerate(tasks):
+        new = out / "runs" / f"{t.run_id}.json"
+        rec = json.loads(new.read_text())
+        del rec["member"]
+        old = f"reg__{t.controller}__{t.backend}__{t.contact_model}__{i:012x}"
+        rec["run_id"] = old_ids[t.run_id] = old
+        if i == 0:  # one whose identity is no longer the task's: it runs again
+            rec["identity"] = rec["identity"] | {"version": "0", "sha256": "0"}
+        (out / "runs" / f"{old}.json").write_text(json.dumps(rec))
+        new.unlink()
+    (out / "sweep.csv").unlink()
+    ran: list[str] = []
+    real = suite.run
+
+    def counting(spec, **kw):
+        ran.append(spec.run_id)
+        return real(spec, **kw)
+
+    monkeypatch.setattr(suite, "run", counting)
+    capsys.readouterr()
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert ran == [tasks[0].run_id]
+    assert f"{len(tasks) - 1} stored runs had ids of an older scheme" in err
+    assert f"1 stored runs run again: {tasks[0].run_id} (the gufic_bench version changed)" in err
+    stored = sorted(p.stem for p in (out / "runs").glob("*.json"))
+    assert stored == sorted([old_ids[tasks[0].run_id], *(t.run_id for t in tasks)])
+    for t in tasks[1:]:
+        rec = json.loads((out / "runs" / f"{t.run_id}.json").read_text())
+        assert rec["run_id"] == t.run_id and rec["member"] is None and rec["identity"] == t.identity
+    counts = json.loads((out / "manifest.json").read_text())["counts"]
+    assert (counts["from_cache"], counts["ran_now"]) == (len(tasks) - 1, 1)
+    lines = table.splitlines()
+    assert (out / "sweep.csv").read_text().splitlines()[0] == lines[0]
+    ran.clear()
+    assert main(args) == 0  # and once adopted, nothing runs or is adopted again
+    assert ran == [] and "older scheme" not in capsys.readouterr().err
