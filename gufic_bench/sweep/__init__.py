@@ -1,8 +1,8 @@
 """Parameter sweeps: ``python -m gufic_bench sweep FILE`` (docs/sweeps.md).
 
 :mod:`.spec` reads and validates a sweep file's axes; :mod:`.variants` builds and checks every
-run it asks for; :mod:`.docpath` edits
-scenario documents by dotted key paths; :mod:`.store` names and stores each run; :mod:`.runs`
+run it asks for (each named by gufic_bench.run.spec.run_id, with its variant); :mod:`.docpath`
+edits scenario documents by dotted key paths; :mod:`.store` stores each run; :mod:`.runs`
 executes runs on a local pool or a Dask cluster; :mod:`.table` writes sweep.csv; :mod:`.figures`
 draws them. The command line is :mod:`gufic_bench.commands.sweep`.
 """
