@@ -16,8 +16,8 @@ import pytest
 from gufic_bench.backends.mujoco.backend import MujocoBackend
 
 from gufic_bench.config.scenario import load_scenario
+from gufic_bench.config.start import start_configuration
 from gufic_bench.controllers import make_controller
-from gufic_bench.run.runner import _start_configuration
 
 FIELDS = ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench", "C", "J_b_dot")
 
@@ -51,7 +51,7 @@ def test_the_compiled_law_equals_the_plain_python_law(tmp_path, controller, pres
     backend = MujocoBackend(sc.scene)
     backend.enable_coriolis()
     ctrl = make_controller(controller, sc, preset)
-    s = backend.reset(_start_configuration(sc, backend)[0])
+    s = backend.reset(start_configuration(sc, backend.kinematics, backend.joint_limits).q0)
     ctrl.reset(s)
     rows: dict[str, list] = {k: [] for k in FIELDS}
     taus = []

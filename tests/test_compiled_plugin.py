@@ -118,13 +118,13 @@ def test_the_compiled_step_equals_the_plain_python_step_and_is_cached(pfc, tmp_p
     interpreters: the second loads the generated kernels from numba's cache."""
     from gufic_bench.backends.mujoco.backend import MujocoBackend
 
+    from gufic_bench.config.start import start_configuration
     from gufic_bench.controllers import make_controller
-    from gufic_bench.run.runner import _start_configuration
 
     sc = _scenario(2.0)
     backend = MujocoBackend(sc.scene)
     ctrl = make_controller("pfc", sc)
-    s = backend.reset(_start_configuration(sc, backend)[0])
+    s = backend.reset(start_configuration(sc, backend.kinematics, backend.joint_limits).q0)
     ctrl.reset(s)
     rows: dict[str, list] = {
         k: [] for k in ("t", "q", "qd", "p", "R", "J_b", "M", "bias", "wrench")

@@ -109,7 +109,7 @@ def test_gufic_equals_the_oracle_along_a_closed_loop(preset):
     torque."""
     from gufic_bench.backends.mujoco.backend import MujocoBackend
 
-    from gufic_bench.run.runner import _start_configuration
+    from gufic_bench.config.start import start_configuration
 
     sc = load_scenario("plane_circle")
     g = sc.controller_config("gufic")
@@ -117,7 +117,7 @@ def test_gufic_equals_the_oracle_along_a_closed_loop(preset):
     oracle = oracle_for(sc, g, preset)
     backend = MujocoBackend(sc.scene)
     backend.enable_coriolis()
-    q0 = _start_configuration(sc, backend)[0]
+    q0 = start_configuration(sc, backend.kinematics, backend.joint_limits).q0
     s = backend.reset(q0)
     ctrl.reset(s)
     oracle.reset(s, desired(sc, 0.0)[0])

@@ -39,9 +39,8 @@ from gufic_bench.base.errors import BenchError
 from gufic_bench.base.registry import CONTROLLERS
 from gufic_bench.base.schema import words
 from gufic_bench.commands.compile_time import SHORT_RUN_S, measure_compile_time
-from gufic_bench.config.ik import solve_ik, start_pose
 from gufic_bench.config.scenario import Scenario, load_scenario
-from gufic_bench.config.task import scene_guess
+from gufic_bench.config.start import start_configuration
 from gufic_bench.controllers import make_controller
 from gufic_bench.controllers.compiled import CompiledController
 from gufic_bench.maths import jit
@@ -93,10 +92,7 @@ def split_timing(
         except NotImplementedError:
             pass
         ctrl = make_controller(controller, scenario)
-        p0, R0 = start_pose(scenario.task)
-        q_guess = scene_guess(scenario.task.start, scenario.scene, len(backend.joint_limits[0]))
-        q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
-        s = backend.reset(q0)
+        s = backend.reset(start_configuration(scenario, backend.kinematics, backend.joint_limits).q0)
         ctrl.reset(s)
         clock = time.perf_counter
         t_ctrl = t_step = 0.0
@@ -139,12 +135,11 @@ def fused_timing(
         w = prepare(RunSpec(scenario, controller, backend_name, contact_model), backend)
         s = backend.reset(w.q0)
         w.ctrl.reset(s)
-        engine = backend.fused_engine() if fused.qualifies(w.ctrl) else None
-        if engine is None:
-            return float("nan"), float("nan")
         t0 = time.perf_counter()
-        out = fused.run_fused(w, engine, s, timed=True)
+        out = fused.run_fused(w, backend, s, timed=True)
         wall = time.perf_counter() - t0
+        if out is None:
+            return float("nan"), float("nan")
         return 1e6 * wall / out.steps, 1e6 * out.engine_s / out.steps
     finally:
         backend.close()
@@ -156,10 +151,7 @@ def bare_engine_us(
     """µs per bare engine step of the scenario's scene, from the IK start pose."""
     backend = load_backend(backend_name)(scenario.scene, contact_model)
     try:
-        p0, R0 = start_pose(scenario.task)
-        q_guess = scene_guess(scenario.task.start, scenario.scene, len(backend.joint_limits[0]))
-        q0, _ = solve_ik(backend.kinematics, p0, R0, q_guess, backend.joint_limits)
-        backend.reset(q0)
+        backend.reset(start_configuration(scenario, backend.kinematics, backend.joint_limits).q0)
         try:
             return 1e6 * backend.bare_step_seconds(steps) / steps
         except NotImplementedError:

@@ -11,6 +11,7 @@ from gufic_bench.controllers.base import Channel, Controller, joint_torque
 __all__ = [
     "Channel",
     "Controller",
+    "checked_controller_class",
     "controller_class",
     "default_preset",
     "is_default_preset",
@@ -24,14 +25,21 @@ def controller_class(name: str) -> type[Controller]:
     return CONTROLLERS.load(name)
 
 
-def make_controller(name: str, scenario, preset: str | None = None) -> Controller:
-    """Controller ``name`` for ``scenario`` (its task, its ``[controllers.<name>]`` table, dt)
-    with ``preset`` (None: the controller's default)."""
+def checked_controller_class(name: str, preset: str | None) -> type[Controller]:
+    """:func:`controller_class`, refused when ``preset`` (None: the default) is not one of its
+    presets."""
     cls = controller_class(name)
     if preset is not None and preset not in cls.presets:
         raise BenchError(
             f"controller '{name}' has no preset '{preset}' (its presets: {words(cls.presets)})"
         )
+    return cls
+
+
+def make_controller(name: str, scenario, preset: str | None = None) -> Controller:
+    """Controller ``name`` for ``scenario`` (its task, its ``[controllers.<name>]`` table, dt)
+    with ``preset`` (None: the controller's default)."""
+    cls = checked_controller_class(name, preset)
     return cls(scenario.task, scenario.controller_config(name), scenario.dt, preset)
 
 

@@ -23,32 +23,19 @@ import math
 import numpy as np
 import pandas as pd
 
-from gufic_bench.maths.se3 import exp_so3
+from gufic_bench.config.start import (  # noqa: F401  (the start's perturbation, named here too)
+    ENSEMBLE_SEED,
+    POSITION_STD_M,
+    ROTATION_STD_RAD,
+    perturb,
+    perturbation,
+)
 
-#: Standard deviations of a member's start perturbation, per world axis.
-POSITION_STD_M = 1e-6
-ROTATION_STD_RAD = 1e-5
-#: The seed every member's perturbation is drawn from, with the member's index.
-ENSEMBLE_SEED = 20261217
 #: Confidence level of the intervals.
 CONFIDENCE = 0.95
 #: The columns besides the metrics that tell a cell's members apart from other cells (sweeps
 #: add their axis columns).
 CELL_COLUMNS = ("scenario", "controller", "preset", "backend", "contact_model", "dt")
-
-
-def perturbation(member: int) -> tuple[np.ndarray, np.ndarray]:
-    """(δp in m, δθ in rad) of member ``member``: world-frame position and rotation vector."""
-    rng = np.random.default_rng([ENSEMBLE_SEED, member])
-    return rng.normal(0.0, POSITION_STD_M, 3), rng.normal(0.0, ROTATION_STD_RAD, 3)
-
-
-def perturb(p: np.ndarray, R: np.ndarray, member: int | None) -> tuple[np.ndarray, np.ndarray]:
-    """The start pose (p, R) of member ``member`` (None: the cell's own start, unchanged)."""
-    if member is None:
-        return p, R
-    dp, dtheta = perturbation(member)
-    return p + dp, exp_so3(dtheta) @ R
 
 
 def cell_columns(df: pd.DataFrame, metrics: list[str] = ()) -> list[str]:

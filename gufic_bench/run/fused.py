@@ -45,8 +45,8 @@ import numpy as np
 from gufic_bench.maths import jit as _jit
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.run.recorder import CHUNK, FIELD_SHAPES, STEP_RECORD
+from gufic_bench.run.stages import diverged
 from gufic_bench.seam import runfaults
-from gufic_bench.seam.backend import FusedEngine
 from gufic_bench.seam.batch import BatchState
 from gufic_bench.seam.runfaults import safe_set
 
@@ -61,15 +61,13 @@ STEPS_PER_CALL = 500
 @dataclass(frozen=True)
 class FusedOutcome:
     """Steps recorded, the safe-set verdict of the last state (0: inside), the joint speed it
-    found and its time, the engine's share of the loop's wall time (s; NaN unless timed), and
-    why the engine failed ("" if it did not)."""
+    found and its time, and the engine's share of the loop's wall time (s; NaN unless timed)."""
 
     steps: int
     verdict: int
     speed: float
     t: float
     engine_s: float
-    failure: str = ""
 
 
 #: The loop's text, one control step in its stages (``{record}``: the record's lines, generated
@@ -192,26 +190,30 @@ def qualifies(ctrl) -> bool:
     """Whether a run of ``ctrl`` can run fused on an engine that offers a kernel: the laws run
     compiled, the controller has a compiled batch law, its trajectory a compiled kernel, and
     the law needs no Coriolis terms (which the batched snapshot does not carry)."""
-    return (
-        ENABLED
-        and _jit.COMPILED
-        and type(ctrl).has_batch_law()
-        and not ctrl.needs_coriolis
-        and ctrl.trajectory.batch_kernel([ctrl.trajectory]) is not None
-    )
+    return _law_fuses(ctrl) and ctrl.trajectory.batch_kernel([ctrl.trajectory]) is not None
+
+
+def _law_fuses(ctrl) -> bool:
+    return ENABLED and _jit.COMPILED and type(ctrl).has_batch_law() and not ctrl.needs_coriolis
 
 
 def run_fused(
-    w, engine: FusedEngine, reset_state, progress=None, timed: bool = False
-) -> FusedOutcome:
-    """Run world ``w`` (:class:`gufic_bench.run.runner.World`, its controller reset at the snapshot
-    ``reset_state``) to its end or until it leaves the safe set, fused (module docstring)."""
+    w, backend, reset_state, progress=None, timed: bool = False
+) -> FusedOutcome | None:
+    """Run world ``w`` (:class:`gufic_bench.run.stages.World`, its controller reset at the
+    snapshot ``reset_state`` of ``backend``) to its end or until it leaves the safe set, fused
+    (module docstring); None, with nothing run, when the run cannot go fused (:func:`qualifies`,
+    and an engine that offers a kernel). A failure sets the world's status and reason, as the
+    stepped loop does; the record is closed at the last step."""
     ctrl, rec = w.ctrl, w.rec
-    sc = w.spec.scenario
-    n = sc.steps
+    engine = backend.fused_engine() if _law_fuses(ctrl) else None
+    traj = None if engine is None else ctrl.trajectory.batch_kernel([ctrl.trajectory])
+    if traj is None:
+        return None
+    traj_kernel, targs = traj
     cls = type(ctrl)
-    traj_kernel, targs = ctrl.trajectory.batch_kernel([ctrl.trajectory])
     loop = compiled_loop(engine.kernel, cls.law_kernel(), traj_kernel)
+    n = w.spec.scenario.steps
     s = reset_state
     cur = BatchState(**{name: np.array([getattr(s, name)], dtype=bool if name == "in_contact" else float)
                         for name in BatchState._fields})  # fmt: skip
@@ -227,7 +229,7 @@ def run_fused(
     timing = np.array([0.0, 1.0 if timed else 0.0])
     out = np.zeros(3)
     no_noise = np.zeros((0, 6))
-    k, verdict, speed, failure = 0, 0, 0.0, ""
+    k, verdict, speed = 0, 0, 0.0
     while k < n:
         if progress is not None:
             progress(k / n)
@@ -236,29 +238,25 @@ def run_fused(
         loop(k, k1, engine.args, cur, tau, P, S, O, targs, phi, gamma, Y, YD, noise, record,
              hist, lo, hi, runfaults.MAX_JOINT_SPEED, timing, out)  # fmt: skip
         done, verdict, speed = int(out[0]), int(out[1]), float(out[2])
-        _channels(cls, rec, hist, k, done)
+        if done > k:  # the declared channels of these steps, from the law's rows kept
+            j0 = k % CHUNK
+            values = cls.batch_values(hist[0][j0 : j0 + done - k], hist[1][j0 : j0 + done - k])
+            for c, v in zip(cls.channels, values, strict=True):
+                rec.channels[c.name][k:done] = v
         k = done
         t = float(cur.t[0])
         if engine.time() != t:  # MuJoCo resets its data on a bad state, time included
-            failure = (
-                f"the engine reset its state (its time {engine.time():.3f} s, the loop's {t:.3f} s)"
+            w.status, w.reason = "failed", (
+                f"engine failed at t={t:.3f} s: the engine reset its state (its time "
+                f"{engine.time():.3f} s, the loop's {t:.3f} s)"
             )
             break
         if verdict:
+            w.status, w.reason = "failed", diverged(verdict, speed, t)
             break
         if k % CHUNK == 0 and k < n:
             rec.close_chunk(k)
+    rec.close_chunk(k)
     engine.sync(cur)
     filt.y, filt.yd = Y[0].copy(), YD[0].copy()
-    return FusedOutcome(k, verdict, speed, float(cur.t[0]), timing[0] if timed else math.nan,
-                        failure)  # fmt: skip
-
-
-def _channels(cls, rec, hist, k0: int, k1: int) -> None:
-    """The declared channels of steps k0..k1 from the law's state and output rows kept."""
-    if k1 <= k0:
-        return
-    j0, j1 = k0 % CHUNK, k0 % CHUNK + (k1 - k0)
-    values = cls.batch_values(hist[0][j0:j1], hist[1][j0:j1])
-    for c, v in zip(cls.channels, values, strict=True):
-        rec.channels[c.name][k0:k1] = v
+    return FusedOutcome(k, verdict, speed, float(cur.t[0]), timing[0] if timed else math.nan)

@@ -126,7 +126,8 @@ def _identity(spec: RunSpec) -> dict[str, str]:
     name, params = sc.scene.contact_params(spec.backend, spec.contact_model)
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))
     record = controller_record(spec)
-    fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name != "scenario"}
+    fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)
+              if f.init and f.name != "scenario"}  # fmt: skip
     fields |= {"contact_model": name, "preset": record["preset"]}  # as resolved: None is the default
     code = {m: h for m in plugin_modules(spec) if (h := module_sha(m)) is not None}
     parts = {

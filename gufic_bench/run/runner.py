@@ -16,23 +16,17 @@ from pathlib import Path
 import numpy as np
 
 from gufic_bench.base.errors import BenchError
-from gufic_bench.config.ik import solve_ik, start_pose
-from gufic_bench.config.scenario import Scenario
-from gufic_bench.config.task import scene_guess
-from gufic_bench.controllers import make_controller
+from gufic_bench.config.start import start_configuration
 from gufic_bench.controllers.base import plain
 from gufic_bench.maths.jit import jit_seconds
 from gufic_bench.metrics import compute
 from gufic_bench.metrics.base import exc_text
 from gufic_bench.run import fused
-from gufic_bench.run.ensemble import perturb
-from gufic_bench.run.identity import identity
 from gufic_bench.run.loop import OneWorld, collector_paused, step_worlds
 from gufic_bench.run.plausibility import suspicion
 from gufic_bench.run.recorder import Recorder, write_timeseries
 from gufic_bench.run.spec import RunResult, RunSpec
-from gufic_bench.run.stages import World, diverged
-from gufic_bench.seam.backend import load_backend
+from gufic_bench.run.stages import World
 
 #: The deepest penetration of a tool geometry into the environment a start pose may have (m):
 #: a start in light contact is allowed, a start inside a surface is refused before anything runs.
@@ -44,9 +38,9 @@ def preflight(spec: RunSpec) -> None:
     environment there, then throw them away: a start pose out of reach or inside a surface (or
     any scene error) surfaces as a :class:`BenchError` before the first run starts."""
     sc = spec.scenario
-    backend = load_backend(spec.backend)(sc.scene, spec.contact_model)
+    backend = spec.backend_class(sc.scene, spec.contact_model)
     try:
-        q0 = _start_configuration(sc, backend, spec.member)[0]
+        q0 = start_configuration(sc, backend.kinematics, backend.joint_limits, spec.member).q0
         clearance = backend.start_clearance(q0)
     finally:
         backend.close()
@@ -59,21 +53,6 @@ def preflight(spec: RunSpec) -> None:
         )
 
 
-def _start_configuration(
-    sc: Scenario, backend, member: int | None = None
-) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(q0, IK residual, p0, R0) of the scenario's start pose (of ensemble member ``member``) on
-    this backend."""
-    lo, hi = backend.joint_limits
-    p0, R0 = perturb(*start_pose(sc.task), member)
-    q_guess = scene_guess(sc.task.start, sc.scene, len(lo))
-    try:
-        q0, ik_res = solve_ik(backend.kinematics, p0, R0, q_guess, (lo, hi))
-    except BenchError as exc:
-        raise BenchError(f"{sc.file}: key 'start': {exc}") from exc
-    return q0, ik_res, p0, R0
-
-
 def run(
     spec: RunSpec,
     progress: Callable[[float], None] | None = None,
@@ -81,43 +60,24 @@ def run(
 ) -> RunResult:
     """Build the backend, solve the start pose, run the closed loop, compute the metrics.
 
-    A run that diverges (non-finite state, a joint faster than ``MAX_JOINT_SPEED``, a joint at its
+    The loop runs fused where the controller and the engine allow (:mod:`gufic_bench.run.fused`),
+    else as the stepped loop's one-world case (:func:`gufic_bench.run.loop.step_worlds`). A run
+    that diverges (non-finite state, a joint faster than ``MAX_JOINT_SPEED``, a joint at its
     limit) stops early with ``status="failed"`` and a reason; a run the controller's own check
     fails (e.g. a tank below its lower bound) fails too. Bad input raises :class:`BenchError`
     before anything runs. ``progress``, if given, is called with the fraction of simulated time
     done every :data:`gufic_bench.run.loop.PROGRESS_EVERY` steps. With ``timeseries_path`` the
     run writes its time series there (gufic_bench/run/recorder.py).
     """
-    backend = load_backend(spec.backend)(spec.scenario.scene, spec.contact_model)
+    backend = spec.backend_class(spec.scenario.scene, spec.contact_model)
     try:
         return _run(spec, backend, progress, timeseries_path)
     finally:
         backend.close()
 
 
-def prepare(spec: RunSpec, backend) -> World:
-    """The controller, start configuration, sensor noise and empty record of a run on
-    ``backend`` (Coriolis terms switched on if the controller needs them)."""
-    sc = spec.scenario
-    ctrl = make_controller(spec.controller, sc, spec.preset)
-    q0, ik_res, p0, R0 = _start_configuration(sc, backend, spec.member)
-    if ctrl.needs_coriolis:
-        try:
-            backend.enable_coriolis()
-        except NotImplementedError as exc:
-            raise BenchError(f"preset '{ctrl.preset}': {exc}") from exc
-    rec = Recorder(sc.steps, len(q0), sc.dt, ctrl)
-    sn = sc.sensor
-    seed = sn.seed + (spec.member or 0)  # each member its own noise (gufic_bench/run/ensemble.py)
-    noise = np.random.default_rng(seed) if sn.force_std_n > 0 or sn.torque_std_nm > 0 else None
-    noise_std = np.array([sn.force_std_n] * 3 + [sn.torque_std_nm] * 3)
-    return World(spec, ctrl, rec, q0, ik_res, p0, R0, noise, noise_std, backend.joint_limits)
-
-
 def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunResult:
-    """The run on ``backend``: fused where the controller and the engine allow
-    (:mod:`gufic_bench.run.fused`), else the stepped loop's one-world case
-    (:func:`gufic_bench.run.loop.step_worlds`)."""
+    """The run on ``backend`` (:func:`run`)."""
     jit0 = jit_seconds()
     w = prepare(spec, backend)
     jit1 = jit_seconds()
@@ -125,20 +85,34 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
     with collector_paused():
         s = backend.reset(w.q0)
         w.ctrl.reset(s)
-        engine = backend.fused_engine() if fused.qualifies(w.ctrl) else None
-        if engine is not None:  # the whole loop compiled
-            out = fused.run_fused(w, engine, s, progress)
-            if out.failure:
-                w.status, w.reason = "failed", f"engine failed at t={out.t:.3f} s: {out.failure}"
-            elif out.verdict:
-                w.status, w.reason = "failed", diverged(out.verdict, out.speed, out.t)
-            w.rec.close_chunk(out.steps)
+        out = fused.run_fused(w, backend, s, progress)
+        if out is not None:  # the whole loop compiled
             m = out.steps
         else:
             (m,) = step_worlds(OneWorld(backend, spec.scenario.dt), [w], [s], progress)
         loop_s = time.perf_counter() - wall0 - (jit_seconds() - jit1)
     w.engine_log = backend.engine_log()
     return finish(w, m, loop_s, type(backend).versions(), timeseries_path, jit_seconds() - jit0)
+
+
+def prepare(spec: RunSpec, backend) -> World:
+    """The controller, start configuration, sensor noise and empty record of a run on
+    ``backend`` (Coriolis terms switched on if the controller needs them)."""
+    sc = spec.scenario
+    ctrl = spec.controller_class(sc.task, sc.controller_config(spec.controller), sc.dt, spec.preset)
+    if ctrl.needs_coriolis:
+        try:
+            backend.enable_coriolis()
+        except NotImplementedError as exc:
+            raise BenchError(f"preset '{ctrl.preset}': {exc}") from exc
+    limits = backend.joint_limits
+    rec = Recorder(sc.steps, len(limits[0]), sc.dt, ctrl)
+    sn = sc.sensor
+    seed = sn.seed + (spec.member or 0)  # each member its own noise (gufic_bench/run/ensemble.py)
+    noise = np.random.default_rng(seed) if sn.force_std_n > 0 or sn.torque_std_nm > 0 else None
+    noise_std = np.array([sn.force_std_n] * 3 + [sn.torque_std_nm] * 3)
+    st = start_configuration(sc, backend.kinematics, limits, spec.member)
+    return World(spec, ctrl, rec, st.q0, st.ik_residual, st.p0, st.R0, noise, noise_std, limits)
 
 
 def finish(
@@ -195,7 +169,7 @@ def finish(
         "start": {"q0": w.q0.tolist(), "ik_residual": w.ik_res, "p0": w.p0.tolist(),
                   "R0": w.R0.tolist()},
         "member": spec.member,
-        "identity": identity(spec),
+        "identity": spec.identity,
     }  # fmt: skip
     if w.engine_log:
         config["engine_log"] = w.engine_log

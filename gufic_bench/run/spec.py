@@ -9,7 +9,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from gufic_bench.config.scenario import Scenario
-from gufic_bench.controllers import is_default_preset
+from gufic_bench.controllers import checked_controller_class, is_default_preset
+from gufic_bench.run.identity import identity
+from gufic_bench.seam.backend import load_backend
 
 
 @dataclass(frozen=True)
@@ -17,10 +19,12 @@ class RunSpec:
     """What to run (``preset`` None: the controller's default preset; ``member`` None: the
     cell's own start, k: member k of an ensemble, gufic_bench/run/ensemble.py).
 
-    ``contact_model`` None is resolved here, once, to the scenario's default model of the engine
-    (it stays None only for an engine the scenario has no contact table for, which then picks its
-    own): every later step — the engine, the run id, the identity, lockstep's batches — reads the
-    name."""
+    Names are resolved here, once, when the spec is built: the engine and the controller to
+    their registered classes (``backend_class``, ``controller_class``; an unknown name or preset is
+    a :class:`~gufic_bench.base.errors.BenchError` here), and ``contact_model`` None to the
+    scenario's default model of the engine (it stays None only for an engine the scenario has no
+    contact table for, which then picks its own): every later step — the engine, the run id, the
+    identity, lockstep's batches — reads them."""
 
     scenario: Scenario
     controller: str
@@ -28,12 +32,25 @@ class RunSpec:
     contact_model: str | None = None
     preset: str | None = None
     member: int | None = None
+    #: The engine adapter registered as ``backend`` (resolved here, once).
+    backend_class: type = field(init=False, repr=False, compare=False)
+    #: The controller class registered as ``controller``, checked to have ``preset``.
+    controller_class: type = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.contact_model is None:
             table = self.scenario.scene.contact.get(self.backend)
             if table is not None:
                 object.__setattr__(self, "contact_model", table.default)
+        object.__setattr__(self, "backend_class", load_backend(self.backend))
+        object.__setattr__(self, "controller_class",
+                           checked_controller_class(self.controller, self.preset))  # fmt: skip
+
+    @property
+    def identity(self) -> dict[str, str]:
+        """What produces this run, as content hashes (:func:`gufic_bench.run.identity.identity`:
+        computed once and kept on the spec)."""
+        return identity(self)
 
     @property
     def run_id(self) -> str:

@@ -283,7 +283,7 @@ def check_engine(name: str, scenario: str = "plane_regulation", steps: int = 20)
     """The engine builds the scenario's scene, and its snapshots keep the seam's definitions
     where they can be checked without a second engine: shapes, finite values, t advancing by
     dt, M symmetric positive definite (the equivalence report checks the values)."""
-    from gufic_bench.run.runner import _start_configuration
+    from gufic_bench.config.start import start_configuration
 
     sc = load_scenario(scenario)
     cls = BACKENDS.load(name)
@@ -295,7 +295,7 @@ def check_engine(name: str, scenario: str = "plane_regulation", steps: int = 20)
     try:
         lo, hi = b.joint_limits
         assert lo.shape == hi.shape and np.all(lo < hi)
-        q0 = _start_configuration(sc, b)[0]
+        q0 = start_configuration(sc, b.kinematics, b.joint_limits).q0
         s = b.reset(q0)
         nq = len(q0)
         for k in range(steps + 1):

@@ -138,12 +138,13 @@ def check_robot_starts(robot: str) -> None:
     """Every built-in scenario's start: IK converges within the joint limits (MuJoCo's
     kinematics)."""
     from gufic_bench.backends.mujoco.backend import MujocoBackend
-    from gufic_bench.run.runner import _start_configuration
+    from gufic_bench.config.start import start_configuration
 
     for path in scenario_files():
         sc = load_scenario(path, robot)
         mb = MujocoBackend(sc.scene)
-        q0, residual, _, _ = _start_configuration(sc, mb)
+        st = start_configuration(sc, mb.kinematics, mb.joint_limits)
+        q0, residual = st.q0, st.ik_residual
         lo, hi = mb.joint_limits
         assert residual < TOL_IK, f"robot {robot}, {path.name}: IK residual {residual:.2e}"
         assert np.all(q0 >= lo) and np.all(q0 <= hi), f"robot {robot}, {path.name}: q0 off limits"
