@@ -19,12 +19,12 @@ import math
 import sys
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from gufic_bench import __version__
 
-if TYPE_CHECKING:
-    from gufic_bench.run.spec import RunSpec
+#: A :class:`gufic_bench.run.spec.RunSpec` (not imported: the spec module imports this one).
+RunSpec = Any
 
 #: What each part of an identity is, as a message names it when the part changed.
 PARTS = {
