@@ -20,12 +20,12 @@ import math
 import sys
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from gufic_bench import __version__
 
-if TYPE_CHECKING:
-    from gufic_bench.run.spec import RunSpec
+#: A :class:`gufic_bench.run.spec.RunSpec` (not imported: the spec module imports this one).
+RunSpec = Any
 
 #: What each part of an identity is, as a message names it when the part changed.
 PARTS = {
@@ -128,7 +128,7 @@ def _identity(spec: RunSpec) -> dict[str, str]:
     robot = sorted(p for p in Path(sc.scene.robot_dir).iterdir() if p.suffix in (".toml", ".urdf"))
     record = controller_record(spec)
     fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)
-              if f.name not in ("scenario", "variant")}  # fmt: skip
+              if f.init and f.name not in ("scenario", "variant")}  # fmt: skip
     # as resolved: None is the default
     fields |= {"contact_model": name, "preset": record["preset"]}
     code = {m: h for m in plugin_modules(spec) if (h := module_sha(m)) is not None}

@@ -10,8 +10,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from gufic_bench.config.scenario import Scenario
-from gufic_bench.controllers import is_default_preset
-from gufic_bench.run.identity import sha
+from gufic_bench.controllers import checked_controller_class, is_default_preset
+from gufic_bench.run.identity import identity, sha
+from gufic_bench.seam.backend import load_backend
 
 
 @dataclass(frozen=True)
@@ -22,10 +23,12 @@ class RunSpec:
     and their values, its axes' and its ``[set]`` table's, which name the run in its id only:
     the scenario already holds them, so the run's identity does not read them).
 
-    ``contact_model`` None is resolved here, once, to the scenario's default model of the engine
-    (it stays None only for an engine the scenario has no contact table for, which then picks its
-    own): every later step — the engine, the run id, the identity, lockstep's batches — reads the
-    name."""
+    Names are resolved here, once, when the spec is built: the engine and the controller to
+    their registered classes (``backend_class``, ``controller_class``; an unknown name or preset is
+    a :class:`~gufic_bench.base.errors.BenchError` here), and ``contact_model`` None to the
+    scenario's default model of the engine (it stays None only for an engine the scenario has no
+    contact table for, which then picks its own): every later step — the engine, the run id, the
+    identity, lockstep's batches — reads them."""
 
     scenario: Scenario
     controller: str
@@ -34,12 +37,25 @@ class RunSpec:
     preset: str | None = None
     member: int | None = None
     variant: Mapping[str, Any] | None = None
+    #: The engine adapter registered as ``backend`` (resolved here, once).
+    backend_class: type = field(init=False, repr=False, compare=False)
+    #: The controller class registered as ``controller``, checked to have ``preset``.
+    controller_class: type = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.contact_model is None:
             table = self.scenario.scene.contact.get(self.backend)
             if table is not None:
                 object.__setattr__(self, "contact_model", table.default)
+        object.__setattr__(self, "backend_class", load_backend(self.backend))
+        object.__setattr__(self, "controller_class",
+                           checked_controller_class(self.controller, self.preset))  # fmt: skip
+
+    @property
+    def identity(self) -> dict[str, str]:
+        """What produces this run, as content hashes (:func:`gufic_bench.run.identity.identity`:
+        computed once and kept on the spec)."""
+        return identity(self)
 
     @property
     def run_id(self) -> str:
