@@ -109,10 +109,8 @@ def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0,
     """A run that raised before it had a record: a failed result with the error as its
     reason and no figures (the other runs of the suite go on); ``compile_s`` numba's compile
     before it raised."""
-    from gufic_bench.controllers import default_preset
     from gufic_bench.metrics import all_metrics
     from gufic_bench.metrics.base import exc_text
-    from gufic_bench.run.identity import identity
 
     config: dict = {"run_id": spec.run_id, "scenario": spec.scenario.name,
                     "scenario_file": spec.scenario.file, "backend": spec.backend,
@@ -120,8 +118,8 @@ def error_result(spec: RunSpec, exc: BaseException, elapsed: float = 0.0,
     model, preset = spec.contact_model or "", spec.preset or ""
     try:
         model = spec.scenario.scene.contact_params(spec.backend, spec.contact_model)[0]
-        preset = preset or default_preset(spec.controller)
-        config["identity"] = identity(spec)
+        preset = preset or spec.controller_class.presets[0]
+        config["identity"] = spec.identity
     except Exception:  # what raised may be what these read (a broken plug-in)
         pass
     config["contact_model"], config["preset"] = model, preset

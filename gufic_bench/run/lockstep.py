@@ -26,7 +26,6 @@ from gufic_bench.run.runner import finish, prepare
 from gufic_bench.run.spec import RunResult, RunSpec
 from gufic_bench.run.stages import World, diverged
 from gufic_bench.seam import runfaults
-from gufic_bench.seam.backend import load_backend
 from gufic_bench.seam.runfaults import finite, safe_set, torque_problem
 from gufic_bench.trajectories.base import Trajectory
 
@@ -40,11 +39,9 @@ def batch_key(spec: RunSpec) -> tuple | None:
     contact model, and the controller (whose law then runs compiled over the batch; presets
     and gains may differ) — or None when the run cannot be batched: its engine has no lockstep,
     or its controller needs the Coriolis matrix, which batched snapshots do not carry."""
-    if not load_backend(spec.backend).batched:
+    if not spec.backend_class.batched:
         return None
-    from gufic_bench.controllers import controller_class
-
-    cls = controller_class(spec.controller)
+    cls = spec.controller_class
     if cls.reads_coriolis(spec.scenario.controller_config(spec.controller),
                           spec.preset or cls.presets[0]):  # fmt: skip
         return None
@@ -121,7 +118,7 @@ def run_lockstep(
     ``threads`` threads (0: every CPU)."""
     first = specs[0]
     jit0 = jit_seconds()
-    cls = load_backend(first.backend)
+    cls = first.backend_class
     sc = first.scenario
     n = len(specs)
     paths = list(timeseries_paths) if timeseries_paths is not None else [None] * n
