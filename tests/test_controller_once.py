@@ -70,13 +70,9 @@ def test_a_plugin_that_sets_needs_coriolis_itself_is_refused_in_a_batch():
             super().__init__(*a, **k)
             self.needs_coriolis = True
 
-    import gufic_bench.run.runner as runner
-
-    def sneaky(name, scenario, preset=None):
-        return Sneaky(scenario.task, scenario.controller_config(name), scenario.dt, preset)
-
     sc = dataclasses.replace(load_scenario("plane_circle"), duration=0.01)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(runner, "make_controller", sneaky)
-        with pytest.raises(BenchError, match="override reads_coriolis"):
-            run_lockstep([RunSpec(sc, "gic", "mujoco"), RunSpec(sc, "gic", "mujoco", member=1)])
+    specs = [RunSpec(sc, "gic", "mujoco"), RunSpec(sc, "gic", "mujoco", member=1)]
+    for spec in specs:  # the class the spec resolved "gic" to, swapped for the plug-in
+        object.__setattr__(spec, "controller_class", Sneaky)
+    with pytest.raises(BenchError, match="override reads_coriolis"):
+        run_lockstep(specs)
