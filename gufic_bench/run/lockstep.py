@@ -2,8 +2,9 @@
 (:mod:`gufic_bench.seam.batch`), each world with its own controller, start pose and record.
 
 Every world goes through the runner's own preparation and finish
-(:func:`gufic_bench.run.runner.prepare`, :func:`~gufic_bench.run.runner.finish`): the same controller
-calls, the same record, the same checks, so a world of a batch gives the run it would give
+(:func:`gufic_bench.run.runner.prepare`, :func:`~gufic_bench.run.runner.finish`) and the one loop
+(:func:`gufic_bench.run.loop.step_worlds`, with :class:`BatchLaw`'s compiled stages where every
+world runs one compiled law): the same controller calls, the same record, the same checks, so a world of a batch gives the run it would give
 alone (tests/test_lockstep.py). A world that diverges or ends stops stepping; the others go on.
 Each run's wall time is its share of the batch's (the batch's loop over its N worlds).
 """
@@ -20,7 +21,7 @@ import numpy as np
 from gufic_bench.base.errors import BenchError, is_storage_full
 from gufic_bench.maths.filters import zoh_batch
 from gufic_bench.maths.jit import jit, jit_seconds
-from gufic_bench.run.loop import BatchWorlds, collector_paused, step_worlds
+from gufic_bench.run.loop import BatchWorlds, PerWorld, collector_paused, step_worlds
 from gufic_bench.run.recorder import CHUNK, STEP_RECORD, Recorder, stacked_arrays
 from gufic_bench.run.runner import finish, prepare
 from gufic_bench.run.spec import RunResult, RunSpec
@@ -145,10 +146,7 @@ def run_lockstep(
         else:
             A = None
         jit1 = jit_seconds()
-        if A is None:
-            loop_s, steps = _loop(worlds, ws)
-        else:
-            loop_s, steps = _compiled_loop(worlds, ws, A)
+        loop_s, steps = _loop(worlds, ws, A)
         loop_s -= jit_seconds() - jit1  # the compile is reported beside, not in steps/s
         versions = worlds.versions()
         for w in ws:
@@ -185,107 +183,105 @@ def compiled_law(ws: list[World]) -> bool:
     return cls.has_batch_law() and all(type(w.ctrl) is cls for w in ws)
 
 
-def _loop(worlds, ws: list[World]) -> tuple[float, list[int]]:
-    """Every world's controller called in turn, the worlds stepped together: the stepped loop
-    (:func:`gufic_bench.run.loop.step_worlds`) on the batch; (the loop's wall time, steps per
-    world)."""
+def _loop(worlds, ws: list[World], A: dict | None) -> tuple[float, list[int]]:
+    """The loop (:func:`gufic_bench.run.loop.step_worlds`) over the batch's worlds, with every
+    world's law in one compiled call per step where ``A`` (the batch's stacked record) is given
+    (:class:`BatchLaw`), else each world's controller in turn (:class:`~gufic_bench.run.loop.
+    PerWorld`); (the loop's wall time, steps per world)."""
     wall0 = time.perf_counter()
+    if A is not None:
+        for x in A.values():  # the pages, once, now: faulting them in step by step costs 3-5x more
+            x.fill(0)
     with collector_paused():
         st = worlds.reset(np.array([w.q0 for w in ws]))
         states = [st.world(i) for i in range(len(ws))]
         for w, s in zip(ws, states, strict=True):
             w.ctrl.reset(s)
-        steps = step_worlds(BatchWorlds(worlds), ws, states)
+        if A is None:
+            stages = PerWorld(BatchWorlds(worlds), ws, states)
+        else:
+            stages = BatchLaw(worlds, ws, A, st)
+        steps = step_worlds(stages, ws)
     return time.perf_counter() - wall0, steps
 
 
-def _compiled_loop(worlds, ws: list[World], A: dict) -> tuple[float, list[int]]:
-    """:func:`_loop` with the law of every world in one compiled call per step
-    (:meth:`~gufic_bench.controllers.base.Controller.batch_law`), the F/T filters in another
-    and the record written for all worlds at once; each world's controller is reset as in a
-    serial run, and g_d(t) is its own trajectory's."""
-    n = len(ws)
-    cls = type(ws[0].ctrl)
-    law, values = cls.batch_law, cls.batch_values
-    channels = ["ch:" + c.name for c in cls.channels]
-    lengths = np.array([w.spec.scenario.steps for w in ws])
-    lo, hi = worlds.joint_limits
-    nq = len(ws[0].q0)
-    taus = np.zeros((n, nq))
-    Rd, pd, Vd, dVd = np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 6)), np.zeros((n, 6))
-    steps = np.zeros(n, dtype=np.int64)
-    wall0 = time.perf_counter()
-    for x in A.values():  # the pages, once, now: faulting them in step by step costs 3-5x more
-        x.fill(0)
-    with collector_paused():
-        st = worlds.reset(np.array([w.q0 for w in ws]))
-        for i, w in enumerate(ws):
-            w.ctrl.reset(st.world(i))
-        P, S, O = (np.array(x) for x in zip(*(w.ctrl.law_arrays() for w in ws), strict=True))
+class BatchLaw:
+    """The stages of a step (:class:`gufic_bench.run.loop.Stages`) for a batch whose worlds run
+    one compiled law: g_d(t) of every world's own trajectory in one fill, the law of every
+    world in one call (:meth:`~gufic_bench.controllers.base.Controller.batch_law`), the F/T
+    filters in another (:func:`~gufic_bench.maths.filters.zoh_batch`), the record written for
+    all worlds at once into the batch's stacked record ``A``, the engine's step and the safe
+    set (:func:`safe_set_batch`) over the batch."""
+
+    def __init__(self, worlds, ws: list[World], A: dict, st) -> None:
+        n = len(ws)
+        cls = type(ws[0].ctrl)
+        self.worlds, self.ws, self.A, self.st = worlds, ws, A, st
+        self.law, self.values = cls.batch_law, cls.batch_values
+        self.channels = ["ch:" + c.name for c in cls.channels]
+        self.lo, self.hi = worlds.joint_limits
+        self.taus = np.zeros((n, len(ws[0].q0)))
+        self.Rd, self.pd = np.zeros((n, 3, 3)), np.zeros((n, 3))
+        self.Vd, self.dVd = np.zeros((n, 6)), np.zeros((n, 6))
+        self.P, self.S, self.O = (np.array(x) for x in zip(*(w.ctrl.law_arrays() for w in ws),
+                                                           strict=True))  # fmt: skip
         filters = [w.ctrl.filter for w in ws]
-        phi = np.array([f.phi for f in filters])
-        gamma = np.array([f.gamma for f in filters])
-        Y, YD = np.array([f.y for f in filters]), np.array([f.yd for f in filters])
+        self.phi = np.array([f.phi for f in filters])
+        self.gamma = np.array([f.gamma for f in filters])
+        self.Y, self.YD = np.array([f.y for f in filters]), np.array([f.yd for f in filters])
         trajectories = [w.ctrl.trajectory for w in ws]
         kinds = {type(x) for x in trajectories}
-        fill = (kinds.pop() if len(kinds) == 1 else Trajectory).batch(trajectories)
-        noisy = [i for i, w in enumerate(ws) if w.noise is not None]
-        active = np.arange(n)
-        k = 0
-        while len(active):
-            rows = slice(None) if len(active) == n else active
-            fill(st.t, active, Rd, pd, Vd, dVd)
-            f_m, fdot = Y.copy(), YD.copy()  # the filter before this step's update
-            wrench = st.wrench
-            if noisy:  # as a serial run: the noisy reading is filtered and recorded
-                wrench = wrench.copy()
-                running = set(active.tolist())
-                for i in noisy:
-                    if i in running:
-                        w = ws[i]
-                        wrench[i] = wrench[i] + w.noise.normal(0.0, w.noise_std)
-            law(st, Rd, pd, Vd, dVd, f_m, fdot, P, S, O, active, taus)
-            bad = nonfinite_rows(taus, active)
-            if bad.any():  # these worlds end here, their torque recorded: no engine steps it
-                _record(A, channels, values(S, O), active[bad], k, st, wrench, taus, Rd, pd, f_m)
-                for i in active[bad].tolist():
-                    w = ws[i]
-                    w.status = "failed"
-                    w.reason = torque_problem(taus[i], taus[i].shape, float(st.t[i]),
-                                              f"controller '{w.spec.controller}'")  # fmt: skip
-                    steps[i] = k + 1
-                    w.rec.close_chunk(k + 1)
-                active = active[~bad]
-                if not len(active):
-                    break
-                rows = active
-            zoh_batch(phi, gamma, Y, YD, wrench, active)
-            _record(A, channels, values(S, O), rows, k, st, wrench, taus, Rd, pd, f_m)
-            if (k + 1) % CHUNK == 0:
-                for i in active.tolist():
-                    ws[i].rec.close_chunk(k + 1)
-            st = worlds.step(taus, active)
-            broken = worlds.failures()
-            verdict, speed = safe_set_batch(st.q, st.qd, lo, hi, runfaults.MAX_JOINT_SPEED, active)
-            steps[active] = k + 1
-            stop = (verdict != 0) | (lengths[active] <= k + 1)
-            if broken:
-                stop |= np.isin(active, list(broken))
-            if stop.any():
-                for j in np.flatnonzero(stop).tolist():
-                    w = ws[active[j]]
-                    if active[j] in broken:
-                        t = float(st.t[active[j]])
-                        w.status, w.reason = "failed", f"engine failed at t={t:.3f} s: {broken[active[j]]}"
-                    elif verdict[j]:
-                        w.status, w.reason = (
-                            "failed",
-                            diverged(verdict[j], speed[j], float(st.t[active[j]])),
-                        )
-                    w.rec.close_chunk(k + 1)
-                active = active[~stop]
-            k += 1
-    return time.perf_counter() - wall0, steps.tolist()
+        self.fill = (kinds.pop() if len(kinds) == 1 else Trajectory).batch(trajectories)
+        self.noisy = [i for i, w in enumerate(ws) if w.noise is not None]
+
+    def control(self, k: int, active: Sequence[int]) -> dict[int, tuple[str, bool]]:
+        active = np.asarray(active)
+        n = len(self.ws)
+        rows = slice(None) if len(active) == n else active
+        st, taus, Rd, pd = self.st, self.taus, self.Rd, self.pd
+        self.fill(st.t, active, Rd, pd, self.Vd, self.dVd)
+        f_m, fdot = self.Y.copy(), self.YD.copy()  # the filter before this step's update
+        wrench = st.wrench
+        if self.noisy:  # as a serial run: the noisy reading is filtered and recorded
+            wrench = wrench.copy()
+            running = set(active.tolist())
+            for i in self.noisy:
+                if i in running:
+                    w = self.ws[i]
+                    wrench[i] = wrench[i] + w.noise.normal(0.0, w.noise_std)
+        self.law(st, Rd, pd, self.Vd, self.dVd, f_m, fdot, self.P, self.S, self.O, active, taus)
+        bad = nonfinite_rows(taus, active)
+        stopped = {}
+        if bad.any():  # these worlds end here, their torque recorded: no engine steps it
+            _record(self.A, self.channels, self.values(self.S, self.O), active[bad], k, st,
+                    wrench, taus, Rd, pd, f_m)  # fmt: skip
+            for i in active[bad].tolist():
+                who = f"controller '{self.ws[i].spec.controller}'"
+                stopped[i] = (torque_problem(taus[i], taus[i].shape, float(st.t[i]), who), True)
+            active = rows = active[~bad]
+            if not len(active):
+                return stopped
+        zoh_batch(self.phi, self.gamma, self.Y, self.YD, wrench, active)
+        _record(self.A, self.channels, self.values(self.S, self.O), rows, k, st, wrench, taus,
+                Rd, pd, f_m)  # fmt: skip
+        if (k + 1) % CHUNK == 0:
+            for i in active.tolist():
+                self.ws[i].rec.close_chunk(k + 1)
+        return stopped
+
+    def advance(self, active: Sequence[int]) -> dict[int, str]:
+        active = np.asarray(active)
+        st = self.st = self.worlds.step(self.taus, active)
+        broken = self.worlds.failures()
+        verdict, speed = safe_set_batch(st.q, st.qd, self.lo, self.hi, runfaults.MAX_JOINT_SPEED,
+                                        active)  # fmt: skip
+        ended = {}
+        for j, i in enumerate(active.tolist()):
+            if i in broken:
+                ended[i] = f"engine failed at t={float(st.t[i]):.3f} s: {broken[i]}"
+            elif verdict[j]:
+                ended[i] = diverged(verdict[j], speed[j], float(st.t[i]))
+        return ended
 
 
 def _record(A, channels, values, rows, k, st, wrench, taus, Rd, pd, f_m) -> None:

@@ -22,7 +22,7 @@ from gufic_bench.maths.jit import jit_seconds
 from gufic_bench.metrics import compute
 from gufic_bench.metrics.base import exc_text
 from gufic_bench.run import fused
-from gufic_bench.run.loop import OneWorld, collector_paused, step_worlds
+from gufic_bench.run.loop import OneWorld, PerWorld, collector_paused, step_worlds
 from gufic_bench.run.plausibility import suspicion
 from gufic_bench.run.recorder import Recorder, write_timeseries
 from gufic_bench.run.spec import RunResult, RunSpec
@@ -89,7 +89,7 @@ def _run(spec: RunSpec, backend, progress, timeseries_path: Path | None) -> RunR
         if out is not None:  # the whole loop compiled
             m = out.steps
         else:
-            (m,) = step_worlds(OneWorld(backend, spec.scenario.dt), [w], [s], progress)
+            (m,) = step_worlds(PerWorld(OneWorld(backend, spec.scenario.dt), [w], [s]), [w], progress)
         loop_s = time.perf_counter() - wall0 - (jit_seconds() - jit1)
     w.engine_log = backend.engine_log()
     return finish(w, m, loop_s, type(backend).versions(), timeseries_path, jit_seconds() - jit0)

@@ -1,11 +1,10 @@
-"""The stages of one control step that every stepped loop runs — the serial runner
-(:func:`gufic_bench.run.runner.run`) and the lockstep runner's per-world loop
-(:mod:`gufic_bench.run.lockstep`) — written once: the sensor (an ensemble member's noise on the
+"""The stages of one control step, written once: the sensor (an ensemble member's noise on the
 F/T reading), the law with its torque checks and the record, and the safe-set check after the
-engine step. The compiled loops (the fused loop, lockstep's compiled batch) run the same stages
-compiled: the law's kernel, :func:`gufic_bench.maths.filters.zoh_batch`, the record of
-:data:`gufic_bench.run.recorder.STEP_RECORD` and :func:`gufic_bench.seam.runfaults.safe_set`.
-"""
+engine step — what the loop (:func:`gufic_bench.run.loop.step_worlds`) runs for each world of a
+serial run or a lockstep batch (:class:`gufic_bench.run.loop.PerWorld`). The compiled forms (the
+fused loop, lockstep's :class:`~gufic_bench.run.lockstep.BatchLaw`) run the same stages compiled:
+the law's kernel, :func:`gufic_bench.maths.filters.zoh_batch`, the record of
+:data:`gufic_bench.run.recorder.STEP_RECORD` and :func:`gufic_bench.seam.runfaults.safe_set`."""
 
 from __future__ import annotations
 
