@@ -39,3 +39,26 @@ def test_out_dir_with_results_is_refused_without_force(tmp_path, capsys):
     assert main(args) == 2
     assert "--force" in capsys.readouterr().err
     assert main([*args, "--force"]) == 0
+
+
+def test_a_sweep_record_and_a_run_result_print_one_progress_line_format():
+    """The sweep and the main command print finished runs with one printer
+    (orchestration/suite.Progress): the same counter, status, time and speed, a sweep's line with
+    its axis values after the run id."""
+    import io
+
+    from gufic_bench.orchestration.suite import Progress
+
+    stream = io.StringIO()
+    p = Progress(2, enabled=True, stream=stream)
+    summary = {"status": "ok", "wall_time_s": 1.5, "steps_per_s": 2000.0, "reason": ""}
+    p.recorded({"run_id": "a__gic__mujoco__published__0123456789ab",
+                "axes": {"controllers.gic.K": 3}, "summary": summary})  # fmt: skip
+    failed = {"status": "failed", "wall_time_s": float("nan"), "reason": "error: boom"}
+    p.recorded({"run_id": "b", "axes": {}, "summary": failed})
+    lines = stream.getvalue().splitlines()
+    assert lines == [
+        "[1/2 done] a__gic__mujoco__published__0123456789ab controllers.gic.K=3 ok in 1.50 s "
+        "(2,000 steps/s)",
+        "[2/2 done] b failed: error: boom",
+    ]

@@ -16,7 +16,6 @@ stays stored and the manifest says ``"partial": true``) or a full disk.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import platform
@@ -30,8 +29,8 @@ from gufic_bench.base.errors import BenchError, is_storage_full, storage_full
 from gufic_bench.base.notes import note
 from gufic_bench.base.streams import OutputClosed, say
 from gufic_bench.base.streams import out as out_
-from gufic_bench.orchestration.suite import DEFAULT_BATCH
-from gufic_bench.run.identity import json_safe
+from gufic_bench.orchestration.suite import DEFAULT_BATCH, Progress
+from gufic_bench.run.identity import file_sha, json_safe
 from gufic_bench.run.interrupts import interruptible
 from gufic_bench.store.machine import cpu_identity
 from gufic_bench.store.outdir import out_option
@@ -208,7 +207,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     if stale:
         shown = "; ".join(stale[:5]) + (f"; and {len(stale) - 5} more" if len(stale) > 5 else "")
         note(f"sweep {sweep.name}: {len(stale)} stored runs run again: {shown}")
-    progress = runs.SweepProgress(len(todo), enabled=not args.quiet)
+    progress = Progress(len(todo), enabled=not args.quiet)
     where = (
         f"Dask scheduler {args.scheduler}"
         if args.scheduler
@@ -222,7 +221,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
     def on_record(rec: dict) -> None:
         store_record(runs_dir, rec)
         records[rec["run_id"]] = rec
-        progress.finished(rec)
+        progress.recorded(rec)
 
     extra_versions: dict[str, str] = {}
     t0 = time.perf_counter()
@@ -248,7 +247,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
 
     df = sweep_frame(sweep.axes, sweep.tasks, records)
     atomic_write(out / "sweep.csv", lambda p: df.to_csv(p, index=False))
-    table_sha = hashlib.sha256((out / "sweep.csv").read_bytes()).hexdigest()
+    table_sha = file_sha(out / "sweep.csv")
     engine_versions: dict[str, str] = {}
     for rec in records.values():
         engine_versions |= rec.get("engine_versions") or {}

@@ -53,16 +53,38 @@ class Progress:
         if self.live:
             self._write(f"\r[{index}/{self.total}] {spec.run_id} {100 * fraction:3.0f}%", end="")
 
+    def note(self, text: str) -> None:
+        """A line of its own (what the command is about to do)."""
+        self._write(text)
+
     def finished(self, index: int, result: RunResult, serial: bool) -> None:
         self.done += 1
-        what = f"{result.status} in {result.wall_time_s:.2f} s ({result.steps_per_s:,.0f} steps/s)"
-        if result.reason:
-            what += f": {result.reason}"
+        what = _what(result.status, result.wall_time_s, result.steps_per_s, result.reason)
         if serial:
             cr = "\r" if self.live else ""
             self._write(f"{cr}[{index}/{self.total}] {result.spec.run_id} {what}")
         else:
             self._write(f"[{self.done}/{self.total} done] {result.spec.run_id} {what}")
+
+    def recorded(self, rec: dict) -> None:
+        """A sweep's run finished (on this machine or a Dask worker) and stored as record
+        ``rec``: its line, with the run's axis values."""
+        self.done += 1
+        s = rec["summary"]
+        what = _what(s.get("status", "?"), s.get("wall_time_s"), s.get("steps_per_s"),
+                     s.get("reason"))  # fmt: skip
+        axes = "".join(f" {k}={v}" for k, v in rec["axes"].items())
+        self._write(f"[{self.done}/{self.total} done] {rec['run_id']}{axes} {what}")
+
+
+def _what(status: str, wall_s, steps_per_s, reason) -> str:
+    """A finished run's status, wall time and speed, and its reason, as a progress line says."""
+    what = status
+    if isinstance(wall_s, float) and wall_s == wall_s:
+        what += f" in {wall_s:.2f} s"
+        if isinstance(steps_per_s, float) and steps_per_s == steps_per_s:
+            what += f" ({steps_per_s:,.0f} steps/s)"
+    return f"{what}: {reason}" if reason else what
 
 
 def _isatty(stream) -> bool:

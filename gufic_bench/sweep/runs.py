@@ -1,16 +1,15 @@
 """Running the tasks of a sweep: locally through the main command's suite (its pool and lockstep
 batches, :func:`gufic_bench.orchestration.suite.run_all`), one task on a Dask worker, a Dask
-cluster, and progress lines on stderr."""
+cluster (progress lines: the suite's :class:`~gufic_bench.orchestration.suite.Progress`)."""
 
 from __future__ import annotations
 
 import copy
 import platform
-import sys
 import time
 from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
-from typing import Any, TextIO
+from typing import Any
 
 from gufic_bench.base.errors import BenchError
 from gufic_bench.config.scenario import parse_scenario
@@ -76,36 +75,6 @@ def _record(task: RunTask, result, exc: Exception | None, elapsed: float) -> dic
             "finished_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         }
     )
-
-
-class SweepProgress:
-    """One line per finished run on ``stream``, with a count; silent when disabled."""
-
-    def __init__(self, total: int, enabled: bool, stream: TextIO | None = None) -> None:
-        stream = sys.stderr if stream is None else stream  # the stderr of now, not of the import
-        self.total, self.done = total, 0
-        self.enabled, self.stream = enabled and stream is not None, stream
-
-    def note(self, text: str) -> None:
-        """A progress line; a reader gone away interrupts the sweep (gufic_bench/base/streams.py)."""
-        if self.enabled:
-            from gufic_bench.base.streams import progress
-
-            progress(text, self.stream)
-
-    def finished(self, rec: dict) -> None:
-        self.done += 1
-        s = rec["summary"]
-        axes = " ".join(f"{k}={v}" for k, v in rec["axes"].items())
-        what = s.get("status", "?")
-        if isinstance(s.get("wall_time_s"), float):
-            what += f" in {s['wall_time_s']:.2f} s"
-        if s.get("reason"):
-            what += f": {s['reason']}"
-        self.note(
-            f"[{self.done}/{self.total}] {rec['scenario']} {rec['controller']} "
-            f"{rec['backend']}/{rec['contact_model']} {axes}: {what}"
-        )
 
 
 def run_local(
