@@ -72,10 +72,29 @@ COMPILE_NOTICE = (
 )
 
 
+#: Seconds between two progress lines while numba compiles (the first after this long too).
+PROGRESS_S = 5.0
+#: The package's compiled functions, in the order they were defined (:func:`jit`): how far a
+#: first compile is, counted in them.
+DEFINED: list[Any] = []
+#: Whether the compile's progress lines are said (a command's ``--quiet`` turns them off:
+#: :func:`show_progress`).
+PROGRESS = True
+
+
+def show_progress(enabled: bool) -> None:
+    """Say the compile's progress lines or not (set before a command forks its workers)."""
+    global PROGRESS
+    PROGRESS = enabled
+
+
 class _JitClock:
     """Seconds this process spent in numba's compiler, compiling or loading from its cache (a
-    listener of numba's ``numba:compiler_lock`` event, nested calls counted once), and the
-    notice of the first real compile (event ``numba:compile``, a cache miss)."""
+    listener of numba's ``numba:compiler_lock`` event, nested calls counted once); the notice of
+    the first real compile (event ``numba:compile``, a cache miss); and, while a compile goes on,
+    a progress line every :data:`PROGRESS_S` seconds: how many of the package's compiled
+    functions are compiled and which one is being compiled (said by the first process that
+    compiles: the workers a command forks keep quiet)."""
 
     def __init__(self) -> None:
         self.total = 0.0
@@ -84,6 +103,31 @@ class _JitClock:
         import multiprocessing
 
         self.said = multiprocessing.RawValue("b", 0)
+        self.speaker = multiprocessing.RawValue("l", 0)  # the pid that says the progress
+        self.compiled: set[int] = set()
+        self._since = self._last = 0.0
+
+    def compiling(self, dispatcher) -> None:
+        """numba starts compiling ``dispatcher`` (a cache miss): count it, and say how far the
+        compile is when the last line is :data:`PROGRESS_S` old."""
+        import os
+
+        now = time.perf_counter()
+        if not self.compiled:
+            self._since = self._last = now
+        self.compiled.add(id(dispatcher))
+        if self.speaker.value == 0:
+            self.speaker.value = os.getpid()
+        if not PROGRESS or self.speaker.value != os.getpid() or now - self._last < PROGRESS_S:
+            return
+        self._last = now
+        py = getattr(dispatcher, "py_func", None)
+        what = f"{py.__module__}.{py.__qualname__}" if py is not None else "?"
+        ours = sum(1 for d in DEFINED if id(d) in self.compiled)
+        from gufic_bench.base.streams import say
+
+        say(f"gufic_bench: compiling: {ours} of the package's {len(DEFINED)} compiled functions "
+            f"done or under way after {now - self._since:.0f} s, now {what}")  # fmt: skip
 
     def install(self) -> None:
         from numba.core import event
@@ -108,6 +152,8 @@ class _JitClock:
                     from gufic_bench.base.streams import say
 
                     say(COMPILE_NOTICE)  # inside numba's compile: never raises
+                data = ev.data if isinstance(ev.data, dict) else {}
+                clock.compiling(data.get("dispatcher"))
 
             def on_end(self, ev) -> None:
                 pass
@@ -142,7 +188,9 @@ def jit(fn: F) -> F:
     if _numba is None:
         _say_once()
         return fn
-    return _numba.njit(cache=True, fastmath=False, nogil=True)(fn)  # type: ignore[return-value]
+    compiled = _numba.njit(cache=True, fastmath=False, nogil=True)(fn)
+    DEFINED.append(compiled)
+    return compiled  # type: ignore[return-value]
 
 
 def _say_once() -> None:
