@@ -276,10 +276,14 @@ class BatchLaw:
         verdict, speed = safe_set_batch(st.q, st.qd, self.lo, self.hi, runfaults.MAX_JOINT_SPEED,
                                         active)  # fmt: skip
         ended = {}
-        for j, i in enumerate(active.tolist()):
-            if i in broken:
-                ended[i] = f"engine failed at t={float(st.t[i]):.3f} s: {broken[i]}"
-            elif verdict[j]:
+        if broken:  # an engine failure names the world before its state does
+            running = set(active.tolist())
+            for i, why in broken.items():
+                if i in running:
+                    ended[i] = f"engine failed at t={float(st.t[i]):.3f} s: {why}"
+        for j in np.flatnonzero(verdict).tolist():
+            i = int(active[j])
+            if i not in ended:
                 ended[i] = diverged(verdict[j], speed[j], float(st.t[i]))
         return ended
 
