@@ -1,5 +1,5 @@
 """While numba compiles, a command is never silent: a line every few seconds says how many of
-the package's compiled functions are done and which one is being compiled (maths/jit.py)."""
+the compiled functions imported so far are done and which one is being compiled (maths/jit.py)."""
 
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ def test_a_compile_says_how_far_it_is_and_what_it_compiles(tmp_path):
     lines = [ln for ln in _compile(tmp_path, quiet=False).splitlines() if "compiling:" in ln]
     assert lines, "no progress line while compiling"
     assert any("freshmod.outer" in ln for ln in lines) and any("freshmod.inner" in ln for ln in lines)
-    assert "2 of the package's 2 compiled functions" in lines[-1]
+    assert "2 of the 2 compiled functions imported so far" in lines[-1]
 
 
 def test_quiet_keeps_the_compile_silent_but_for_its_notice(tmp_path):

@@ -93,8 +93,8 @@ class _JitClock:
     listener of numba's ``numba:compiler_lock`` event, nested calls counted once); the notice of
     the first real compile (event ``numba:compile``, a cache miss); and, while a compile goes on,
     a progress line every :data:`PROGRESS_S` seconds: how many of the package's compiled
-    functions are compiled and which one is being compiled (said by the first process that
-    compiles: the workers a command forks keep quiet)."""
+    functions imported so far this process has compiled and which one it is compiling (one line per interval
+    for the command and the workers it forks together)."""
 
     def __init__(self) -> None:
         self.total = 0.0
@@ -103,31 +103,30 @@ class _JitClock:
         import multiprocessing
 
         self.said = multiprocessing.RawValue("b", 0)
-        self.speaker = multiprocessing.RawValue("l", 0)  # the pid that says the progress
+        # when the last progress line was said (time.time(), shared with the forked workers)
+        self.last_line = multiprocessing.RawValue("d", 0.0)
         self.compiled: set[int] = set()
-        self._since = self._last = 0.0
+        self._since = 0.0
 
     def compiling(self, dispatcher) -> None:
-        """numba starts compiling ``dispatcher`` (a cache miss): count it, and say how far the
-        compile is when the last line is :data:`PROGRESS_S` old."""
-        import os
-
-        now = time.perf_counter()
+        """numba starts compiling ``dispatcher`` (a cache miss): count it, and say how far this
+        process's compile is when the command's last line is :data:`PROGRESS_S` old."""
+        now = time.time()
         if not self.compiled:
-            self._since = self._last = now
+            self._since = now
+            if self.last_line.value == 0.0:  # the notice starts the clock
+                self.last_line.value = now
         self.compiled.add(id(dispatcher))
-        if self.speaker.value == 0:
-            self.speaker.value = os.getpid()
-        if not PROGRESS or self.speaker.value != os.getpid() or now - self._last < PROGRESS_S:
+        if not PROGRESS or now - self.last_line.value < PROGRESS_S:
             return
-        self._last = now
+        self.last_line.value = now
         py = getattr(dispatcher, "py_func", None)
         what = f"{py.__module__}.{py.__qualname__}" if py is not None else "?"
         ours = sum(1 for d in DEFINED if id(d) in self.compiled)
         from gufic_bench.base.streams import say
 
-        say(f"gufic_bench: compiling: {ours} of the package's {len(DEFINED)} compiled functions "
-            f"done or under way after {now - self._since:.0f} s, now {what}")  # fmt: skip
+        say(f"gufic_bench: compiling: {ours} of the {len(DEFINED)} compiled functions imported so "
+            f"far done or under way after {now - self._since:.0f} s, now {what}")  # fmt: skip
 
     def install(self) -> None:
         from numba.core import event
