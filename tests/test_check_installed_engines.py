@@ -53,3 +53,13 @@ def test_no_installed_engine_at_all_is_one_line(tmp_path, capsys, monkeypatch):
     path = _limits(tmp_path, ("drake",))
     assert main(["check", "--thresholds", str(path)]) == 2
     assert "none of its engines is installed" in capsys.readouterr().err
+
+
+def test_a_filter_that_leaves_no_cell_says_so_not_that_engines_are_missing(tmp_path, capsys):
+    """``check --scenario X`` for a scenario the file has no limits for is refused in one line
+    naming what the file covers, before anything runs (it used to say no engine was installed)."""
+    path = _limits(tmp_path, ("mujoco",))
+    assert main(["check", "--thresholds", str(path), "--scenario", "plane_regulation"]) == 2
+    err = capsys.readouterr().err
+    assert "no limits for the cells chosen" in err and "its scenarios: plane_circle" in err
+    assert "none of its engines" not in err

@@ -397,6 +397,13 @@ def main_check(argv: list[str]) -> int:
             )
     else:
         if limits:
+            if not chosen:  # the filters, not the engines, left nothing
+                covered = sorted({l.run_scenario for l in limits})
+                raise BenchError(
+                    f"{args.thresholds}: no limits for the cells chosen by --scenario, "
+                    f"--controller and --contact-model (its scenarios: {', '.join(covered)}; its "
+                    f"controllers: {', '.join(sorted({l.controller for l in limits}))})"
+                )
             if not args.update:  # --update writes what it ran: every engine it names must run
                 chosen = installed_only(chosen)
                 if not chosen:
