@@ -206,9 +206,9 @@ def run_fused(
     and an engine that offers a kernel). A failure sets the world's status and reason, as the
     stepped loop does; the record is closed at the last step."""
     ctrl, rec = w.ctrl, w.rec
-    engine = backend.fused_engine() if _law_fuses(ctrl) else None
-    traj = None if engine is None else ctrl.trajectory.batch_kernel([ctrl.trajectory])
-    if traj is None:
+    traj = ctrl.trajectory.batch_kernel([ctrl.trajectory]) if _law_fuses(ctrl) else None
+    engine = None if traj is None else backend.fused_engine()  # taken only for a run it steps
+    if engine is None:
         return None
     traj_kernel, targs = traj
     cls = type(ctrl)
