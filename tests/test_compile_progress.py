@@ -52,3 +52,14 @@ def test_quiet_keeps_the_compile_silent_but_for_its_notice(tmp_path):
     err = _compile(tmp_path, quiet=True)
     assert "compiling:" not in err
     assert "compiling the control laws" in err  # the one notice stays
+
+
+def test_a_silent_progress_printer_leaves_the_compile_lines_to_the_command(monkeypatch):
+    """A sweep runs its tasks through the suite with a Progress that prints nothing (its own
+    lines come from the records): that must not silence numba's compile lines, which only a
+    command's --quiet turns off."""
+    from gufic_bench.orchestration.suite import Progress
+
+    monkeypatch.setattr(jit, "PROGRESS", True)
+    Progress(3, enabled=False)
+    assert jit.PROGRESS

@@ -44,6 +44,7 @@ from gufic_bench.base.registry import BACKENDS, one_line
 from gufic_bench.base.streams import out as out_
 from gufic_bench.base.streams import say
 from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
+from gufic_bench.maths import jit
 from gufic_bench.orchestration.suite import Progress, default_jobs, run_all
 from gufic_bench.run.spec import RunSpec, row_run_id
 from gufic_bench.seam.backend import installed_backends, load_backend
@@ -186,6 +187,7 @@ def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict
     for sp in specs:
         load_backend(sp.backend).check_scene(sp.scenario.scene, sp.contact_model)
     progress = Progress(len(specs), enabled=not quiet)
+    jit.show_progress(not quiet)  # numba's compile lines too (maths/jit.py)
     results = run_all(specs, jobs, progress)
     versions: dict[str, str] = {}
     for b in sorted({sp.backend for sp in specs}):

@@ -19,6 +19,7 @@ from gufic_bench.base.registry import CONTROLLERS, one_line
 from gufic_bench.base.schema import words
 from gufic_bench.config.contact import select
 from gufic_bench.config.scenario import PAPER_SUITE, load_scenario
+from gufic_bench.maths import jit
 from gufic_bench.orchestration.suite import DEFAULT_BATCH, default_jobs
 from gufic_bench.run.identity import identity
 from gufic_bench.seam.backend import installed_backends, load_backend
@@ -256,6 +257,7 @@ def main_run(argv: list[str]) -> int:
         records[r.spec.run_id] = run_record(r, ts)
 
     progress = Progress(len(todo), enabled=not args.quiet)
+    jit.show_progress(not args.quiet)  # numba's compile lines too (maths/jit.py)
     try:
         with interruptible():
             run_all(todo, args.jobs or default_jobs(), progress, rd.timeseries, keep, args.batch)

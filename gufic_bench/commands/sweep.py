@@ -29,6 +29,7 @@ from gufic_bench.base.errors import BenchError, is_storage_full, storage_full
 from gufic_bench.base.notes import note
 from gufic_bench.base.streams import OutputClosed, say
 from gufic_bench.base.streams import out as out_
+from gufic_bench.maths import jit
 from gufic_bench.orchestration.suite import DEFAULT_BATCH, Progress
 from gufic_bench.run.identity import file_sha, json_safe
 from gufic_bench.run.interrupts import interruptible
@@ -208,6 +209,7 @@ def _sweep(args, argv: list[str], sweep, out: Path) -> int:
         shown = "; ".join(stale[:5]) + (f"; and {len(stale) - 5} more" if len(stale) > 5 else "")
         note(f"sweep {sweep.name}: {len(stale)} stored runs run again: {shown}")
     progress = Progress(len(todo), enabled=not args.quiet)
+    jit.show_progress(not args.quiet)  # numba's compile lines too (maths/jit.py)
     where = (
         f"Dask scheduler {args.scheduler}"
         if args.scheduler

@@ -25,7 +25,6 @@ from typing import TextIO
 
 from gufic_bench.base.errors import is_storage_full, storage_full
 from gufic_bench.base.streams import progress as progress_line
-from gufic_bench.maths import jit
 from gufic_bench.run.interrupts import deferred, interrupted
 from gufic_bench.run.runner import run
 from gufic_bench.run.spec import RunResult, RunSpec
@@ -43,7 +42,6 @@ class Progress:
         self.total, self.enabled, self.stream = total, enabled and stream is not None, stream
         self.live = self.enabled and _isatty(stream)
         self.done = 0
-        jit.show_progress(self.enabled)  # the compile's lines follow the command's progress
 
     def _write(self, text: str, end: str = "\n") -> None:
         """A progress line; a reader gone away interrupts the command (gufic_bench/base/streams.py)."""
