@@ -209,7 +209,8 @@ def {serial}(t, R, p, J, qd, M, bias, C, J_dot, R_d, p_d, V_d, dV_d, f_m, fdot, 
 
 def {batch}(t, R, p, J, qd, M, bias, R_d, p_d, V_d, dV_d, f_m, fdot, P, S, O, ids, tau):
     nq = J.shape[2]  # no Coriolis terms in a batch: laws that read them run alone
-    C, J_dot = np.zeros((nq, nq)), np.zeros((J.shape[1], nq))
+    Z = np.zeros((nq + J.shape[1], nq))  # one allocation for both
+    C, J_dot = Z[:nq], Z[nq:]
     for i in ids:
         tau[i] = {serial}(t[i], R[i], p[i], J[i], qd[i], M[i], bias[i], C, J_dot, R_d[i], p_d[i],
                           V_d[i], dV_d[i], f_m[i], fdot[i], P[i], S[i], O[i])

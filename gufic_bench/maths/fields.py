@@ -21,7 +21,21 @@ from __future__ import annotations
 import numpy as np
 
 from gufic_bench.maths.jit import jit
-from gufic_bench.maths.se3 import cross, mvec, tmul, tvec, vee_skew
+from gufic_bench.maths.se3 import (
+    add3,
+    cross,
+    cross3,
+    mvec,
+    mvec3,
+    put3,
+    scale3,
+    sub3,
+    tmul,
+    tvec,
+    tvec3,
+    vec3,
+    vee_skew3,
+)
 
 
 @jit
@@ -38,30 +52,34 @@ def velocity_field(
     """(V_d, V̇_d, e_G) of the velocity field (paper eq. 14) with gain k = s ζ: descent for
     k > 0; k = 0 gives V_d* = Ad_{g_ed}V_d^b and its derivative (GIC's reference)."""
     Q = tmul(R_d, R)  # R_dᵀR; R_ed = Qᵀ
-    e_p = tvec(R, p - p_d)
-    v, w = V[:3], V[3:]
+    e_p = tvec3(R, sub3(p, p_d))
+    v, w = vec3(V, 0), vec3(V, 3)
     # V_d* = (R_ed v_d − e_p × w_s, w_s), w_s = R_ed ω_d   (p_ed = −e_p)
-    a = tvec(Q, V_db[:3])
-    w_s = tvec(Q, V_db[3:])
-    v_s = a - cross(e_p, w_s)
+    a = tvec3(Q, vec3(V_db, 0))
+    w_s = tvec3(Q, vec3(V_db, 3))
+    v_s = sub3(a, cross3(e_p, w_s))
     # d/dt V_d* = Ad_{g_ed}V̇_d^b − ad_V V_d* = (b − e_p × c − ω × v_s − v × w_s, c − ω × w_s)
-    b = tvec(Q, dV_db[:3])
-    c = tvec(Q, dV_db[3:])
-    dv_s = b - cross(e_p, c) - cross(w, v_s) - cross(v, w_s)
-    dw_s = c - cross(w, w_s)
+    b = tvec3(Q, vec3(dV_db, 0))
+    c = tvec3(Q, vec3(dV_db, 3))
+    dv_s = sub3(sub3(sub3(b, cross3(e_p, c)), cross3(w, v_s)), cross3(v, w_s))
+    dw_s = sub3(c, cross3(w, w_s))
     # e_R = (Q − Qᵀ)^∨ and its rate (tr Q)(ω − ω_d) − Qᵀω + Qω_d
-    e_R = vee_skew(Q)
+    e_R = vee_skew3(Q)
     tr = Q[0, 0] + Q[1, 1] + Q[2, 2]
-    w_d = V_db[3:]
-    de_R = tr * (w - w_d) - tvec(Q, w) + mvec(Q, w_d)
+    w_d = vec3(V_db, 3)
+    de_R = add3(sub3(scale3(tr, sub3(w, w_d)), tvec3(Q, w)), mvec3(Q, w_d))
     # e_p's rate v − ω × e_p − R_ed v_d
-    de_p = v - cross(w, e_p) - a
+    de_p = sub3(sub3(v, cross3(w, e_p)), a)
+    # (3-vectors as tuples: no temporary array, maths.se3)
     Vd = np.empty(6)
     dVd = np.empty(6)
     eG = np.empty(6)
-    Vd[:3], Vd[3:] = v_s - k * e_p, w_s - k * e_R
-    dVd[:3], dVd[3:] = dv_s - k * de_p, dw_s - k * de_R
-    eG[:3], eG[3:] = e_p, e_R
+    put3(Vd, 0, sub3(v_s, scale3(k, e_p)))
+    put3(Vd, 3, sub3(w_s, scale3(k, e_R)))
+    put3(dVd, 0, sub3(dv_s, scale3(k, de_p)))
+    put3(dVd, 3, sub3(dw_s, scale3(k, de_R)))
+    put3(eG, 0, e_p)
+    put3(eG, 3, e_R)
     return Vd, dVd, eG
 
 

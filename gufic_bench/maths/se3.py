@@ -27,6 +27,71 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+# --- 3-vectors as tuples of floats (compiled code: no array allocated for a temporary) -------
+# Each computes exactly what its array twin above or below computes, element by element in
+# the same order, so a law written with either gets the same bits; a law's step uses these
+# for its many small temporaries, since numba allocates every temporary array on the heap
+# (docs/speed.md, "Allocations").
+
+
+@jit
+def vec3(x: np.ndarray, o: int = 0) -> tuple[float, float, float]:
+    """(x[o], x[o + 1], x[o + 2])."""
+    return x[o], x[o + 1], x[o + 2]
+
+
+@jit
+def add3(a, b) -> tuple[float, float, float]:
+    """a + b."""
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+@jit
+def sub3(a, b) -> tuple[float, float, float]:
+    """a − b."""
+    return a[0] - b[0], a[1] - b[1], a[2] - b[2]
+
+
+@jit
+def scale3(k: float, a) -> tuple[float, float, float]:
+    """k a."""
+    return k * a[0], k * a[1], k * a[2]
+
+
+@jit
+def cross3(a, b) -> tuple[float, float, float]:
+    """a × b (:func:`cross`)."""
+    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+
+
+@jit
+def mvec3(A: np.ndarray, x) -> tuple[float, float, float]:
+    """Ax for a 3x3 A (:func:`mvec`)."""
+    return (A[0, 0] * x[0] + A[0, 1] * x[1] + A[0, 2] * x[2],
+            A[1, 0] * x[0] + A[1, 1] * x[1] + A[1, 2] * x[2],
+            A[2, 0] * x[0] + A[2, 1] * x[1] + A[2, 2] * x[2])  # fmt: skip
+
+
+@jit
+def tvec3(A: np.ndarray, x) -> tuple[float, float, float]:
+    """Aᵀx for a 3x3 A (:func:`tvec`)."""
+    return (A[0, 0] * x[0] + A[1, 0] * x[1] + A[2, 0] * x[2],
+            A[0, 1] * x[0] + A[1, 1] * x[1] + A[2, 1] * x[2],
+            A[0, 2] * x[0] + A[1, 2] * x[1] + A[2, 2] * x[2])  # fmt: skip
+
+
+@jit
+def vee_skew3(A: np.ndarray) -> tuple[float, float, float]:
+    """(A − Aᵀ)^∨ (:func:`vee_skew`)."""
+    return A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]
+
+
+@jit
+def put3(out: np.ndarray, o: int, a) -> None:
+    """out[o : o + 3] = a."""
+    out[o], out[o + 1], out[o + 2] = a[0], a[1], a[2]
+
+
 @jit
 def vee_skew(A: np.ndarray) -> np.ndarray:
     """(A − Aᵀ)^∨ for any 3x3 A, in one step (the rotational part of e_G and f_G)."""
@@ -190,9 +255,10 @@ def f_G(
     (paper eq. 4) for K_p = diag(k_p), K_R = diag(k_R): with Q = R_dᵀR and d = R_dᵀ(p − p_d),
     (Qᵀ K_p d, (K_R Q − Qᵀ K_R)^∨)."""
     Q = tmul(R_d, R)
-    u = k_p * tvec(R_d, p - p_d)
+    d = tvec3(R_d, sub3(p, p_d))
+    u = (k_p[0] * d[0], k_p[1] * d[1], k_p[2] * d[2])
     out = np.empty(6)
-    out[:3] = tvec(Q, u)
+    put3(out, 0, tvec3(Q, u))
     a, b, c = k_R[0], k_R[1], k_R[2]
     out[3] = c * Q[2, 1] - b * Q[1, 2]
     out[4] = a * Q[0, 2] - c * Q[2, 0]
@@ -207,11 +273,11 @@ def Ad_inv_relative(
     """Ad_{g_ed⁻¹} V for g_ed = g⁻¹g_d: the twist V (in the frame of g) expressed in the frame
     of g_d. With Q = R_dᵀR and d = R_dᵀ(p − p_d) it is (Qv + d × Qω, Qω)."""
     Q = tmul(R_d, R)
-    d = tvec(R_d, p - p_d)
-    w = mvec(Q, V[3:])
+    d = tvec3(R_d, sub3(p, p_d))
+    w = mvec3(Q, vec3(V, 3))
     out = np.empty(6)
-    out[:3] = mvec(Q, V[:3]) + cross(d, w)
-    out[3:] = w
+    put3(out, 0, add3(mvec3(Q, vec3(V, 0)), cross3(d, w)))
+    put3(out, 3, w)
     return out
 
 
