@@ -139,7 +139,7 @@ def task_factor(
     m, n = J.shape
     if m == n:
         F, order = lu(J)
-        return F, order, F[:0], F[:0]  # no J̄, Λ: empty views (an allocation costs ~0.1 µs)
+        return F, order, F[:0], F[:0]  # no J̄, Λ: empty views, not two allocations (docs/speed.md)
     FM, oM = lu(M)
     X = np.empty((n, m))  # M⁻¹J_bᵀ, column by column
     for c in range(m):
