@@ -84,11 +84,9 @@ _CHECKED: set = set()
 
 
 @lru_cache(maxsize=16)
-@lru_cache(maxsize=8)
 def zero_coriolis(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """Zero stand-ins (C, J̇_b) for a law that does not read the Coriolis terms, sized from J_b's
-    ``shape`` (twist rows, joints): C is (n, n), J̇_b (6, n). Made once per shape and shared
-    (read-only: a step that wrote them would raise)."""
+    ``shape`` (twist rows, joints): C is (n, n), J̇_b (6, n). Shared: never written."""
     nq = shape[1]
     C, J_dot = np.zeros((nq, nq)), np.zeros(shape)
     C.flags.writeable = J_dot.flags.writeable = False

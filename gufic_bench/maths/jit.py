@@ -181,16 +181,13 @@ def jit_seconds() -> float:
     return _clock.total if _clock is not None else 0.0
 
 
-def jit(fn: F, inline: bool = False) -> F:
+def jit(fn: F) -> F:
     """``fn`` compiled by numba (nopython, cached, no fast-math: the results are the IEEE ones
-    of the plain Python code), or ``fn`` itself without numba. ``inline``: numba inlines its
-    code into every compiled caller (for a small stage called once per step with many arrays,
-    whose call would cost more than its work)."""
+    of the plain Python code), or ``fn`` itself without numba."""
     if _numba is None:
         _say_once()
         return fn
-    opts = {"inline": "always"} if inline else {}
-    compiled = _numba.njit(cache=True, fastmath=False, nogil=True, **opts)(fn)
+    compiled = _numba.njit(cache=True, fastmath=False, nogil=True)(fn)
     DEFINED.append(compiled)
     return compiled  # type: ignore[return-value]
 

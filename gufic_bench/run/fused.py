@@ -194,7 +194,7 @@ def compiled_loop(engine_kernel, law_kernel, traj_kernel):
     g = dict(globals(), engine_step=engine_kernel, law=law_kernel, reference=traj_kernel)
     # laid in this file (numba names a cached function after its file, name and line)
     exec(compile(record, __file__, "exec"), g)
-    g["record_step"] = _jit.jit(g["record_step"], inline=True)
+    g["record_step"] = _jit.jit(g["record_step"])
     name = f"fused_steps_{tag}"
     fn = types.FunctionType(fused_steps.__code__, g, name)
     fn.__qualname__ = name
