@@ -48,6 +48,7 @@ from gufic_bench.maths import jit
 from gufic_bench.orchestration.suite import Progress, default_jobs, run_all
 from gufic_bench.run.spec import RunSpec, row_run_id
 from gufic_bench.seam.backend import installed_backends, load_backend
+from gufic_bench.store.outdir import out_option
 from gufic_bench.store.results import package_versions
 
 DEFAULT_PATH = THRESHOLDS
@@ -183,16 +184,49 @@ def _plugin_versions(result_dir: Path | None, specs: list[RunSpec]) -> dict[str,
     return {str(p.get("name")): str(p.get("version")) for p in plugins if isinstance(p, dict)}
 
 
-def _fresh_rows(specs: list[RunSpec], jobs: int, quiet: bool) -> tuple[list[dict], dict[str, str]]:
+def _fresh_rows(
+    specs: list[RunSpec], jobs: int, quiet: bool, out: Path | None = None,
+    argv: list[str] | None = None,
+) -> tuple[list[dict], dict[str, str]]:  # fmt: skip
+    """The summary rows of ``specs`` run now, and the engines' versions; with ``out``, the runs
+    are also written there as a result directory, as the main command's ``--out`` writes one
+    (all or nothing: an interrupted ``check --out`` leaves no directory)."""
     for sp in specs:
         load_backend(sp.backend).check_scene(sp.scenario.scene, sp.contact_model)
     progress = Progress(len(specs), enabled=not quiet)
     jit.show_progress(not quiet)  # numba's compile lines too (maths/jit.py)
-    results = run_all(specs, jobs, progress)
+    if out is None:
+        results = run_all(specs, jobs, progress)
+    else:
+        results = _run_into(out, specs, jobs, progress, argv or [])
     versions: dict[str, str] = {}
     for b in sorted({sp.backend for sp in specs}):
         versions |= load_backend(b).versions()
     return [r.summary_row() for r in results], versions
+
+
+def _run_into(out: Path, specs: list[RunSpec], jobs: int, progress, argv: list[str]) -> list:
+    """Run ``specs`` writing their time series, summary.csv and manifest.json into the new
+    result directory ``out`` (committed only when every run is done)."""
+    from gufic_bench.commands.cli import write_directory
+    from gufic_bench.store.outdir import ResultDir
+    from gufic_bench.store.results import run_record
+
+    rd = ResultDir.open(out, force=False)
+    records: dict[str, dict] = {}
+
+    def keep(_: int, r) -> None:
+        ts = f"timeseries/{r.spec.run_id}.parquet" if r.timeseries else None
+        records[r.spec.run_id] = run_record(r, ts)
+
+    try:
+        results = run_all(specs, jobs, progress, rd.timeseries, keep)
+        write_directory(rd, specs, records, ["check", *argv], [])
+        rd.commit()
+    except BaseException:
+        rd.discard()
+        raise
+    return results
 
 
 def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
@@ -336,9 +370,25 @@ def main_check(argv: list[str]) -> int:
     ap.add_argument("--scenario", default=None,
                     help="comma list of scenario names or files: only their runs (with --update "
                     "and no thresholds file yet: the scenarios to run)")  # fmt: skip
+    ap.add_argument(
+        "--fp-path", type=Path, action="append", default=None, metavar="DIR",
+        help="with --update on an ensemble: a result directory of the same cells run once from "
+        "their own start on one floating-point path (check --out DIR, e.g. under "
+        "OPENBLAS_CORETYPE / NUMBA_CPU_NAME): each limit holds that run too (repeatable)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--out", type=out_option, default=None, metavar="DIR",
+        help="also write the fresh runs into the new result directory DIR (as the main "
+        "command's --out): a second floating-point path's runs for --fp-path, a mutation's",
+    )  # fmt: skip
     ap.add_argument("--jobs", type=int, default=None, help="parallel runs (default: cores)")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
+    if args.out is not None and args.result_dir is not None:
+        raise BenchError(f"--out {args.out}: only for fresh runs; {args.result_dir} is judged "
+                         "as it is")  # fmt: skip
+    if args.fp_path and not args.update:
+        raise BenchError("--fp-path: only with --update")
     if not 0 <= args.margin < 1:
         raise BenchError("--margin: expected a number in [0, 1)")
     if args.skip_failed and not args.update:
@@ -418,7 +468,7 @@ def main_check(argv: list[str]) -> int:
             raise BenchError(
                 f"{args.thresholds}: no run of it is selected by --scenario/--controller"
             )
-        rows, versions = _fresh_rows(specs, jobs, args.quiet)
+        rows, versions = _fresh_rows(specs, jobs, args.quiet, args.out, argv)
         origin = {l.run_scenario: l for l in chosen}
         for r in rows:  # a run on another robot than its scenario's: its limits name the robot
             l = origin.get(str(r["scenario"]))

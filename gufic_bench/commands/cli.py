@@ -314,7 +314,7 @@ def main_run(argv: list[str]) -> int:
     try:
         with interruptible():
             run_all(todo, args.jobs or default_jobs(), progress, rd.timeseries, keep, args.batch)
-            versions = _write(rd, specs, records, argv, [], args.spread)
+            versions = write_directory(rd, specs, records, argv, [], args.spread)
             if args.plot:
                 from gufic_bench.analysis.plots import plot_results
                 from gufic_bench.analysis.report import write_report
@@ -387,7 +387,7 @@ def _keep_partial(rd, specs: list, records: dict, argv: list[str], args, why: st
         shutil.rmtree(rd.work / "figures", ignore_errors=True)
         (rd.work / "report.md").unlink(missing_ok=True)
         rd.drop_temporaries()  # a worker stopped mid-write leaves one: room for the summary
-        _write(rd, specs, records, argv, missing, args.spread)
+        write_directory(rd, specs, records, argv, missing, args.spread)
         out = rd.commit()
     except OSError as exc:
         if not is_storage_full(exc):
@@ -406,7 +406,7 @@ def _keep_partial(rd, specs: list, records: dict, argv: list[str], args, why: st
     ) from None
 
 
-def _write(
+def write_directory(
     rd, specs: list, records: dict, argv: list[str], missing: list[str], spread: str = "numerical"
 ) -> dict[str, str]:
     """summary.csv and manifest.json of the runs in ``records`` into the work directory (an

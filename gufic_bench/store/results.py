@@ -174,6 +174,11 @@ def plugins_of_runs(records: list[dict]) -> list[dict]:
     )  # fmt: skip
 
 
+#: Environment variables that change which floating-point kernels a run uses.
+FP_ENV = ("OPENBLAS_CORETYPE", "NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "OPENBLAS_NUM_THREADS",
+          "OMP_NUM_THREADS")  # fmt: skip
+
+
 def write_results(
     out: Path,
     records: list[dict],
@@ -216,6 +221,9 @@ def write_results(
             "speed_reference": machine_reference(),
             "cpu": cpu_identity(),
             "python_executable": sys.executable,
+            # the settings that pick another floating-point path on the same CPU (docs/design.md,
+            # "Regression limits from data"), as they were set for this command
+            "floating_point_env": {k: os.environ[k] for k in FP_ENV if k in os.environ},
         },
         "diagnostics": diagnostics or {},
         **({"ensemble": ensemble} if ensemble else {}),
