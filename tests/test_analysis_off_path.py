@@ -199,7 +199,7 @@ def test_time_step_errors_are_keyed_by_the_time_step(tmp_path):
     """A 1 ms study widened runs at 0.5 ms and marked them assessed; check --update too."""
     from gufic_bench.analysis.attribution import claims, verdicts
     from gufic_bench.analysis.convergence import time_step_errors
-    from gufic_bench.analysis.limits import new_limits
+    from gufic_bench.analysis.limits_from_data import new_limits
 
     study = _dt_sweep(tmp_path, [0.001, 0.0005, 0.00025])
     assert main(["converge", str(study)]) == 0

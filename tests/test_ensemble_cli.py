@@ -48,7 +48,8 @@ def test_lockstep_members_equal_members_run_one_at_a_time(ensemble_dir, tmp_path
 
 
 def test_limits_from_the_members_spread_hold_every_member(ensemble_dir, tmp_path, capsys):
-    from gufic_bench.analysis.limits import K_SPREAD, REL_FLOOR, load_thresholds
+    from gufic_bench.analysis.limits import load_thresholds
+    from gufic_bench.analysis.limits_from_data import K_SPREAD, REL_FLOOR
 
     limits = tmp_path / "limits.toml"
     assert main(["check", str(ensemble_dir), "--thresholds", str(limits), "--update"]) == 0
@@ -57,6 +58,10 @@ def test_limits_from_the_members_spread_hold_every_member(ensemble_dir, tmp_path
     x = df["force_rmse_n"]
     width = max(K_SPREAD * x.std(ddof=1), REL_FLOOR * abs(x.mean()))
     assert lim.upper["force_rmse_n"] == pytest.approx(x.mean() + width, rel=1e-3)
+    assert lim.lower["force_rmse_n"] == pytest.approx(x.mean() - width, rel=1e-3)  # a band
+    step = width / 10  # rounded outward by at most a tenth of the half-width
+    assert x.mean() + width <= lim.upper["force_rmse_n"] <= x.mean() + width + step
+    assert x.mean() - width - step <= lim.lower["force_rmse_n"] <= x.mean() - width
     capsys.readouterr()
     assert main(["check", str(ensemble_dir), "--thresholds", str(limits)]) == 0
     text = capsys.readouterr().out

@@ -1,9 +1,11 @@
 """Regression limits: the thresholds file, and judging summary rows against it.
 
-``results/thresholds.toml`` holds, per scenario x controller x backend x contact model, an upper
-limit for each metric registered with ``limit = "max"`` (errors) and a lower limit for each with
-``limit = "min"`` (margins such as tank minima), with the engine versions the limits were set
-on. A limit file may cover any subset of the metrics; one that names a metric nobody registers,
+``results/thresholds.toml`` holds, per scenario x controller x backend x contact model, limits
+on the metrics registered with a ``limit``: an upper one (``max``) and a lower one (``min``),
+a band about an ensemble's mean (gufic_bench/analysis/limits_from_data.py), or one side only
+(an error's upper limit, ``limit = "max"``; a margin's lower one, ``limit = "min"``, such as a
+tank minimum), with the engine versions the limits were set on. A limit file may cover any
+subset of the metrics; one that names a metric nobody registers,
 a controller, engine or preset that does not exist, or one run twice is refused, naming the file
 and the key. A ``[[run]]`` may name its scenario's file
 (``scenario_file``, relative to the thresholds file) for a scenario that is not built in, and
@@ -25,11 +27,9 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-import numpy as np
 import tomlkit
 import tomlkit.items
 
-from gufic_bench.analysis.attribution import dt_key
 from gufic_bench.base.errors import BenchError, ScenarioError
 from gufic_bench.base.notes import note
 from gufic_bench.base.schema import Reader, read_toml, words
@@ -99,7 +99,7 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
     top.done()
     out = []
     seen: dict[str, int] = {}
-    allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
+    allowed = (*limited_metrics("max"), *limited_metrics("min"))
     for i, raw in enumerate(runs):
         r = Reader(file, raw, f"run[{i}]")
         ident = [r.string(k) for k in KEYS]
@@ -107,8 +107,8 @@ def load_thresholds(path: Path) -> tuple[dict, list[Limits]]:
         preset = r.string("preset", "") or None
         scenario_file = r.string("scenario_file", "") or None
         robot = r.string("robot", "") if r.has("robot") else None
-        upper = _limits(r.table("max", {}), allowed_max)
-        lower = _limits(r.table("min", {}), allowed_min)
+        upper = _limits(r.table("max", {}), allowed)
+        lower = _limits(r.table("min", {}), allowed)
         r.done()
         _check_names(r, ident[1], ident[2], preset)
         if robot is not None:
@@ -257,78 +257,6 @@ def format_verdicts(verdicts: list[Verdict]) -> str:
     return "\n".join(grid(rows, right=(2, 3)))
 
 
-def _round(x: float, up: bool, digits: int = 4) -> float:
-    """``x`` rounded outward (up for upper limits, down for lower) to ``digits`` significant
-    digits, so the file stays readable and no limit tightens by rounding."""
-    if x == 0 or not math.isfinite(x):
-        return x
-    scale = 10.0 ** (digits - 1 - math.floor(math.log10(abs(x))))
-    return (math.ceil if up else math.floor)(x * scale) / scale
-
-
-#: Limits from an ensemble (docs/design.md, "Regression limits from data"): each metric's
-#: members' mean ± the largest of K_SPREAD standard deviations of the members, the time-step
-#: error of the cell's value where a convergence study gives one, and a floor of REL_FLOOR of
-#: the mean (ABS_FLOOR for a mean of zero). 4 standard deviations: a member of a normal spread
-#: falls outside once in 16,000; chaotic contact's spread is heavier-tailed than that.
-K_SPREAD = 4.0
-REL_FLOOR = 0.02
-ABS_FLOOR = 1e-9
-
-
-def new_limits(
-    rows: Iterable[Mapping], margin: float, scenario_files: Mapping[str, str] | None = None,
-    dt_errors: Mapping | None = None,
-) -> list[Limits]:  # fmt: skip
-    """Limits from summary rows, one entry per run (the members of an ensemble together): a run
-    alone gets errors x (1 + margin) and margins x (1 − margin); an ensemble's members get
-    mean ± the largest of K_SPREAD standard deviations, the time-step error (``dt_errors``:
-    (scenario, controller, preset, backend, contact model, metric, time step) -> error, the
-    error of a study at the runs' own time step only) and the floor. Rounded
-    outward to 4 significant digits; every run must have status ok. ``scenario_files``: the
-    file to name for a scenario that is not built in (scenario name -> path). A row with a
-    ``_robot`` (a scenario run on another robot than its own) gets limits with that ``robot``
-    for its scenario ``_scenario`` (the name without ``.<robot>``)."""
-    files = scenario_files or {}
-    out = []
-    allowed_max, allowed_min = limited_metrics("max"), limited_metrics("min")
-    groups: dict[str, list[Mapping]] = {}
-    for row in rows:
-        if row["status"] != "ok":
-            raise BenchError(
-                f"check --update: {row_run_id(row)} {row['status']} ({row.get('reason')}); no limits "
-                "written (--skip-failed leaves such runs out)"
-            )
-        groups.setdefault(row_id(row), []).append(row)
-    for members in groups.values():
-        row = members[0]
-        robot = row.get("_robot") or None
-        scenario = str(row.get("_scenario") or row["scenario"]) if robot else str(row["scenario"])
-        cell = (scenario, *(str(row[k]) for k in KEYS[1:]))
-        upper, lower = {}, {}
-        for kind, names in (("max", allowed_max), ("min", allowed_min)):
-            for k in names:
-                x = np.array([_float(m.get(k)) for m in members])
-                if not len(x) or not np.isfinite(x).all():
-                    continue
-                mean = float(np.mean(x))
-                if len(x) == 1:
-                    bound = mean * (1 + margin) if kind == "max" else mean * (1 - margin)
-                else:
-                    at = (row["scenario"], row["controller"], row.get("preset") or "published",
-                          row["backend"], row["contact_model"], k, dt_key(row.get("dt")))  # fmt: skip
-                    err = abs(float((dt_errors or {}).get(at, 0.0)))
-                    width = max(K_SPREAD * float(np.std(x, ddof=1)), err,
-                                REL_FLOOR * abs(mean), ABS_FLOOR)  # fmt: skip
-                    bound = mean + width if kind == "max" else mean - width
-                (upper if kind == "max" else lower)[k] = _round(bound, kind == "max")
-        preset = row.get("preset")
-        default = is_default_preset(str(row["controller"]), preset)
-        out.append(Limits(*cell, upper, lower, None if default else str(preset),
-                          files.get(scenario) or files.get(str(row["scenario"])), robot))  # fmt: skip
-    return out
-
-
 def merge(old: list[Limits], new: list[Limits]) -> list[Limits]:
     """``old`` with the runs of ``new`` replaced or added (``new``'s order for added runs)."""
     by_id = {l.run_id: l for l in new}
@@ -339,7 +267,8 @@ def merge(old: list[Limits], new: list[Limits]) -> list[Limits]:
 #: The comment a new thresholds file starts with.
 HEADER = """\
 Regression limits for `python -m gufic_bench check` (gufic_bench/analysis/limits.py, docs/plugins.md).
-Upper limits on errors, lower limits on margins (tank minima), per scenario x controller x
+Upper (max) and lower (min) limits on the metrics, a band about an ensemble's mean (a run
+alone: an upper limit on errors, a lower one on margins), per scenario x controller x
 backend x contact model (x preset, when not the controller's default; x robot, when not the
 scenario's own). Rewrite from fresh runs:
 check --thresholds FILE --update; from a result directory: check DIR --thresholds FILE --update

@@ -34,10 +34,10 @@ from gufic_bench.analysis.limits import (
     limited_metrics,
     load_thresholds,
     merge,
-    new_limits,
     row_id,
     write_thresholds,
 )
+from gufic_bench.analysis.limits_from_data import new_limits
 from gufic_bench.base.errors import BenchError, EntryUnavailable, ScenarioError
 from gufic_bench.base.paths import REPO_ROOT, SCENARIO_DIR, THRESHOLDS
 from gufic_bench.base.registry import BACKENDS, one_line
@@ -243,6 +243,38 @@ def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
         row["_scenario"], row["_robot"] = _scenario_and_robot(row)
     versions = manifest.get("versions")
     return rows, versions if isinstance(versions, dict) else {}
+
+
+def _path_rows(result_dir: Path, rows: list[dict]) -> dict[str, dict]:
+    """Run id -> row of a floating-point path's directory (``--fp-path``): the cells' runs from
+    their own start (no member), verified as ``check DIR`` verifies a directory. A run of it
+    whose scenario is not the one the limits are written from is refused, naming the run; a
+    path that ran none of the cells is refused too."""
+    from gufic_bench.controllers.base import plain
+    from gufic_bench.run.identity import sha
+
+    path_rows, _ = _directory_rows(result_dir)
+    docs = {row_id(r): (r.get("_run") or {}).get("scenario_config") for r in rows}
+    out: dict[str, dict] = {}
+    for r in path_rows:
+        if r.get("member") == r.get("member") and r.get("member") is not None:
+            raise BenchError(f"--fp-path {result_dir}: {row_run_id(r)} is an ensemble's member; "
+                             "expected each cell run once from its own start (check --out DIR)")  # fmt: skip
+        rid = row_id(r)
+        if rid not in docs:
+            continue
+        mine, theirs = docs[rid], (r.get("_run") or {}).get("scenario_config")
+        if isinstance(mine, dict) and isinstance(theirs, dict) and sha(plain(mine)) != sha(plain(theirs)):
+            raise BenchError(f"--fp-path {result_dir}: {rid} is not the scenario the limits are "
+                             f"written from ({_first_difference(theirs, mine)})")  # fmt: skip
+        if r["status"] != "ok":
+            raise BenchError(f"--fp-path {result_dir}: {rid} {r['status']} ({r.get('reason')}) "
+                             "on that path, ok in the ensemble: a limit cannot hold it")  # fmt: skip
+        out[rid] = r
+    if not out:
+        raise BenchError(f"--fp-path {result_dir}: none of its runs is a cell of the limits "
+                         "being written")  # fmt: skip
+    return out
 
 
 def _scenario_and_robot(row: dict) -> tuple[str, str | None]:
@@ -490,7 +522,8 @@ def main_check(argv: list[str]) -> int:
                     files[sp.scenario.name] = os.path.relpath(
                         f.resolve(), args.thresholds.resolve().parent
                     )
-        fresh = new_limits(rows, args.margin, files, dt_errors)
+        paths = [_path_rows(d, rows) for d in args.fp_path or []]
+        fresh = new_limits(rows, args.margin, files, dt_errors, paths)
         for lim in fresh:
             dropped = [k for k in (*limited_metrics("max"), *limited_metrics("min"))
                        if k not in lim.upper and k not in lim.lower]  # fmt: skip
