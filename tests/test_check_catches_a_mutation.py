@@ -10,9 +10,9 @@ from dataclasses import replace
 
 import tomlkit
 
-from gufic_bench.commands.cli import main
 from gufic_bench.analysis.limits import load_thresholds, write_thresholds
 from gufic_bench.base.paths import SCENARIO_DIR
+from gufic_bench.commands.cli import main
 
 CELL = "plane_circle__gufic__mujoco__matched"
 
