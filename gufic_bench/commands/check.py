@@ -156,9 +156,18 @@ def _scenario_files(result_dir: Path, thresholds: Path) -> dict[str, str]:
     except (OSError, ValueError):
         return {}
     out = {}
+    gone: set[str] = set()
     for r in runs:
         f = r.get("scenario_file") if isinstance(r, dict) else None
         if not f or _is_built_in(Path(f), SCENARIO_DIR):
+            continue
+        if not Path(f).exists() and (SCENARIO_DIR / Path(f).name).is_file():
+            # written in another checkout (a clean clone) since removed: the built-in of that
+            # name; `check DIR` still meets each run with its limits by the scenario's content
+            if f not in gone:
+                gone.add(f)
+                say(f"note: {f}, the scenario file runs of {result_dir} recorded, is not on "
+                    f"this machine; its runs get the limits of the built-in {Path(f).stem}")  # fmt: skip
             continue
         try:
             rel = os.path.relpath(Path(f).resolve(), thresholds.resolve().parent)
