@@ -80,6 +80,9 @@ def sweep_manifest(
         "scenario_configs": _scenario_configs(sweep.scenarios),
         **({"table": table} if table is not None else {}),
         "axes": [{"key": a.key, "values": json_safe(list(a.values))} for a in sweep.axes],
+        # what `attribute` reads the kind of interval from (gufic_bench/run/ensemble.py spread_of)
+        **({"ensemble": {"members": sweep.members, "spread": sweep.spread}}
+           if sweep.members > 1 else {}),
         "set": json_safe(sweep.fixed),
         "versions": package_versions(engine_versions(ordered) | extra_versions),
         "git": git_commit(exclude=[rd.work, rd.final]),

@@ -23,7 +23,7 @@ from gufic_bench.sweep import docpath
 #: Keys of a sweep file and of its ``[[axis]]`` tables.
 SWEEP_KEYS = (
     "name", "description", "scenario", "backends", "contact_models", "controllers", "preset",
-    "metrics", "wall_time_figure", "set", "axis", "ensemble",
+    "metrics", "wall_time_figure", "set", "axis", "ensemble", "spread",
 )  # fmt: skip
 AXIS_KEYS = ("key", "values", "zip")
 
@@ -86,6 +86,13 @@ class Sweep:
     metrics: tuple[str, ...]
     wall_time_figure: bool
     tasks: tuple[RunTask, ...]
+    #: What an ensemble's members differ by (gufic_bench/config/tolerances.py, SPREADS).
+    spread: str = "numerical"
+
+    @property
+    def members(self) -> int:
+        """Runs per variant: the ensemble's size (1: no ensemble)."""
+        return max((t.member + 1 for t in self.tasks if t.member is not None), default=1)
 
 
 def _option_owners(controllers: Sequence[str]):

@@ -22,6 +22,8 @@ from gufic_bench.config.scenario import (
     parse_scenario,
     resolve_scenario_path,
 )
+from gufic_bench.config.tolerances import SPREADS, member_scenario
+from gufic_bench.controllers.base import plain
 from gufic_bench.run.identity import sha
 from gufic_bench.run.spec import run_id
 from gufic_bench.store.columns import METRIC_COLUMNS, default_figure_metrics
@@ -241,6 +243,10 @@ def load_sweep(path: str | Path) -> Sweep:
     wall_fig = top.boolean("wall_time_figure", False)
     # runs per variant (gufic_bench/run/ensemble.py)
     members = top.integer("ensemble", 1, positive=True)
+    spread = top.string("spread", "numerical", choices=SPREADS)
+    if spread != "numerical" and members < 2:
+        raise top.fail("spread", "an ensemble of 2 or more members to draw over the tolerances "
+                       "(ensemble = N)", spread)  # fmt: skip
     fixed = fixed_of(file, data.get("set", {}), controllers)
     axes = axes_of(file, data.get("axis"), controllers)
     for ax in axes:
@@ -318,6 +324,14 @@ def load_sweep(path: str | Path) -> Sweep:
                 for b in backends:  # the start pose in each engine's world
                     _preflight(file, sc, b, models[b][0], combo)
             digest = sha(doc)
+            # each member's set-up (a tolerance ensemble: its draws are data in its document)
+            ks = list(range(members)) if members > 1 else [None]
+            set_up = {k: (sc, doc, digest) for k in ks}
+            if spread == "tolerances":
+                for k in ks:
+                    msc = member_scenario(sc, k)
+                    mdoc = plain(dict(msc.raw))
+                    set_up[k] = (msc, mdoc, sha(mdoc))
             for pr in presets:
                 if pr is not preset:
                     _check_variant(doc, base_sc.file, {}, ctrls, pr)
@@ -325,17 +339,18 @@ def load_sweep(path: str | Path) -> Sweep:
                 for b in backends:
                     for m in models[b]:
                         for c in ctrls:
-                            for k in range(members) if members > 1 else (None,):
-                                spec = RunSpec(sc, c, b, m, pr, k, variant)
+                            for k in ks:
+                                ksc, kdoc, kdigest = set_up[k]
+                                spec = RunSpec(ksc, c, b, m, pr, k, variant)
                                 tasks.append(RunTask(spec.run_id, base_sc.name, combo, b, m, c, pr,
-                                                     doc, base_sc.file, digest, k, identity(spec),
+                                                     kdoc, base_sc.file, kdigest, k, identity(spec),
                                                      variant))  # fmt: skip
     ids = [t.run_id for t in tasks]
     if len(set(ids)) != len(ids):  # pragma: no cover - distinct values make distinct ids
         raise ScenarioError(file, "axis", "combinations that differ")
     return Sweep(
         file, name, description, text, data, scenarios, tuple(backends), tuple(controllers),
-        tuple(presets), axes, fixed_values, tuple(metrics), wall_fig, tuple(tasks),
+        tuple(presets), axes, fixed_values, tuple(metrics), wall_fig, tuple(tasks), spread,
     )  # fmt: skip
 
 
