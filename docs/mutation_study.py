@@ -166,6 +166,7 @@ def main() -> int:
         else:
             code, text = _check([*argv, "--out", str(run_dir)])
         breached = sorted({ln.split(": ")[1] for ln in text.splitlines() if ln.startswith("breach: ")})
+        outside = {tuple(ln.split()[:2]) for ln in text.splitlines() if ln.endswith(" BREACH")}
         mutated = _values(run_dir)
         for (rid, k), v in sorted(mutated.items()):
             b = base.get((rid, k), math.nan)
@@ -177,16 +178,30 @@ def main() -> int:
                          "move": move, "rel_move": move / b if b else math.nan,
                          "ensemble_std": s, "fp_path_spread": f,
                          "beyond_3_spreads": abs(move) > 3 * max(s, f),
-                         "breached": rid in breached})  # fmt: skip
+                         "cell_breached": rid in breached,
+                         "outside_its_band": (rid, k) in outside})  # fmt: skip
         moved = [r for r in rows if r["mutation"] == m.name and r["beyond_3_spreads"]]
-        lines.append((m, code, breached, len(moved)))
+        seen = sum(r["outside_its_band"] for r in moved)
+        lines.append((m, code, breached, len(moved), seen))
         print(f"{m.name}: check exit {code}, {len(breached)} cells breached, {len(moved)} "
               "metrics moved beyond 3 spreads", file=sys.stderr)  # fmt: skip
     df = pd.DataFrame(rows)
     df.to_csv(out / "mutations.csv", index=False)
     _report(out, df, lines)
-    missed = [m.name for m, code, _, n in lines if n and code != 1]
+    missed = [m.name for m, code, _, n, _ in lines if n and code != 1]
     return 1 if missed else 0
+
+
+def _provenance(out: Path) -> list[str]:
+    """Where the runs came from: the baseline's manifest (commit, versions, CPU)."""
+    import json
+
+    m = json.loads((out / "runs" / "baseline" / "manifest.json").read_text())
+    git, versions = m.get("git", {}), m.get("versions", {})
+    cpu = (m.get("platform") or {}).get("cpu", {})
+    return [f"Runs at commit `{git.get('commit')}` (dirty: {git.get('dirty')}), "
+            + ", ".join(f"{k} {v}" for k, v in versions.items())
+            + f"; CPU: {cpu.get('model') if isinstance(cpu, dict) else cpu}.", ""]  # fmt: skip
 
 
 def _report(out: Path, df: pd.DataFrame, lines: list) -> None:
@@ -196,17 +211,19 @@ def _report(out: Path, df: pd.DataFrame, lines: list) -> None:
         "`check` on the committed limits of its cells (results/thresholds.toml). \"Moved\" counts "
         "the (cell, metric) pairs that moved by more than three times the larger of the cell's "
         "ensemble spread (members' standard deviation) and its second floating-point path "
-        "spread. Regenerate: `python docs/mutation_study.py --out results/studies/mutations "
+        "spread (|second − first|); \"outside their band\" counts those of them `check` flagged "
+        "themselves. Regenerate: `python docs/mutation_study.py --out results/studies/mutations "
         "--jobs 2` (mutations.csv holds every pair).", "",
-        "| mutation | what | check | cells breached | moved > 3 spreads | largest move |",
-        "|---|---|---|---:|---:|---|",
+        *_provenance(out),
+        "| mutation | what | check | cells breached | moved > 3 spreads | of them outside their band | largest move |",
+        "|---|---|---|---:|---:|---:|---|",
     ]  # fmt: skip
-    for m, code, breached, n in lines:
+    for m, code, breached, n, seen in lines:
         d = df[df.mutation == m.name]
         top = d.loc[d["rel_move"].abs().idxmax()] if len(d) else None
         big = f"{top['metric']} {top['rel_move']:+.3%} ({top['run']})" if top is not None else ""
         verdict = "caught" if code == 1 else ("passed" if code == 0 else f"exit {code}")
-        text.append(f"| {m.name} | {m.what} | {verdict} | {len(breached)} | {n} | {big} |")
+        text.append(f"| {m.name} | {m.what} | {verdict} | {len(breached)} | {n} | {seen} | {big} |")
     (out / "report.md").write_text("\n".join(text) + "\n", encoding="utf-8")
 
 

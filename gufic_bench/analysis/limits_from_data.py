@@ -36,9 +36,10 @@ from gufic_bench.run.spec import row_run_id
 K_SPREAD = 4.0
 #: Twice the distance of a floating-point path's run from the mean.
 K_PATH = 2.0
-#: 0.01% of the mean: far under the smallest effect the mutation study measures
-#: (results/studies/mutations), far over what a second floating-point path moves a smooth cell.
-REL_FLOOR = 1e-4
+#: 1e-7 of the mean: under the smallest effect the mutation study must see (Drake's point
+#: stiffness +0.5% moves plane_circle's cells by 1.3e-6), ten million times what a second
+#: floating-point path moves a smooth cell (results/studies/mutations, results/studies/fp_path).
+REL_FLOOR = 1e-7
 ABS_FLOOR = 1e-9
 
 
