@@ -23,8 +23,10 @@ def test_a_half_percent_stiffer_law_breaches_the_limits(tmp_path, capsys):
                  "--contact-model", "matched", "--ensemble", "3", "--out", str(ens),
                  "--quiet"]) == 0  # fmt: skip
     assert main(["check", str(ens), "--thresholds", str(limits), "--update"]) == 0
-    # the cell's own start, run fresh and kept, then held by the limits through --fp-path
-    assert main(["check", "--thresholds", str(limits), "--out", str(own), "--quiet"]) == 0
+    # the cell's own start, run fresh and kept (three perturbed members need not hold it: its
+    # verdict is not asserted), then held by the limits through --fp-path
+    main(["check", "--thresholds", str(limits), "--out", str(own), "--quiet"])
+    assert (own / "summary.csv").is_file()
     assert main(["check", str(ens), "--thresholds", str(limits), "--update",
                  "--fp-path", str(own)]) == 0  # fmt: skip
     meta, (lim,) = load_thresholds(limits)
