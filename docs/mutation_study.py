@@ -152,6 +152,10 @@ def main() -> int:
             print(text, file=sys.stderr)
             return 1
     base = _values(base_dir)
+    # no false alarm: the unmutated cells, and every cell on the second floating-point path
+    alarms = [(what, _check([str(d), "--thresholds", str(THRESHOLDS)]))
+              for what, d in (("the unmutated cells (runs/baseline)", base_dir),
+                              ("every cell on the second floating-point path", REPO_ROOT / FP_PATHS[1]))]  # fmt: skip
     rows, lines = [], []
     for m in MUTATIONS:
         scen = out / "scenarios" / f"{m.name}.toml"
@@ -187,7 +191,7 @@ def main() -> int:
               "metrics moved beyond 3 spreads", file=sys.stderr)  # fmt: skip
     df = pd.DataFrame(rows)
     df.to_csv(out / "mutations.csv", index=False)
-    _report(out, df, lines)
+    _report(out, df, lines, alarms)
     missed = [m.name for m, code, _, n, _ in lines if n and code != 1]
     return 1 if missed else 0
 
@@ -204,7 +208,7 @@ def _provenance(out: Path) -> list[str]:
             + f"; CPU: {cpu.get('model') if isinstance(cpu, dict) else cpu}.", ""]  # fmt: skip
 
 
-def _report(out: Path, df: pd.DataFrame, lines: list) -> None:
+def _report(out: Path, df: pd.DataFrame, lines: list, alarms: list) -> None:
     text = [
         "# Mutation study: does `check` catch a 0.5% change?", "",
         f"Each mutation multiplies one number of the built-in `{SCENARIO}` by {FACTOR} and runs "
@@ -221,9 +225,12 @@ def _report(out: Path, df: pd.DataFrame, lines: list) -> None:
     for m, code, breached, n, seen in lines:
         d = df[df.mutation == m.name]
         top = d.loc[d["rel_move"].abs().idxmax()] if len(d) else None
-        big = f"{top['metric']} {top['rel_move']:+.3%} ({top['run']})" if top is not None else ""
+        big = f"{top['metric']} {100 * top['rel_move']:+.2g}% ({top['run']})" if top is not None else ""
         verdict = "caught" if code == 1 else ("passed" if code == 0 else f"exit {code}")
         text.append(f"| {m.name} | {m.what} | {verdict} | {len(breached)} | {n} | {seen} | {big} |")
+    text.append("")
+    for what, (code, printed) in alarms:
+        text.append(f"- `check` on {what}: {printed.strip().splitlines()[-1]} (exit {code}).")
     (out / "report.md").write_text("\n".join(text) + "\n", encoding="utf-8")
 
 
