@@ -120,12 +120,14 @@ def _values(result_dir: Path) -> dict[tuple[str, str], float]:
 
 
 def _spreads() -> tuple[dict, dict]:
-    """(run id, metric) -> the members' standard deviation, and -> |second path − first|."""
-    sigma = {}
+    """(run id, metric) -> the members' standard deviation, and -> |second path − first|. A
+    cell in more than one ensemble takes the first's (the one its limits were written from:
+    results/robots repeats the Indy7's cells with 2 members, the paper suite has 8)."""
+    sigma: dict = {}
     for d in ENSEMBLES:
         e = pd.read_csv(REPO_ROOT / d / "ensemble.csv")
         for r in e.to_dict("records"):
-            sigma[row_id(r), r["metric"]] = float(r["std"])
+            sigma.setdefault((row_id(r), r["metric"]), float(r["std"]))
     first, second = (_values(REPO_ROOT / d) for d in FP_PATHS)
     fp = {k: abs(second[k] - v) for k, v in first.items() if k in second}
     return sigma, fp

@@ -82,3 +82,20 @@ def test_a_band_round_trips_through_the_file_and_one_sided_files_still_load(tmp_
                    'contact_model = "matched"\nmax = {force_rmse_n = 4.4}\nmin = {tank_i_min_j = 8.0}\n')  # fmt: skip
     _, (one,) = load_thresholds(old)
     assert one.upper == {"force_rmse_n": 4.4} and one.lower == {"tank_i_min_j": 8.0}
+
+
+def test_the_committed_mutation_study_caught_every_mutation_that_moved_a_metric():
+    """results/studies/mutations: every mutation that moved a checked metric by more than three
+    times the larger of its cell's ensemble and second-path spreads made `check` fail, and the
+    unmutated cells did not (the issue's criterion, held to the committed table)."""
+    import pandas as pd
+
+    from gufic_bench.base.paths import REPO_ROOT
+
+    d = pd.read_csv(REPO_ROOT / "results" / "studies" / "mutations" / "mutations.csv")
+    for name, rows in d.groupby("mutation"):
+        if rows["beyond_3_spreads"].any():
+            assert rows["cell_breached"].any(), name
+    assert len(d["mutation"].unique()) == 9
+    report = (REPO_ROOT / "results" / "studies" / "mutations" / "report.md").read_text()
+    assert "740/740 within limits" in report and "1864/1864 within limits" in report
