@@ -99,3 +99,26 @@ def test_the_committed_mutation_study_caught_every_mutation_that_moved_a_metric(
     assert len(d["mutation"].unique()) == 9
     report = (REPO_ROOT / "results" / "studies" / "mutations" / "report.md").read_text()
     assert "740/740 within limits" in report and "1864/1864 within limits" in report
+
+
+def test_a_recorded_scenario_file_that_is_gone_is_taken_as_the_built_in(tmp_path, capsys):
+    """Results written in a clean clone since removed: check --update names the built-in
+    scenario, with a note, not a file that is not there (a path into the removed clone)."""
+    import shutil
+
+    from gufic_bench.base.paths import SCENARIO_DIR
+    from gufic_bench.commands.cli import main
+
+    clone = tmp_path / "clone"
+    clone.mkdir()
+    shutil.copy(SCENARIO_DIR / "plane_regulation.toml", clone / "plane_regulation.toml")
+    shutil.copy(SCENARIO_DIR / "contact_models.toml", clone / "contact_models.toml")
+    out, limits = tmp_path / "out", tmp_path / "limits.toml"
+    assert main(["--scenario", str(clone / "plane_regulation.toml"), "--controller", "gic",
+                 "--contact-model", "matched", "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    shutil.rmtree(clone)
+    capsys.readouterr()
+    assert main(["check", str(out), "--thresholds", str(limits), "--update"]) == 0
+    assert "is not on this machine" in capsys.readouterr().err
+    _, (lim,) = load_thresholds(limits)
+    assert lim.scenario_file is None and lim.scenario == "plane_regulation"
