@@ -217,7 +217,7 @@ def _fresh_rows(
 def _run_into(out: Path, specs: list[RunSpec], jobs: int, progress, argv: list[str]) -> list:
     """Run ``specs`` writing their time series, summary.csv and manifest.json into the new
     result directory ``out`` (committed only when every run is done)."""
-    from gufic_bench.commands.cli import write_directory
+    from gufic_bench.orchestration.record import write_directory
     from gufic_bench.store.outdir import ResultDir
     from gufic_bench.store.results import run_record
 
