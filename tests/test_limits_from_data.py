@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+import tomlkit
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -22,6 +23,7 @@ from gufic_bench.analysis.limits_from_data import (
     new_limits,
     round_out,
 )
+from gufic_bench.base.paths import SCENARIO_DIR
 
 
 @given(x=st.floats(-1e6, 1e6, allow_nan=False), step=st.floats(1e-12, 1e3), up=st.booleans())
@@ -122,3 +124,33 @@ def test_a_recorded_scenario_file_that_is_gone_is_taken_as_the_built_in(tmp_path
     assert "is not on this machine" in capsys.readouterr().err
     _, (lim,) = load_thresholds(limits)
     assert lim.scenario_file is None and lim.scenario == "plane_regulation"
+
+
+def test_fp_path_and_out_refusals_are_one_line(tmp_path, capsys):
+    """--fp-path without --update, --out with DIR, an ensemble given as a floating-point path and
+    a path of another scenario: each refused in one line (exit 2), the limits file untouched."""
+    from gufic_bench.commands.cli import main
+
+    ens, other, limits = tmp_path / "ens", tmp_path / "other", tmp_path / "limits.toml"
+    args = ["--controller", "gic", "--contact-model", "matched", "--quiet"]
+    assert main([*args, "--scenario", "plane_regulation", "--ensemble", "2", "--out", str(ens)]) == 0
+    assert main(["check", str(ens), "--thresholds", str(limits), "--update"]) == 0
+    written = limits.read_text()
+    doc = tomlkit.parse((SCENARIO_DIR / "plane_regulation.toml").read_text(encoding="utf-8"))
+    doc["duration"] = 1.0
+    shorter = tmp_path / "plane_regulation.toml"
+    shorter.write_text(tomlkit.dumps(doc), encoding="utf-8")
+    assert main([*args, "--scenario", str(shorter), "--out", str(other)]) == 0  # 1 s, not 6
+    capsys.readouterr()
+    cases = [
+        (["check", str(ens), "--thresholds", str(limits), "--fp-path", str(ens)], "only with --update"),
+        (["check", str(ens), "--thresholds", str(limits), "--out", str(tmp_path / "o")], "only for fresh runs"),
+        (["check", str(ens), "--thresholds", str(limits), "--update", "--fp-path", str(ens)], "an ensemble's member"),
+        (["check", str(ens), "--thresholds", str(limits), "--update", "--fp-path", str(other)],
+         "not the scenario the limits are written from"),
+    ]  # fmt: skip
+    for argv, said in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and said in err[0], err
+        assert limits.read_text() == written
