@@ -254,21 +254,28 @@ def _directory_rows(result_dir: Path) -> tuple[list[dict], dict[str, str]]:
     return rows, versions if isinstance(versions, dict) else {}
 
 
-def _path_rows(result_dir: Path, rows: list[dict]) -> dict[str, dict]:
-    """Run id -> row of a floating-point path's directory (``--fp-path``): the cells' runs from
-    their own start (no member), verified as ``check DIR`` verifies a directory. A run of it
-    whose scenario is not the one the limits are written from is refused, naming the run; a
-    path that ran none of the cells is refused too."""
-    from gufic_bench.controllers.base import plain
-    from gufic_bench.run.identity import sha
-
+def _read_path(result_dir: Path) -> list[dict]:
+    """The rows of a floating-point path's directory (``--fp-path``), verified as ``check DIR``
+    verifies a directory, before anything runs: each cell run once from its own start (no
+    member), else refused in one line."""
     path_rows, _ = _directory_rows(result_dir)
-    docs = {row_id(r): (r.get("_run") or {}).get("scenario_config") for r in rows}
-    out: dict[str, dict] = {}
     for r in path_rows:
         if r.get("member") == r.get("member") and r.get("member") is not None:
             raise BenchError(f"--fp-path {result_dir}: {row_run_id(r)} is an ensemble's member; "
                              "expected each cell run once from its own start (check --out DIR)")  # fmt: skip
+    return path_rows
+
+
+def _path_rows(result_dir: Path, path_rows: list[dict], rows: list[dict]) -> dict[str, dict]:
+    """Run id -> the row of a floating-point path (:func:`_read_path`) of each cell in ``rows``.
+    A run of it whose scenario is not the one the limits are written from is refused, naming
+    the run; a path that ran none of the cells is refused too."""
+    from gufic_bench.controllers.base import plain
+    from gufic_bench.run.identity import sha
+
+    docs = {row_id(r): (r.get("_run") or {}).get("scenario_config") for r in rows}
+    out: dict[str, dict] = {}
+    for r in path_rows:
         rid = row_id(r)
         if rid not in docs:
             continue
@@ -440,8 +447,11 @@ def main_check(argv: list[str]) -> int:
             "name your own file: --thresholds MINE.toml (created if missing)"
         )
     dt_errors: dict = {}
+    path_rows: dict[Path, list[dict]] = {}
     if args.update:  # what --update writes and reads is checked before any run
         _check_writable(args.thresholds)
+        for d in args.fp_path or []:
+            path_rows[d] = _read_path(d)
         for d in args.convergence or []:
             from gufic_bench.analysis.convergence import time_step_errors
 
@@ -531,7 +541,7 @@ def main_check(argv: list[str]) -> int:
                     files[sp.scenario.name] = os.path.relpath(
                         f.resolve(), args.thresholds.resolve().parent
                     )
-        paths = [_path_rows(d, rows) for d in args.fp_path or []]
+        paths = [_path_rows(d, got, rows) for d, got in path_rows.items()]
         fresh = new_limits(rows, args.margin, files, dt_errors, paths)
         for lim in fresh:
             dropped = [k for k in (*limited_metrics("max"), *limited_metrics("min"))
