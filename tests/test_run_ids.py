@@ -105,18 +105,20 @@ def test_the_committed_sweep_tables_have_the_ids_the_code_makes():
 
 def test_the_committed_sweep_tables_have_the_columns_of_the_one_writer():
     """Every study's sweep.csv: its axes, the summary columns, run_id, in the writer's order
-    (docs/reorder_sweep_columns.py); the studies predate compile_s, which they lack."""
+    (docs/reorder_sweep_columns.py); the studies but convergence_paper predate compile_s, which
+    they lack."""
     from gufic_bench.store.results import summary_frame
 
     tables = sorted((REPO / "results" / "studies").glob("*/sweep.csv"))
-    assert len(tables) == 9
+    assert len(tables) == 10
     for table in tables:
         axes = [a["key"] for a in json.loads((table.parent / "manifest.json").read_text())["axes"]]
         with open(table, newline="") as f:
             header = next(csv.reader(f))
         columns = list(summary_frame([], axes, run_ids=True).columns)
         assert header == [c for c in columns if c in header], table
-        assert set(columns) - set(header) == {"compile_s"}, table
+        newer = table.parent.name == "convergence_paper"
+        assert set(columns) - set(header) == (set() if newer else {"compile_s"}), table
 
 
 def test_a_sweep_whose_longest_run_id_is_too_long_for_a_file_name_is_refused(tmp_path, monkeypatch):
