@@ -27,7 +27,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 
 from gufic_bench.analysis.attribution import dt_key
-from gufic_bench.analysis.limits import KEYS, Limits, limited_metrics, row_id
+from gufic_bench.analysis.limits import KEYS, Limits, _float, limited_metrics, row_id
 from gufic_bench.base.errors import BenchError
 from gufic_bench.controllers import is_default_preset
 from gufic_bench.run.spec import row_run_id
@@ -41,13 +41,6 @@ K_PATH = 2.0
 #: floating-point path moves a smooth cell (results/studies/mutations, results/studies/fp_path).
 REL_FLOOR = 1e-7
 ABS_FLOOR = 1e-9
-
-
-def _float(x) -> float:
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def half_width(

@@ -260,7 +260,7 @@ def _read_path(result_dir: Path) -> list[dict]:
     member), else refused in one line."""
     path_rows, _ = _directory_rows(result_dir)
     for r in path_rows:
-        if r.get("member") == r.get("member") and r.get("member") is not None:
+        if row_run_id(r) != row_id(r):  # a member's id names it
             raise BenchError(f"--fp-path {result_dir}: {row_run_id(r)} is an ensemble's member; "
                              "expected each cell run once from its own start (check --out DIR)")  # fmt: skip
     return path_rows
